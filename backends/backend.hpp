@@ -1,0 +1,69 @@
+#pragma once
+// A backend is an execution strategy: how the loops over the kernels run (one thread,
+// SIMD lanes, OpenMP threads). The physics and the order of every floating-point
+// operation are fixed by kernels/; a backend may only change how work is scheduled.
+// The sequence of one step is fixed here, in Backend::step, for all backends.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kernels/system.hpp"
+
+namespace jamdem {
+
+struct Observables {
+  double kinetic_energy = 0;     // translational + rotational
+  double ke_translational = 0;
+  double ke_rotational = 0;
+  double potential_energy = 0;   // sum 0.5 k_n delta^2 + 0.5 k_t (u^t)^2, pairs and walls
+  std::size_t n_pair_contacts = 0;
+  std::size_t n_wall_contacts = 0;
+  std::array<double, kNumWalls> wall_pressure{};  // sum of -F^n on the wall / its length
+  double pressure_wall = 0;      // mean of the four
+  std::size_t n_contacts() const { return n_pair_contacts + n_wall_contacts; }
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  virtual std::string name() const = 0;
+  virtual int threads() const = 0;
+
+  // One time step of the integrator chosen in s.integ.
+  void step(System& s);
+  // Rebuilds the neighbour list now (storage may be reordered; history is kept).
+  void rebuild(System& s);
+  // Observables of the current state, from fixed-order reductions.
+  virtual Observables observe(const System& s) = 0;
+
+ protected:
+  // Phases of a step. forces(): all contact forces at the current state; with advance,
+  // u^t and contact flags are updated (once per step), without it nothing is stored.
+  virtual double max_displacement2(const System& s) = 0;
+  virtual void build_list(System& s) = 0;
+  virtual void forces(System& s, bool advance) = 0;
+  virtual void verlet_first(System& s) = 0;
+  virtual void verlet_second(System& s) = 0;
+  virtual void adams_store(System& s, int slot) = 0;
+  virtual void adams_predict(System& s, int m) = 0;
+  virtual void adams_correct(System& s, int m, int new_slot) = 0;
+
+ private:
+  void ensure_list(System& s);
+};
+
+struct BackendInfo {
+  std::string name;
+  bool compiled;
+  std::string note;
+};
+
+// Registry: every backend this build knows, compiled in or not.
+std::vector<BackendInfo> list_backends();
+// Throws std::invalid_argument with the list of available backends on an unknown name
+// or an unsupported thread count.
+std::unique_ptr<Backend> make_backend(const std::string& name, int threads);
+
+}  // namespace jamdem

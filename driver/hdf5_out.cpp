@@ -1,0 +1,196 @@
+#include "driver/hdf5_out.hpp"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+#include <stdexcept>
+
+#include "kernels/state_hash.hpp"
+#include "kernels/step_kernels.hpp"
+
+namespace jamdem {
+
+namespace {
+
+constexpr int kSchemaVersion = 1;
+
+struct H5Error : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+hid_t check(hid_t id, const char* what) {
+  if (id < 0) throw H5Error(std::string("HDF5: cannot ") + what);
+  return id;
+}
+
+template <class T>
+hid_t h5type();
+template <>
+hid_t h5type<double>() { return H5T_NATIVE_DOUBLE; }
+template <>
+hid_t h5type<std::uint32_t>() { return H5T_NATIVE_UINT32; }
+template <>
+hid_t h5type<std::uint64_t>() { return H5T_NATIVE_UINT64; }
+template <>
+hid_t h5type<std::int64_t>() { return H5T_NATIVE_INT64; }
+
+template <class T>
+void write_vec(hid_t loc, const char* name, const std::vector<T>& v) {
+  const hsize_t dims[1] = {v.size()};
+  const hid_t space = check(H5Screate_simple(1, dims, nullptr), "create a dataspace");
+  const hid_t ds = check(H5Dcreate2(loc, name, h5type<T>(), space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                         "create a dataset");
+  if (!v.empty() && H5Dwrite(ds, h5type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+    throw H5Error(std::string("HDF5: cannot write ") + name);
+  H5Dclose(ds);
+  H5Sclose(space);
+}
+
+void write_string_attr(hid_t loc, const char* name, const std::string& value) {
+  const hid_t type = H5Tcopy(H5T_C_S1);
+  H5Tset_size(type, H5T_VARIABLE);
+  H5Tset_cset(type, H5T_CSET_UTF8);
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t a = check(H5Acreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT), "create an attribute");
+  const char* p = value.c_str();
+  H5Awrite(a, type, &p);
+  H5Aclose(a);
+  H5Sclose(space);
+  H5Tclose(type);
+}
+
+template <class T>
+void write_scalar_attr(hid_t loc, const char* name, T value) {
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t a = check(H5Acreate2(loc, name, h5type<T>(), space, H5P_DEFAULT, H5P_DEFAULT), "create an attribute");
+  H5Awrite(a, h5type<T>(), &value);
+  H5Aclose(a);
+  H5Sclose(space);
+}
+
+void write_string_dataset(hid_t loc, const char* name, const std::string& value) {
+  const hid_t type = H5Tcopy(H5T_C_S1);
+  H5Tset_size(type, H5T_VARIABLE);
+  H5Tset_cset(type, H5T_CSET_UTF8);
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t ds = check(H5Dcreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create a dataset");
+  const char* p = value.c_str();
+  H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, &p);
+  H5Dclose(ds);
+  H5Sclose(space);
+  H5Tclose(type);
+}
+
+hid_t group(hid_t f, const char* name) {
+  return check(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create a group");
+}
+
+void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeries& ts,
+                    const std::string& summary_json) {
+  write_scalar_attr<std::int64_t>(f, "schema_version", kSchemaVersion);
+  write_string_attr(f, "engine", "jamdem " JAMDEM_VERSION);
+  write_string_attr(f, "summary", summary_json);
+  write_string_dataset(f, "scene", scene.resolved_toml());
+
+  // /state in id order
+  const Particles& p = s.p;
+  std::vector<std::uint32_t> order(p.n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return p.id[a] < p.id[b]; });
+  auto pick = [&](const AlignedVector<double>& a) {
+    std::vector<double> v(p.n);
+    for (std::size_t k = 0; k < p.n; ++k) v[k] = a[order[k]];
+    return v;
+  };
+  {
+    const hid_t g = group(f, "state");
+    std::vector<std::uint32_t> ids(p.n);
+    for (std::size_t k = 0; k < p.n; ++k) ids[k] = p.id[order[k]];
+    write_vec(g, "id", ids);
+    write_vec(g, "x", pick(p.x));
+    write_vec(g, "y", pick(p.y));
+    write_vec(g, "vx", pick(p.vx));
+    write_vec(g, "vy", pick(p.vy));
+    write_vec(g, "theta", pick(p.theta));
+    write_vec(g, "omega", pick(p.omega));
+    write_vec(g, "diameter", pick(p.diameter));
+    write_vec(g, "box", std::vector<double>{s.box.xlo, s.box.xhi, s.box.ylo, s.box.yhi});
+    write_scalar_attr<std::uint64_t>(g, "step", s.step);
+    write_scalar_attr<double>(g, "time", s.time());
+    write_string_attr(g, "state_hash", hash_hex(state_hash(s)));
+    H5Gclose(g);
+  }
+  // /contacts at the final state; the wall partner j is -1 - wall (left, right, bottom, top)
+  {
+    std::vector<std::int64_t> ci, cj;
+    std::vector<double> fn, ft, ut;
+    LawResult<double> r;  // dt = 0: the forces implied by the stored u^t
+    for (std::size_t k = 0; k < s.nl.size(); ++k) {
+      if (!kernels::eval_pair<false>(s, k, 0.0, r)) continue;
+      ci.push_back(p.id[s.nl.i[k]]);
+      cj.push_back(p.id[s.nl.j[k]]);
+      fn.push_back(r.fn);
+      ft.push_back(r.ft);
+      ut.push_back(s.nl.ut[k]);
+    }
+    for (std::size_t i = 0; i < p.n; ++i)
+      for (int w = 0; w < kNumWalls; ++w) {
+        if (!kernels::eval_wall<false>(s, i, w, 0.0, r)) continue;
+        ci.push_back(p.id[i]);
+        cj.push_back(-1 - w);
+        fn.push_back(r.fn);
+        ft.push_back(r.ft);
+        ut.push_back(s.wall.ut[w][i]);
+      }
+    const hid_t g = group(f, "contacts");
+    write_vec(g, "i", ci);
+    write_vec(g, "j", cj);
+    write_vec(g, "fn", fn);
+    write_vec(g, "ft", ft);
+    write_vec(g, "ut", ut);
+    H5Gclose(g);
+  }
+  {
+    const hid_t g = group(f, "timeseries");
+    write_vec(g, "step", ts.step);
+    write_vec(g, "time", ts.time);
+    write_vec(g, "kinetic_energy", ts.kinetic_energy);
+    write_vec(g, "potential_energy", ts.potential_energy);
+    write_vec(g, "n_contacts", ts.n_contacts);
+    write_vec(g, "pressure_wall", ts.pressure_wall);
+    H5Gclose(g);
+  }
+  write_string_attr(f, "status", "complete");
+}
+
+}  // namespace
+
+void write_run_h5(const std::string& path, const Scene& scene, const System& s,
+                  const TimeSeries& ts, const std::string& summary_json) {
+  const std::string tmp = path + ".partial";
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported by us, once
+  const hid_t f = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (f < 0) throw std::runtime_error(path + ": cannot create the output file (directory missing or not writable?)");
+  try {
+    write_contents(f, scene, s, ts, summary_json);
+  } catch (...) {
+    H5Fclose(f);
+    std::remove(tmp.c_str());
+    throw;
+  }
+  if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0 || H5Fclose(f) < 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": cannot finish writing the output file (disk full?)");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": cannot rename the finished output into place: " + ec.message());
+  }
+}
+
+}  // namespace jamdem

@@ -1,0 +1,20 @@
+#pragma once
+#include <string>
+#include <vector>
+
+namespace jamdem {
+
+struct RunOptions {
+  std::string scene_path;  // empty: the embedded default scene
+  std::vector<std::string> overrides;
+  std::string backend = "scalar";
+  int threads = 1;
+  std::string out;  // HDF5 path, empty: none
+  bool json = false;
+  bool quiet = false;
+};
+
+// `jamdem run`: returns the process exit status (0 ok, 2 bad input, 3 run failed).
+int run_command(const RunOptions& opt);
+
+}  // namespace jamdem

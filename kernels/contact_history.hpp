@@ -1,0 +1,74 @@
+#pragma once
+// Tangential-history hash: open addressing with linear probing, keyed by a 64-bit key
+// built from the pair of stable particle ids (pair_key) or from a particle id and a wall
+// (wall_key); the value is u^t.
+//
+// Concurrency: insert, find and erase may run from many threads at once. A slot is claimed
+// by compare-and-swap on its key (empty -> key); the value is then published with a
+// release store. A reader that finds the key before the value is published waits for that
+// one store (the writer is between two instructions). Erase replaces the key by a
+// tombstone; tombstones are never reused by insert (that could duplicate a key under
+// concurrency) and disappear at clear() or grow(). Nothing else is blocking.
+// Capacity: a power of two; insert refuses (returns Full) beyond 3/4 load. grow() and
+// reserve() are *not* concurrent: the caller grows between parallel phases and re-inserts;
+// if memory runs out the run stops with a message. History is never dropped silently.
+#include <atomic>
+#include <bit>
+#include <cstdint>
+#include <memory>
+#include <utility>
+#include <vector>
+
+namespace jamdem {
+
+inline constexpr std::uint32_t kFirstWallId = 0xFFFFFFF0u;  // ids must be below this
+inline constexpr std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
+  return a < b ? (std::uint64_t{a} << 32) | b : (std::uint64_t{b} << 32) | a;
+}
+inline constexpr std::uint64_t wall_key(std::uint32_t id, int wall) {
+  return (std::uint64_t{id} << 32) | (kFirstWallId + static_cast<std::uint32_t>(wall));
+}
+inline constexpr bool key_is_wall(std::uint64_t key) {
+  return static_cast<std::uint32_t>(key) >= kFirstWallId;
+}
+
+class ContactHistory {
+ public:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  static constexpr std::uint64_t kTombstone = ~std::uint64_t{0} - 1;
+
+  enum class Insert { Inserted, Existed, Full };
+
+  explicit ContactHistory(std::size_t capacity = 1024);
+
+  // Thread-safe.
+  Insert insert(std::uint64_t key, double ut);
+  bool find(std::uint64_t key, double& ut) const;
+  bool erase(std::uint64_t key);
+
+  // Not thread-safe: between parallel phases only.
+  void clear();
+  void reserve(std::size_t entries);  // clears, capacity >= entries / load limit
+  void grow();                        // doubles capacity, keeps live entries
+
+  std::size_t size() const { return size_.load(std::memory_order_relaxed); }
+  std::size_t capacity() const { return capacity_; }
+  std::size_t tombstones() const { return tombstones_.load(std::memory_order_relaxed); }
+
+  // Live entries as (key, u^t), in slot order (not a deterministic order: sort if needed).
+  std::vector<std::pair<std::uint64_t, double>> entries() const;
+
+ private:
+  static std::uint64_t mix(std::uint64_t k);
+  void allocate(std::size_t capacity);
+  std::size_t max_load() const { return capacity_ - capacity_ / 4; }
+
+  std::size_t capacity_ = 0;
+  std::unique_ptr<std::atomic<std::uint64_t>[]> keys_;
+  std::unique_ptr<std::atomic<std::uint64_t>[]> values_;  // bits of u^t
+  std::atomic<std::size_t> size_{0};
+  std::atomic<std::size_t> used_{0};  // live + tombstones: what probing sees
+  std::atomic<std::size_t> tombstones_{0};
+};
+
+}  // namespace jamdem

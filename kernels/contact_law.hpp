@@ -1,0 +1,117 @@
+#pragma once
+// The contact law of the paper, equations (1)-(2), written once over a value type T.
+//
+//   n = r_ij/|r_ij|, t = z x n = (-n_y, n_x), r_ij = r_i - r_j, v_ij = v_i - v_j
+//   v^n = v_ij . n
+//   v^t = v_ij . t - (d_i w_i + d_j w_j)/2
+//   F^n = -k_n (d_i/2 + d_j/2 - |r_ij|) + eta_n v^n          (force on i: -F^n n)
+//   h   = k_t u^t + eta_t v^t,  u^t = integral of v^t since the contact began
+//   F^t = min(|h|, mu |F^n|) sign(h)                         (force on i: -F^t t)
+//   torque on i and on j: +arm * F^t  (arm = d/2 as printed, or d/2 - delta/2)
+//
+// u^t is advanced once per force evaluation, u^t <- u^t + v^t dt, before h is formed
+// (observers pass dt = 0 to get the force implied by the stored u^t).
+// Options (paper.md, Ambiguities 1-2):
+//   slip = literal : u^t is never reset (as printed);
+//   slip = truncate: on slip, u^t is rescaled so that |k_t u^t + eta_t v^t| = mu |F^n|
+//                    (Cundall-Strack; what LAMMPS does);
+//   normal_clamp   : F^n = min(F^n, 0), i.e. the normal force is never attractive.
+// A disk-wall contact is the same law with a flat partner of infinite mass: d_j = 0,
+// v_j = 0, w_j = 0, n the wall's inward normal and delta = d_i/2 - distance.
+#include <cstdint>
+
+#include "kernels/value_ops.hpp"
+
+namespace jamdem {
+
+enum class SlipRule : std::uint8_t { Literal, Truncate };
+enum class TorqueArm : std::uint8_t { HalfDiameter, ContactPoint };
+
+struct ContactParams {
+  double kn = 1.0;
+  double kt = 0.1;
+  double eta_n = 0.35;
+  double eta_t = 0.35;
+  double mu = 0.4;
+  SlipRule slip = SlipRule::Literal;
+  bool normal_clamp = false;
+  TorqueArm torque_arm = TorqueArm::HalfDiameter;
+};
+
+template <class T>
+struct LawResult {
+  T fx, fy;  // force on i (the partner j receives the negative)
+  T ti, tj;  // torque on i and on j
+  T fn, ft;  // F^n and F^t as in equations (1)-(2)
+  T u;       // u^t after this evaluation
+};
+
+// Core law for a contact with unit normal (nx, ny), overlap delta > 0, relative velocity
+// (dvx, dvy), spin term s = (d_i w_i + d_j w_j)/2, half-diameters hi, hj and previous u^t.
+template <class T>
+inline LawResult<T> contact_law(const ContactParams& p, double dt, T nx, T ny, T delta,
+                                T dvx, T dvy, T spin, T hi, T hj, T u_old) {
+  using ops::abs;
+  using ops::select;
+  const T tx = -ny;
+  const T ty = nx;
+  const T vn = dvx * nx + dvy * ny;
+  const T vt = (dvx * tx + dvy * ty) - spin;
+  T fn = -(T(p.kn) * delta) + T(p.eta_n) * vn;
+  if (p.normal_clamp) fn = select(fn > T(0.0), T(0.0), fn);
+  T u = u_old + vt * T(dt);
+  const T h = T(p.kt) * u + T(p.eta_t) * vt;
+  const T cap = T(p.mu) * abs(fn);
+  const auto slipping = abs(h) > cap;
+  const T ft = select(slipping, select(h < T(0.0), -cap, cap), h);
+  if (p.slip == SlipRule::Truncate && p.kt > 0.0) {
+    u = select(slipping, (ft - T(p.eta_t) * vt) / T(p.kt), u);
+  }
+  T arm_i = hi, arm_j = hj;
+  if (p.torque_arm == TorqueArm::ContactPoint) {
+    const T half_delta = T(0.5) * delta;
+    arm_i = hi - half_delta;
+    arm_j = hj - half_delta;
+  }
+  LawResult<T> r;
+  r.fx = -(fn * nx) - ft * tx;
+  r.fy = -(fn * ny) - ft * ty;
+  r.ti = arm_i * ft;
+  r.tj = arm_j * ft;
+  r.fn = fn;
+  r.ft = ft;
+  r.u = u;
+  return r;
+}
+
+// Geometry of a disk-disk pair: touching iff |r_ij|^2 < (d_i/2 + d_j/2)^2.
+// Coincident centres get n = (1, 0) so the law stays finite.
+template <class T>
+struct PairGeometry {
+  T nx, ny, delta;
+  decltype(T() < T()) touching;
+};
+
+template <class T>
+inline PairGeometry<T> pair_geometry(T dx, T dy, T di, T dj) {
+  using ops::select;
+  const T r2 = dx * dx + dy * dy;
+  const T rsum = T(0.5) * di + T(0.5) * dj;
+  PairGeometry<T> g;
+  g.touching = r2 < rsum * rsum;
+  const T r = ops::sqrt(r2);
+  const auto nonzero = r > T(0.0);
+  const T inv_r = T(1.0) / select(nonzero, r, T(1.0));
+  g.nx = select(nonzero, dx * inv_r, T(1.0));
+  g.ny = select(nonzero, dy * inv_r, T(0.0));
+  g.delta = rsum - r;
+  return g;
+}
+
+// The four walls of the box, in the fixed order used everywhere (enumeration, history keys,
+// reductions): 0 = left (x = xlo), 1 = right (x = xhi), 2 = bottom (y = ylo), 3 = top.
+inline constexpr int kNumWalls = 4;
+inline constexpr double kWallNormalX[kNumWalls] = {1.0, -1.0, 0.0, 0.0};
+inline constexpr double kWallNormalY[kNumWalls] = {0.0, 0.0, 1.0, -1.0};
+
+}  // namespace jamdem

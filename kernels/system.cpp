@@ -1,0 +1,111 @@
+#include "kernels/system.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace jamdem {
+
+void IntegratorState::resize(std::size_t n) {
+  const std::size_t cap = padded_size(n);
+  for (auto& a : y0) a.assign(cap, 0.0);
+  for (auto& q : hist)
+    for (int k = 0; k < kMaxAdamsOrder; ++k) q[k].assign(k < order ? cap : 0, 0.0);
+  restart();
+}
+
+std::vector<AlignedVector<double>*> IntegratorState::arrays() {
+  std::vector<AlignedVector<double>*> out;
+  for (auto& a : y0) out.push_back(&a);
+  for (auto& q : hist)
+    for (int k = 0; k < order; ++k) out.push_back(&q[k]);
+  return out;
+}
+
+void WallHistory::resize(std::size_t n) {
+  for (auto& a : ut) a.assign(padded_size(n), 0.0);
+  for (auto& a : active) a.assign(padded_size(n), 0);
+}
+
+void System::prepare() {
+  max_diameter = 0.0;
+  for (std::size_t i = 0; i < p.n; ++i) max_diameter = std::max(max_diameter, p.diameter[i]);
+  integ.resize(p.n);
+  wall.resize(p.n);
+  nl.i.clear();
+  nl.j.clear();
+  nl.ut.clear();
+  nl.active.clear();
+  nl.x_ref.assign(padded_size(p.n), 0.0);
+  nl.y_ref.assign(padded_size(p.n), 0.0);
+  nl.builds = 0;
+}
+
+void collect_history(System& s) {
+  std::size_t live = 0;
+  for (auto a : s.nl.active) live += a;
+  for (const auto& w : s.wall.active)
+    for (std::size_t i = 0; i < s.p.n; ++i) live += w[i];
+  s.history.reserve(live);
+  auto put = [&](std::uint64_t key, double u) {
+    while (s.history.insert(key, u) == ContactHistory::Insert::Full) s.history.grow();
+  };
+  for (std::size_t k = 0; k < s.nl.size(); ++k)
+    if (s.nl.active[k]) put(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), s.nl.ut[k]);
+  for (int w = 0; w < kNumWalls; ++w)
+    for (std::size_t i = 0; i < s.p.n; ++i)
+      if (s.wall.active[w][i]) put(wall_key(s.p.id[i], w), s.wall.ut[w][i]);
+}
+
+void reorder_by_cell(System& s) {
+  s.grid.build(s.p, s.box, s.list_cutoff());
+  const auto& perm = s.grid.sorted();
+  s.p.permute(perm);
+  AlignedVector<double> scratch;
+  if (s.integ.kind == IntegratorKind::Adams)
+    for (auto* a : s.integ.arrays()) permute_array(*a, perm, scratch);
+}
+
+void build_pairs(System& s) {
+  s.grid.build(s.p, s.box, s.list_cutoff());
+  s.nl.i.clear();
+  s.nl.j.clear();
+  enumerate_pairs(s.p, s.grid, s.nl.skin, 0, s.grid.ncy(), s.nl.i, s.nl.j);
+}
+
+void restore_history(System& s) {
+  const std::size_t np = s.nl.size();
+  s.nl.ut.assign(np, 0.0);
+  s.nl.active.assign(np, 0);
+  for (std::size_t k = 0; k < np; ++k) {
+    double u;
+    if (s.history.find(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), u)) {
+      s.nl.ut[k] = u;
+      s.nl.active[k] = 1;
+    }
+  }
+  for (int w = 0; w < kNumWalls; ++w) {
+    for (std::size_t i = 0; i < s.p.n; ++i) {
+      double u = 0.0;
+      const bool found = s.history.find(wall_key(s.p.id[i], w), u);
+      s.wall.ut[w][i] = found ? u : 0.0;
+      s.wall.active[w][i] = found ? 1 : 0;
+    }
+  }
+  for (std::size_t i = 0; i < s.p.n; ++i) {
+    s.nl.x_ref[i] = s.p.x[i];
+    s.nl.y_ref[i] = s.p.y[i];
+  }
+  ++s.nl.builds;
+}
+
+double max_displacement2(const System& s) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < s.p.n; ++i) {
+    const double dx = s.p.x[i] - s.nl.x_ref[i], dy = s.p.y[i] - s.nl.y_ref[i];
+    const double d2 = dx * dx + dy * dy;
+    if (!(d2 <= m)) m = d2;  // NaN propagates: forces a rebuild, the guard catches it
+  }
+  return m;
+}
+
+}  // namespace jamdem

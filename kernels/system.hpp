@@ -1,0 +1,71 @@
+#pragma once
+// The complete simulation state and the reference (single-thread) kernels that act on it
+// as a whole. Backends reuse these or run the same per-element kernels in other ways.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "kernels/box.hpp"
+#include "kernels/cell_grid.hpp"
+#include "kernels/contact_history.hpp"
+#include "kernels/contact_law.hpp"
+#include "kernels/integrators.hpp"
+#include "kernels/neighbor_list.hpp"
+#include "kernels/particles.hpp"
+
+namespace jamdem {
+
+// Integrated quantities, in the order of IntegratorState arrays.
+enum Quantity { kX, kY, kTheta, kVx, kVy, kOmega, kNumQuantities };
+
+struct IntegratorState {
+  IntegratorKind kind = IntegratorKind::Adams;
+  int order = 3;      // Adams: number of stored derivatives m (1..5)
+  double dt = 0.022;
+  int count = 0;      // valid stored derivatives
+  int head = 0;       // slot of f_n in each ring
+  bool needs_start = true;  // next step begins with an evaluation at the current state
+  std::array<AlignedVector<double>, kNumQuantities> y0;  // y_n during a step
+  std::array<std::array<AlignedVector<double>, kMaxAdamsOrder>, kNumQuantities> hist;
+
+  void resize(std::size_t n);
+  // Forget the multistep history (after positions jump); the next step restarts.
+  void restart() { count = 0; head = 0; needs_start = true; }
+  int ring_slot(int j) const { return ((head - j) % order + order) % order; }  // f_{n-j}
+  std::vector<AlignedVector<double>*> arrays();
+};
+
+// Tangential history of disk-wall contacts, per slot and wall.
+struct WallHistory {
+  std::array<AlignedVector<double>, kNumWalls> ut;
+  std::array<std::vector<std::uint8_t>, kNumWalls> active;
+  void resize(std::size_t n);
+};
+
+struct System {
+  Particles p;
+  Box box;
+  ContactParams law;
+  IntegratorState integ;
+  NeighborList nl;
+  WallHistory wall;
+  CellGrid grid;
+  ContactHistory history;
+  int reorder_every = 1;  // reorder storage by cell at every k-th list build (0: never)
+  double max_diameter = 0.0;
+  std::uint64_t step = 0;
+  double time() const { return static_cast<double>(step) * integ.dt; }
+
+  // Sizes every per-particle array for p.n and marks the list and integrator as stale.
+  void prepare();
+  double list_cutoff() const { return max_diameter + nl.skin; }
+};
+
+// Reference kernels for the list build, used by the scalar backend:
+void collect_history(System& s);               // active pair and wall u^t -> hash
+void reorder_by_cell(System& s);               // permute storage into cell order
+void build_pairs(System& s);                   // enumerate the list (reference order)
+void restore_history(System& s);               // hash -> u^t beside the new list
+double max_displacement2(const System& s);     // max |r - r_ref|^2 since the build
+
+}  // namespace jamdem
