@@ -1,1 +1,21 @@
+# Unit and physics tests (GoogleTest through ctest). Every tests/test_*.cpp goes into one
+# executable; tests/long/*.cpp (slow physics validations) into a second one labelled
+# "long", which the README's test command leaves out (ctest -LE long).
+file(GLOB JAMDEM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(jamdem_tests ${JAMDEM_TEST_SOURCES})
+target_link_libraries(jamdem_tests PRIVATE jamdem_driver GTest::gtest_main Threads::Threads)
+target_compile_definitions(jamdem_tests PRIVATE
+  JAMDEM_BIN="$<TARGET_FILE:jamdem>"
+  JAMDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(jamdem_tests jamdem)
+include(GoogleTest)
+gtest_discover_tests(jamdem_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
+file(GLOB JAMDEM_LONG_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/long/*.cpp)
+if(JAMDEM_LONG_TEST_SOURCES)
+  add_executable(jamdem_long_tests ${JAMDEM_LONG_TEST_SOURCES})
+  target_link_libraries(jamdem_long_tests PRIVATE jamdem_driver GTest::gtest_main Threads::Threads)
+  target_compile_definitions(jamdem_long_tests PRIVATE
+    JAMDEM_BIN="$<TARGET_FILE:jamdem>" JAMDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(jamdem_long_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 3600)
+endif()
