@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <sstream>
 
@@ -91,8 +92,11 @@ int run_command(const RunOptions& opt) {
     }
     wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   } catch (const std::exception& e) {
-    std::cerr << "jamdem: error: run aborted at step " << sys.step << ": " << e.what()
-              << (opt.out.empty() ? "" : "; no output file was written") << "\n";
+    std::cerr << "jamdem: error: run aborted at step " << sys.step << ": " << e.what();
+    if (!opt.out.empty())
+      std::cerr << "; no output file was written to " << opt.out
+                << (std::filesystem::exists(opt.out) ? " (the file there is from an earlier run)" : "");
+    std::cerr << "\n";
     return 3;
   }
 

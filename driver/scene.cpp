@@ -93,7 +93,7 @@ class Reader {
     double x;
     if (v.is_floating()) x = v.as_floating();
     else if (v.is_integer()) x = static_cast<double>(v.as_integer());
-    else fail(v, key, "expected a number, got " + type_name(v));
+    else fail(v, key, "expected a number in " + r.text() + ", got " + type_name(v));
     if (!std::isfinite(x)) fail(v, key, "value " + fmt_num(x) + " is not finite; allowed range " + r.text());
     if (!r.contains(x)) fail(v, key, "value " + fmt_num(x) + " is out of range; allowed range " + r.text());
     return x;
@@ -109,7 +109,9 @@ class Reader {
     const auto* v = get(sec, key);
     if (!v) return false;
     const std::string k = sec + "." + key;
-    if (!v->is_integer()) fail(*v, k, "expected an integer, got " + type_name(*v));
+    if (!v->is_integer())
+      fail(*v, k, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                      "], got " + type_name(*v));
     const auto x = v->as_integer();
     if (x < lo || x > hi)
       fail(*v, k, "value " + std::to_string(x) + " is out of range; allowed range [" +
@@ -147,7 +149,8 @@ class Reader {
     const auto* v = get(sec, key);
     if (!v) return false;
     const std::string k = sec + "." + key;
-    if (!v->is_array()) fail(*v, k, "expected an array of numbers, got " + type_name(*v));
+    if (!v->is_array())
+      fail(*v, k, "expected an array of numbers, each in " + r.text() + ", got " + type_name(*v));
     out.clear();
     for (const auto& e : v->as_array()) out.push_back(real(e, k, r));
     if (out.empty()) fail(*v, k, "the array is empty");
@@ -198,6 +201,11 @@ void apply_override(toml::value& root, const std::string& ov) {
     parsed = toml::parse(is, name);
   } catch (const std::exception& e) {
     throw InputError(name + ": the value is not valid TOML (strings need quotes):\n" + e.what());
+  }
+  if (!schema().count(sec)) {
+    std::set<std::string> secs;
+    for (const auto& [k, _] : schema()) secs.insert(k);
+    throw InputError(name + ": key '" + sec + "': unknown section; allowed sections: " + join(secs));
   }
   if (!root.contains(sec)) root.as_table()[sec] = toml::table{};
   auto& t = root.as_table()[sec];
@@ -352,7 +360,7 @@ std::string Scene::resolved_toml() const {
   if (!file.empty()) {
     os << "file = \"" << file << "\"\n";
   } else {
-    os << "count = " << count << "\nphi = " << phi << "\ndiameters = ";
+    os << "count = " << count << "\n# phi = " << phi << " (follows from box.width and count)\ndiameters = ";
     list(diameters);
     os << "\nfractions = ";
     list(fractions);

@@ -25,6 +25,9 @@ void CellGrid::build(const Particles& p, const Box& box, double min_cell) {
     ncx_ = std::max(1, ncx_ / 2);
     ncy_ = std::max(1, ncy_ / 2);
   }
+  // W / n can round one ulp below min_cell: then use one cell fewer.
+  while (ncx_ > 1 && box.width() / ncx_ < min_cell) --ncx_;
+  while (ncy_ > 1 && box.height() / ncy_ < min_cell) --ncy_;
   x0_ = box.xlo;
   y0_ = box.ylo;
   sx_ = box.width() > 0 ? box.width() / ncx_ : min_cell;

@@ -1,0 +1,397 @@
+// The command line end to end: repeatable state hashes, a head-on collision against the
+// closed-form restitution (paper.md), the HDF5 layout of --out, --help and `backends`.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "backends/backend.hpp"
+#include "driver/scene.hpp"
+#include "driver/setup.hpp"
+#include "kernels/state_hash.hpp"
+#include "test_util.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag) {
+    static std::atomic<int> counter{0};
+    path_ = fs::temp_directory_path() /
+            ("jamdem_cli_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+  std::string file(const std::string& name, const std::string& text) const {
+    std::ofstream(path_ / name) << text;
+    return (path_ / name).string();
+  }
+
+ private:
+  fs::path path_;
+};
+
+struct Result {
+  int rc;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Result run_bin(const TempDir& d, const std::string& args) {
+  const std::string cmd = "cd '" + d.path().string() + "' && '" JAMDEM_BIN "' " + args +
+                          " >stdout.txt 2>stderr.txt";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(d.path() / "stdout.txt");
+  r.err = slurp(d.path() / "stderr.txt");
+  return r;
+}
+
+std::string last_line(const std::string& s) {
+  std::istringstream is(s);
+  std::string line, last;
+  while (std::getline(is, line))
+    if (!line.empty()) last = line;
+  return last;
+}
+
+// Flat JSON object of numbers and strings -> map of raw value texts.
+std::map<std::string, std::string> parse_json(const std::string& line) {
+  std::map<std::string, std::string> m;
+  static const std::regex kv("\"([a-z_]+)\":(\"[^\"]*\"|[-+0-9.eE]+|null)");
+  for (auto it = std::sregex_iterator(line.begin(), line.end(), kv); it != std::sregex_iterator(); ++it) {
+    std::string v = (*it)[2];
+    if (!v.empty() && v.front() == '"') v = v.substr(1, v.size() - 2);
+    m[(*it)[1]] = v;
+  }
+  return m;
+}
+
+// ---- HDF5 reading ----
+
+class H5File {
+ public:
+  explicit H5File(const std::string& path) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    id_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  }
+  ~H5File() {
+    if (id_ >= 0) H5Fclose(id_);
+  }
+  bool ok() const { return id_ >= 0; }
+  hid_t id() const { return id_; }
+
+  bool is_group(const char* name) const {
+    if (H5Lexists(id_, name, H5P_DEFAULT) <= 0) return false;
+    const hid_t g = H5Gopen2(id_, name, H5P_DEFAULT);
+    if (g < 0) return false;
+    H5Gclose(g);
+    return true;
+  }
+  bool is_dataset(const char* name) const {
+    if (H5Lexists(id_, name, H5P_DEFAULT) <= 0) return false;
+    const hid_t d = H5Dopen2(id_, name, H5P_DEFAULT);
+    if (d < 0) return false;
+    H5Dclose(d);
+    return true;
+  }
+  template <class T>
+  std::vector<T> read(const char* name, hid_t memtype) const {
+    std::vector<T> v;
+    const hid_t d = H5Dopen2(id_, name, H5P_DEFAULT);
+    if (d < 0) {
+      ADD_FAILURE() << "no dataset " << name;
+      return v;
+    }
+    const hid_t space = H5Dget_space(d);
+    v.resize(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+    if (!v.empty() && H5Dread(d, memtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+      ADD_FAILURE() << "cannot read " << name;
+    H5Sclose(space);
+    H5Dclose(d);
+    return v;
+  }
+  std::vector<double> doubles(const char* name) const { return read<double>(name, H5T_NATIVE_DOUBLE); }
+  std::vector<std::uint32_t> uints(const char* name) const { return read<std::uint32_t>(name, H5T_NATIVE_UINT32); }
+  std::vector<std::int64_t> ints(const char* name) const { return read<std::int64_t>(name, H5T_NATIVE_INT64); }
+
+  // A variable-length string attribute `attr` of object `obj` ("/" for the file).
+  std::string string_attr(const char* obj, const char* attr) const {
+    const hid_t a = H5Aopen_by_name(id_, obj, attr, H5P_DEFAULT, H5P_DEFAULT);
+    if (a < 0) {
+      ADD_FAILURE() << "no attribute " << obj << "@" << attr;
+      return "";
+    }
+    std::string out = read_vlen(a, true);
+    H5Aclose(a);
+    return out;
+  }
+  std::string string_dataset(const char* name) const {
+    const hid_t d = H5Dopen2(id_, name, H5P_DEFAULT);
+    if (d < 0) {
+      ADD_FAILURE() << "no dataset " << name;
+      return "";
+    }
+    std::string out = read_vlen(d, false);
+    H5Dclose(d);
+    return out;
+  }
+
+ private:
+  static std::string read_vlen(hid_t obj, bool attribute) {
+    const hid_t ftype = attribute ? H5Aget_type(obj) : H5Dget_type(obj);
+    const bool vlen = H5Tget_class(ftype) == H5T_STRING && H5Tis_variable_str(ftype) > 0;
+    const H5T_cset_t cset = H5Tget_cset(ftype);  // HDF5 does not convert between character sets
+    H5Tclose(ftype);
+    if (!vlen) {
+      ADD_FAILURE() << "not a variable-length string";
+      return "";
+    }
+    const hid_t mem = H5Tcopy(H5T_C_S1);
+    H5Tset_size(mem, H5T_VARIABLE);
+    H5Tset_cset(mem, cset);
+    char* p = nullptr;
+    const herr_t e = attribute ? H5Aread(obj, mem, &p) : H5Dread(obj, mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, &p);
+    std::string out = (e >= 0 && p) ? p : "";
+    if (p) H5free_memory(p);
+    H5Tclose(mem);
+    return out;
+  }
+  hid_t id_ = -1;
+};
+
+const char* kGasScene =
+    "[particles]\ncount = 80\nphi = 0.5\nseed = 3\nspeed = 1.0\n[run]\nsteps = 300\n";
+
+// ---- tests ----
+
+TEST(Cli, JsonStateHashIsRepeatable) {
+  const TempDir d("hash");
+  d.file("gas.toml", kGasScene);
+  const auto a = run_bin(d, "run gas.toml --json");
+  const auto b = run_bin(d, "run gas.toml --json");
+  ASSERT_EQ(a.rc, 0) << a.err;
+  ASSERT_EQ(b.rc, 0) << b.err;
+  const auto ja = parse_json(last_line(a.out)), jb = parse_json(last_line(b.out));
+  ASSERT_TRUE(ja.count("state_hash")) << "last line of stdout is not the JSON summary:\n" << a.out;
+  EXPECT_TRUE(std::regex_match(ja.at("state_hash"), std::regex("[0-9a-f]{16}"))) << ja.at("state_hash");
+  EXPECT_EQ(ja.at("state_hash"), jb.at("state_hash"));
+  EXPECT_EQ(ja.at("steps"), "300");
+  EXPECT_EQ(ja.at("n_particles"), "80");
+  EXPECT_EQ(ja.at("backend"), "scalar");
+  // --quiet --json prints the JSON alone, with the same hash
+  const auto q = run_bin(d, "run gas.toml --json --quiet");
+  ASSERT_EQ(q.rc, 0) << q.err;
+  EXPECT_EQ(q.out.find('\n'), q.out.size() - 1) << "--quiet --json should print one line:\n" << q.out;
+  EXPECT_EQ(parse_json(last_line(q.out)).at("state_hash"), ja.at("state_hash"));
+  // the hash depends on the state: another seed, or one step fewer, gives another hash
+  const auto c = run_bin(d, "run gas.toml --set particles.seed=4 --json --quiet");
+  ASSERT_EQ(c.rc, 0) << c.err;
+  EXPECT_NE(parse_json(last_line(c.out)).at("state_hash"), ja.at("state_hash"));
+  const auto e = run_bin(d, "run gas.toml --set run.steps=299 --json --quiet");
+  ASSERT_EQ(e.rc, 0) << e.err;
+  EXPECT_NE(parse_json(last_line(e.out)).at("state_hash"), ja.at("state_hash"));
+}
+
+// The binary and the library agree: the same scene stepped in-process has the hash the
+// binary prints.
+TEST(Cli, JsonStateHashEqualsInProcessRun) {
+  const TempDir d("inprocess");
+  d.file("gas.toml", kGasScene);
+  const auto r = run_bin(d, "run gas.toml --json --quiet");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const jamdem::Scene sc = jamdem::load_scene_file((d.path() / "gas.toml").string(), {});
+  jamdem::System s;
+  jamdem::build_system(sc, s);
+  auto b = jamdem::make_backend("scalar", 1);
+  for (std::uint64_t k = 0; k < sc.steps; ++k) b->step(s);
+  EXPECT_EQ(parse_json(last_line(r.out)).at("state_hash"), jamdem::hash_hex(jamdem::state_hash(s)));
+}
+
+TEST(Cli, HeadOnCollisionReproducesClosedFormRestitution) {
+  const TempDir d("restitution");
+  d.file("pair.csv", "id,x,y,vx,vy,omega,diameter\n0,4.4,5,0.5,0,0,1\n1,5.6,5,-0.5,0,0,1\n");
+  d.file("pair.toml", "[box]\nwidth = 10\n[particles]\nfile = \"pair.csv\"\n[run]\nsteps = 400\n");
+  const auto r = run_bin(d, "run pair.toml --out pair.h5 --json --quiet");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const H5File f((d.path() / "pair.h5").string());
+  ASSERT_TRUE(f.ok());
+  const auto id = f.uints("/state/id");
+  const auto vx = f.doubles("/state/vx"), vy = f.doubles("/state/vy"), x = f.doubles("/state/x");
+  ASSERT_EQ(id.size(), 2u);
+  ASSERT_EQ(vx.size(), 2u);
+  ASSERT_EQ(id[0], 0u);
+  ASSERT_EQ(id[1], 1u);
+
+  // e = exp(-pi g / w), g = eta_n / (2 meff), w = sqrt(kn/meff - g^2), meff = m/2.
+  const double m = std::numbers::pi / 4.0;  // d = 1, rho = 1
+  const double meff = m * m / (m + m);
+  const double g = 0.35 / (2.0 * meff), w = std::sqrt(1.0 / meff - g * g);
+  const double e_closed = std::exp(-std::numbers::pi * g / w);
+  EXPECT_NEAR(e_closed, 0.401, 5e-4);  // paper.md's number for a large-large pair
+
+  const double v_rel_before = 0.5 - (-0.5);
+  const double e = (vx[1] - vx[0]) / v_rel_before;
+  EXPECT_NEAR(e / e_closed, 1.0, 0.01) << "e = " << e << ", closed form " << e_closed;
+  EXPECT_LT(vx[0], 0.0);
+  EXPECT_GT(vx[1], 0.0);
+  EXPECT_NEAR(vx[0] + vx[1], 0.0, 1e-12) << "momentum not conserved";
+  EXPECT_NEAR(vy[0], 0.0, 1e-12);
+  EXPECT_NEAR(vy[1], 0.0, 1e-12);
+  // they separated and never reached a wall
+  EXPECT_GT(x[1] - x[0], 1.0);
+  EXPECT_GT(x[0], 0.5);
+  EXPECT_LT(x[1], 9.5);
+  // the JSON agrees: no contacts left, KE_after / KE_before = e^2
+  const auto j = parse_json(last_line(r.out));
+  EXPECT_EQ(j.at("n_contacts"), "0");
+  const double ke_before = 2 * 0.5 * m * 0.25;
+  EXPECT_NEAR(std::stod(j.at("kinetic_energy")) / ke_before, e * e, 1e-6);
+}
+
+TEST(Cli, OutWritesTheDocumentedHdf5Layout) {
+  const TempDir d("layout");
+  d.file("gas.toml", kGasScene);
+  const auto r = run_bin(d, "run gas.toml --out run.h5 --json --quiet");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_FALSE(fs::exists(d.path() / "run.h5.partial"));
+  const H5File f((d.path() / "run.h5").string());
+  ASSERT_TRUE(f.ok()) << "cannot open run.h5";
+  EXPECT_TRUE(f.is_group("/state"));
+  EXPECT_TRUE(f.is_group("/contacts"));
+  EXPECT_TRUE(f.is_group("/timeseries"));
+  EXPECT_TRUE(f.is_dataset("/scene"));
+  EXPECT_FALSE(f.is_group("/scene"));
+  EXPECT_EQ(f.string_attr("/", "status"), "complete");
+
+  const auto j = parse_json(last_line(r.out));
+  // /state: every particle once, in id order, with the run's state hash
+  const auto ids = f.uints("/state/id");
+  ASSERT_EQ(ids.size(), 80u);
+  for (std::size_t k = 0; k < ids.size(); ++k) EXPECT_EQ(ids[k], k);
+  for (const char* n : {"/state/x", "/state/y", "/state/vx", "/state/vy", "/state/theta",
+                        "/state/omega", "/state/diameter"})
+    EXPECT_EQ(f.doubles(n).size(), 80u) << n;
+  EXPECT_EQ(f.doubles("/state/box").size(), 4u);
+  EXPECT_EQ(f.string_attr("/state", "state_hash"), j.at("state_hash"));
+  EXPECT_NE(f.string_attr("/", "summary").find(j.at("state_hash")), std::string::npos);
+  // /contacts: one row per touching pair or wall contact, as counted in the JSON
+  const auto ci = f.ints("/contacts/i"), cj = f.ints("/contacts/j");
+  EXPECT_EQ(std::to_string(ci.size()), j.at("n_contacts"));
+  EXPECT_EQ(cj.size(), ci.size());
+  for (const char* n : {"/contacts/fn", "/contacts/ft", "/contacts/ut"})
+    EXPECT_EQ(f.doubles(n).size(), ci.size()) << n;
+  std::size_t walls = 0;
+  for (std::size_t k = 0; k < cj.size(); ++k) {
+    EXPECT_GE(cj[k], -4);
+    EXPECT_NE(ci[k], cj[k]);
+    walls += cj[k] < 0;
+  }
+  EXPECT_EQ(std::to_string(walls), j.at("n_wall_contacts"));
+  // /timeseries: one sample at step 0 and every steps/100 = 3 steps after
+  const auto st = f.read<std::uint64_t>("/timeseries/step", H5T_NATIVE_UINT64);
+  ASSERT_EQ(st.size(), 101u);
+  EXPECT_EQ(st.front(), 0u);
+  EXPECT_EQ(st.back(), 300u);
+  for (const char* n : {"/timeseries/time", "/timeseries/kinetic_energy", "/timeseries/potential_energy",
+                        "/timeseries/pressure_wall"})
+    EXPECT_EQ(f.doubles(n).size(), st.size()) << n;
+  // /scene: the resolved scene
+  const std::string scene = f.string_dataset("/scene");
+  EXPECT_NE(scene.find("[box]"), std::string::npos) << scene;
+  EXPECT_NE(scene.find("count = 80"), std::string::npos) << scene;
+  EXPECT_NE(scene.find("steps = 300"), std::string::npos) << scene;
+}
+
+// The /scene of a run ("every default filled in") is itself an input that reproduces the run.
+void expect_stored_scene_reproduces(const TempDir& d, const std::string& scene_file) {
+  const auto r = run_bin(d, "run " + scene_file + " --out first.h5 --json --quiet");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  std::string scene;
+  {
+    const H5File f((d.path() / "first.h5").string());
+    ASSERT_TRUE(f.ok());
+    scene = f.string_dataset("/scene");
+  }
+  ASSERT_FALSE(scene.empty());
+  d.file("resolved.toml", scene);
+  const auto again = run_bin(d, "run resolved.toml --json --quiet");
+  ASSERT_EQ(again.rc, 0) << "the stored scene is not a valid input:\n" << again.err << "\n" << scene;
+  EXPECT_EQ(parse_json(last_line(again.out)).at("state_hash"), parse_json(last_line(r.out)).at("state_hash"))
+      << "the stored scene does not reproduce the run:\n" << scene;
+}
+
+TEST(Cli, StoredSceneOfAFileRunReproducesTheRun) {
+  const TempDir d("resolved_file");
+  d.file("pair.csv", "id,x,y,vx,vy,omega,diameter\n0,4.4,5,0.5,0.1,0,1\n1,5.6,5,-0.5,0,0.2,1\n");
+  d.file("pair.toml", "[box]\nwidth = 10\n[particles]\nfile = \"pair.csv\"\n[contact]\nmu = 0.3\n"
+                      "[run]\nsteps = 200\nintegrator = \"verlet\"\n");
+  expect_stored_scene_reproduces(d, "pair.toml");
+}
+
+// BUG (reported, not fixed here): Scene::resolved_toml() writes box.width, particles.count
+// and particles.phi together, which parse_scene rejects as over-determined, so the /scene of
+// every generated run is not a valid input. Enable when fixed.
+TEST(Cli, StoredSceneOfAGeneratedRunReproducesTheRun) {
+  const TempDir d("resolved_gen");
+  d.file("gas.toml", kGasScene);
+  expect_stored_scene_reproduces(d, "gas.toml");
+}
+
+TEST(Cli, RunHelpExitsZero) {
+  const TempDir d("help");
+  const auto r = run_bin(d, "run --help");
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
+  for (const char* opt : {"--set", "--backend", "--out", "--json", "--quiet"})
+    EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
+}
+
+TEST(Cli, BackendsListsScalar) {
+  const TempDir d("backends");
+  const auto r = run_bin(d, "backends");
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_TRUE(std::regex_search(r.out, std::regex("(^|\n)scalar +yes"))) << r.out;
+}
+
+TEST(Cli, NoSubcommandIsAnError) {
+  const TempDir d("nosub");
+  EXPECT_NE(run_bin(d, "").rc, 0);
+  EXPECT_NE(run_bin(d, "frobnicate").rc, 0);
+}
+
+TEST(Cli, DefaultScenePrintsAParsableScene) {
+  const TempDir d("default");
+  const auto r = run_bin(d, "default-scene");
+  ASSERT_EQ(r.rc, 0);
+  EXPECT_EQ(r.out, jamdem::kDefaultScene);
+  EXPECT_NO_THROW(jamdem::parse_scene(r.out, "default.toml", {}));
+}
+
+}  // namespace

@@ -1,0 +1,460 @@
+// Bad input: every class ends in an InputError (API) or exit status 2 (binary) with a
+// message that names the file, the line, the key (or CSV column) and what is allowed. A run
+// that fails leaves no output file behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "backends/backend.hpp"
+#include "driver/scene.hpp"
+#include "driver/setup.hpp"
+#include "kernels/system.hpp"
+
+using namespace jamdem;
+namespace fs = std::filesystem;
+
+namespace {
+
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag) {
+    static std::atomic<int> counter{0};
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = "jamdem_input_" + tag + "_" + std::to_string(::getpid()) + "_" +
+                       std::to_string(counter++) + "_" + (info ? info->name() : "x");
+    for (char& c : name)
+      if (c == '/') c = '_';
+    path_ = fs::temp_directory_path() / name;
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+  std::string file(const std::string& name, const std::string& text) const {
+    const fs::path p = path_ / name;
+    std::ofstream(p) << text;
+    return p.string();
+  }
+
+ private:
+  fs::path path_;
+};
+
+// The message of the InputError f throws (a failure if it throws nothing or something else).
+template <class F>
+std::string input_error(F f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "expected InputError, got another exception: " << e.what();
+    return "";
+  }
+  ADD_FAILURE() << "expected InputError, nothing was thrown";
+  return "";
+}
+
+std::string scene_error(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  return input_error([&] { parse_scene(text, "bad.toml", overrides); });
+}
+
+#define EXPECT_HAS(msg, part) \
+  EXPECT_NE(std::string(msg).find(part), std::string::npos) << "message lacks \"" << (part) << "\":\n" << (msg)
+
+void expect_all(const std::string& msg, std::initializer_list<const char*> parts) {
+  for (const char* p : parts) EXPECT_HAS(msg, p);
+}
+
+// ---- TOML keys, types, ranges ----
+
+TEST(InputScene, ValidSceneParses) {
+  const Scene s = parse_scene("[run]\ndt = 0.01\nsteps = 5\n[contact]\nmu = 0.0\n", "ok.toml", {});
+  EXPECT_EQ(s.dt, 0.01);
+  EXPECT_EQ(s.steps, 5u);
+  EXPECT_EQ(s.law.mu, 0.0);
+}
+
+TEST(InputScene, UnknownKey) {
+  const auto m = scene_error("[run]\ndt = 0.01\nstepz = 5\n");
+  expect_all(m, {"bad.toml:3", "run.stepz", "unknown key", "steps", "dt"});
+}
+
+TEST(InputScene, UnknownSection) {
+  const auto m = scene_error("[run]\ndt = 0.01\n\n[physics]\nmu = 0.1\n");
+  expect_all(m, {"bad.toml:4", "physics", "unknown section", "box", "contact", "particles", "run"});
+}
+
+TEST(InputScene, WrongTypes) {
+  expect_all(scene_error("[run]\n\ndt = \"fast\"\n"), {"bad.toml:3", "run.dt", "expected a number", "string"});
+  expect_all(scene_error("[run]\nsteps = 1.5\n"), {"bad.toml:2", "run.steps", "expected an integer"});
+  expect_all(scene_error("[contact]\nnormal_clamp = 1\n"),
+             {"bad.toml:2", "contact.normal_clamp", "expected true or false"});
+  expect_all(scene_error("[run]\nintegrator = 3\n"), {"bad.toml:2", "run.integrator", "adams", "verlet"});
+  expect_all(scene_error("[particles]\ndiameters = 1.0\n"), {"bad.toml:2", "particles.diameters", "array"});
+  expect_all(scene_error("run = 3\n"), {"bad.toml:1", "run", "table"});
+}
+
+// BUG (reported, not fixed here): docs/scenes.md promises the allowed range for a wrong
+// type too, but Reader::real / Reader::integer (driver/scene.cpp) only say "expected a
+// number, got string". Enable when fixed.
+TEST(InputScene, WrongTypeMessagesNameTheAllowedRange) {
+  expect_all(scene_error("[run]\ndt = \"fast\"\n"), {"bad.toml:2", "run.dt", "(0, inf)"});
+  expect_all(scene_error("[contact]\nmu = true\n"), {"bad.toml:2", "contact.mu", "[0, inf)"});
+  expect_all(scene_error("[run]\nsteps = 1.5\n"), {"bad.toml:2", "run.steps", "[0, "});
+  expect_all(scene_error("[run]\nadams_order = \"3\"\n"), {"bad.toml:2", "run.adams_order", "[1, 5]"});
+}
+
+TEST(InputScene, ValuesOutOfRange) {
+  expect_all(scene_error("[contact]\nmu = -0.1\n"), {"bad.toml:2", "contact.mu", "-0.1", "[0, inf)"});
+  expect_all(scene_error("[contact]\nkn = 0\n"), {"bad.toml:2", "contact.kn", "(0, inf)"});
+  expect_all(scene_error("[run]\nadams_order = 9\n"), {"bad.toml:2", "run.adams_order", "9", "[1, 5]"});
+  expect_all(scene_error("[run]\nskin = 20\n"), {"bad.toml:2", "run.skin", "(0, 10]"});
+  expect_all(scene_error("[run]\nsteps = -1\n"), {"bad.toml:2", "run.steps", "out of range"});
+  expect_all(scene_error("[particles]\nphi = 1.2\n"), {"bad.toml:2", "particles.phi", "(0, 1)"});
+  expect_all(scene_error("[particles]\nfractions = [0.5, 1.5]\n"), {"bad.toml:2", "particles.fractions", "[0, 1]"});
+  expect_all(scene_error("[particles]\ndiameters = [1.0, -0.5]\n"), {"bad.toml:2", "particles.diameters", "(0, inf)"});
+  expect_all(scene_error("[run]\nintegrator = \"euler\"\n"), {"bad.toml:2", "run.integrator", "euler", "adams", "verlet"});
+  expect_all(scene_error("[contact]\nslip = \"sticky\"\n"), {"bad.toml:2", "contact.slip", "literal", "truncate"});
+}
+
+TEST(InputScene, NegativeAndZeroDt) {
+  for (const char* v : {"-0.01", "0", "0.0", "-0.0", "-1"}) {
+    const auto m = scene_error(std::string("[run]\ndt = ") + v + "\n");
+    expect_all(m, {"bad.toml:2", "run.dt", "(0, inf)"});
+  }
+}
+
+TEST(InputScene, NanAndInfLiterals) {
+  for (const char* v : {"nan", "+nan", "-nan", "inf", "+inf", "-inf"}) {
+    const auto m = scene_error(std::string("[run]\nsteps = 3\ndt = ") + v + "\n");
+    expect_all(m, {"bad.toml:3", "run.dt", "not finite", "(0, inf)"});
+  }
+  expect_all(scene_error("[contact]\nkn = inf\n"), {"bad.toml:2", "contact.kn", "not finite"});
+  expect_all(scene_error("[particles]\ndiameters = [1.0, nan]\n"),
+             {"bad.toml:2", "particles.diameters", "not finite"});
+  expect_all(scene_error("", {"run.dt=nan"}), {"--set run.dt=nan", "run.dt", "not finite"});
+}
+
+TEST(InputScene, BadSetSyntax) {
+  for (const char* ov : {"runsteps", "run.steps", "a.b.c=1", ".dt=1", "run.=1"}) {
+    const auto m = scene_error("", {ov});
+    expect_all(m, {"--set", ov, "section.key=value"});
+  }
+  // not valid TOML: strings need quotes, empty values are not values
+  expect_all(scene_error("", {"run.integrator=verlet"}), {"--set run.integrator=verlet", "quotes"});
+  expect_all(scene_error("", {"run.dt="}), {"--set run.dt=", "not valid TOML"});
+  // valid syntax, bad key or value: same messages as in a file, naming the --set
+  expect_all(scene_error("", {"run.foo=1"}), {"--set run.foo=1", "run.foo", "unknown key"});
+  expect_all(scene_error("", {"run.adams_order=0"}), {"--set run.adams_order=0", "run.adams_order", "[1, 5]"});
+  expect_all(scene_error("", {"nosuch.key=1"}), {"nosuch", "unknown section"});
+  // and a good --set works
+  EXPECT_EQ(parse_scene("[run]\ndt = 0.1\n", "ok.toml", {"run.dt=0.005"}).dt, 0.005);
+}
+
+// BUG (reported, not fixed here): a --set that adds an unknown section is reported as
+// "unknown file:1: key 'nosuch'": the table made by apply_override has no location, so the
+// message does not name the --set. Enable when fixed.
+TEST(InputScene, SetOfAnUnknownSectionNamesTheSet) {
+  const auto m = scene_error("", {"nosuch.key=1"});
+  expect_all(m, {"--set nosuch.key=1", "nosuch", "unknown section"});
+  EXPECT_EQ(m.find("unknown file"), std::string::npos) << m;
+}
+
+TEST(InputScene, OverDeterminedBox) {
+  const auto m = scene_error("[box]\nwidth = 20\n[particles]\ncount = 100\nphi = 0.4\n");
+  expect_all(m, {"bad.toml:5", "particles.phi", "over-determine", "box.width", "particles.count",
+                 "give two of the three"});
+  // any two of the three are fine
+  EXPECT_NO_THROW(parse_scene("[box]\nwidth = 20\n[particles]\ncount = 100\n", "ok.toml", {}));
+  EXPECT_NO_THROW(parse_scene("[box]\nwidth = 20\n[particles]\nphi = 0.4\n", "ok.toml", {}));
+  EXPECT_NO_THROW(parse_scene("[particles]\ncount = 100\nphi = 0.4\n", "ok.toml", {}));
+  // too many disks for the box
+  expect_all(scene_error("[box]\nwidth = 5\n[particles]\ncount = 100\n"), {"bad.toml:2", "box.width", "phi"});
+}
+
+TEST(InputScene, InconsistentSpecies) {
+  expect_all(scene_error("[particles]\ndiameters = [1.0, 0.5, 0.3]\nfractions = [0.5, 0.5]\n"),
+             {"bad.toml:3", "particles.fractions", "3"});
+  expect_all(scene_error("[particles]\nfractions = [0.5, 0.4]\n"), {"bad.toml:2", "particles.fractions", "sum to 1"});
+}
+
+TEST(InputScene, TomlSyntaxErrorNamesTheFile) {
+  const auto m = scene_error("[run]\ndt = = 3\n");
+  expect_all(m, {"bad.toml", "syntax"});
+}
+
+TEST(InputScene, MissingSceneFile) {
+  const TempDir d("missing");
+  const std::string path = (d.path() / "nope.toml").string();
+  const auto m = input_error([&] { load_scene_file(path, {}); });
+  expect_all(m, {"nope.toml", "cannot read"});
+}
+
+TEST(InputScene, UnknownBackend) {
+  try {
+    make_backend("gpu-magic", 1);
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    expect_all(e.what(), {"gpu-magic", "scalar"});
+  }
+  EXPECT_THROW(make_backend("scalar", 4), std::invalid_argument);
+  EXPECT_NO_THROW(make_backend("scalar", 1));
+}
+
+// ---- CSV particles ----
+
+const char* kHeader = "id,x,y,vx,vy,omega,diameter\n";
+
+struct CsvCase {
+  TempDir dir{"csv"};
+  std::string csv_path;
+  Scene scene;
+  CsvCase(const std::string& csv, const std::string& extra = "", bool write_csv = true) {
+    if (write_csv) csv_path = dir.file("p.csv", csv);
+    else csv_path = (dir.path() / "p.csv").string();
+    scene = parse_scene("[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\n" + extra,
+                        (dir.path() / "scene.toml").string(), {}, dir.path().string());
+  }
+  std::string error() {
+    System s;
+    return input_error([&] { build_system(scene, s); });
+  }
+};
+
+TEST(InputCsv, ValidFileBuildsInAnyColumnOrder) {
+  CsvCase c("# a comment\n\ndiameter,omega,vy,vx,y,x,id\n1,0.5,0,0.1,2,3,7\n0.7142857142857143,0,0,0,5,5,9\n");
+  System s;
+  ASSERT_NO_THROW(build_system(c.scene, s));
+  ASSERT_EQ(s.p.n, 2u);
+  EXPECT_EQ(s.p.id[0], 7u);
+  EXPECT_EQ(s.p.x[0], 3.0);
+  EXPECT_EQ(s.p.y[0], 2.0);
+  EXPECT_EQ(s.p.vx[0], 0.1);
+  EXPECT_EQ(s.p.omega[0], 0.5);
+  EXPECT_EQ(s.p.diameter[1], 1.0 / 1.4);
+}
+
+TEST(InputCsv, MissingFile) {
+  CsvCase c("", "", /*write_csv=*/false);
+  expect_all(c.error(), {"p.csv", "cannot read"});
+}
+
+TEST(InputCsv, EmptyFile) {
+  CsvCase c("# only a comment\n");
+  expect_all(c.error(), {"p.csv", "empty", "id,x,y,vx,vy,omega,diameter"});
+}
+
+TEST(InputCsv, BadNumber) {
+  CsvCase c(std::string(kHeader) + "0,1,1,0,0,0,1\n1,2.x,5,0,0,0,1\n");
+  expect_all(c.error(), {"p.csv:3", "column 'x'", "2.x", "not a number"});
+  CsvCase e(std::string(kHeader) + "0,1,1,0,0,0,1\n1,5,5,,0,0,1\n");
+  expect_all(e.error(), {"p.csv:3", "column 'vx'", "not a number"});
+}
+
+TEST(InputCsv, MissingOrUnknownColumn) {
+  CsvCase c("id,x,y,vx,vy,omega\n0,1,1,0,0,0\n");
+  expect_all(c.error(), {"p.csv:1", "diameter"});
+  CsvCase u("id,x,y,z,vx,vy,omega,diameter\n0,1,1,0,0,0,0,1\n");
+  expect_all(u.error(), {"p.csv:1", "'z'", "id,x,y,vx,vy,omega,diameter"});
+}
+
+TEST(InputCsv, WrongFieldCount) {
+  CsvCase few(std::string(kHeader) + "0,1,1,0,0,0,1\n1,5,5,0,0,1\n");
+  expect_all(few.error(), {"p.csv:3", "expected 7 fields, found 6"});
+  CsvCase many(std::string(kHeader) + "0,1,1,0,0,0,1,9\n");
+  expect_all(many.error(), {"p.csv:2", "expected 7 fields, found 8"});
+  CsvCase trailing(std::string(kHeader) + "0,1,1,0,0,0,1,\n");
+  expect_all(trailing.error(), {"p.csv:2", "found 8"});
+}
+
+TEST(InputCsv, NanAndInf) {
+  for (const char* v : {"nan", "NaN", "inf", "-inf", "infinity"}) {
+    CsvCase c(std::string(kHeader) + "0,1,1,0,0,0,1\n1,5," + v + ",0,0,0,1\n");
+    expect_all(c.error(), {"p.csv:3", "column 'y'", "not finite"});
+  }
+  CsvCase d(std::string(kHeader) + "0,1,1,0,0,nan,1\n");
+  expect_all(d.error(), {"p.csv:2", "column 'omega'", "not finite"});
+}
+
+TEST(InputCsv, BadIdAndDiameter) {
+  CsvCase neg(std::string(kHeader) + "-1,1,1,0,0,0,1\n");
+  expect_all(neg.error(), {"p.csv:2", "column 'id'", "[0, "});
+  CsvCase frac(std::string(kHeader) + "1.5,1,1,0,0,0,1\n");
+  expect_all(frac.error(), {"p.csv:2", "column 'id'", "integer"});
+  CsvCase zero(std::string(kHeader) + "0,1,1,0,0,0,0\n");
+  expect_all(zero.error(), {"p.csv:2", "column 'diameter'", "> 0"});
+  CsvCase dup(std::string(kHeader) + "4,1,1,0,0,0,1\n4,5,5,0,0,0,1\n");
+  expect_all(dup.error(), {"p.csv:3", "id 4", "duplicate"});
+}
+
+TEST(InputCsv, ParticlesOutsideTheBox) {
+  CsvCase out(std::string(kHeader) + "0,1,1,0,0,0,1\n1,11,5,0,0,0,1\n");
+  expect_all(out.error(), {"p.csv:3", "particle id 1", "outside the box", "[0, 10]"});
+  CsvCase below(std::string(kHeader) + "0,5,-0.1,0,0,0,1\n");
+  expect_all(below.error(), {"p.csv:2", "particle id 0", "outside the box"});
+  // centre inside, disk crossing a wall: rejected unless allow_overlap, which is named
+  CsvCase wall(std::string(kHeader) + "0,1,1,0,0,0,1\n1,9.8,5,0,0,0,1\n");
+  expect_all(wall.error(), {"p.csv:3", "particle id 1", "overlaps a wall", "particles.allow_overlap"});
+  CsvCase allowed(std::string(kHeader) + "0,1,1,0,0,0,1\n1,9.8,5,0,0,0,1\n", "allow_overlap = true\n");
+  System s;
+  EXPECT_NO_THROW(build_system(allowed.scene, s));
+  // a centre outside is rejected even with allow_overlap
+  CsvCase outside(std::string(kHeader) + "0,10.2,5,0,0,0,1\n", "allow_overlap = true\n");
+  expect_all(outside.error(), {"p.csv:2", "outside the box"});
+  // touching the wall exactly is inside
+  CsvCase touching(std::string(kHeader) + "0,0.5,9.5,0,0,0,1\n");
+  EXPECT_NO_THROW(build_system(touching.scene, s));
+}
+
+TEST(InputCsv, OverlappingParticles) {
+  CsvCase c(std::string(kHeader) + "0,1,1,0,0,0,1\n5,3,3,0,0,0,1\n1,1.5,1.2,0,0,0,1\n");
+  expect_all(c.error(), {"p.csv:2", "id 0 (line 2)", "id 1 (line 4)", "overlap", "particles.allow_overlap"});
+  CsvCase ok(std::string(kHeader) + "0,1,1,0,0,0,1\n1,2,1,0,0,0,1\n");  // touching, not overlapping
+  System s;
+  EXPECT_NO_THROW(build_system(ok.scene, s));
+  CsvCase allowed(std::string(kHeader) + "0,1,1,0,0,0,1\n1,1.5,1.2,0,0,0,1\n", "allow_overlap = true\n");
+  EXPECT_NO_THROW(build_system(allowed.scene, s));
+}
+
+TEST(InputCsv, SceneKeysThatConflictWithAFile) {
+  const TempDir d("conflict");
+  d.file("p.csv", std::string(kHeader) + "0,1,1,0,0,0,1\n");
+  const std::string name = (d.path() / "scene.toml").string();
+  auto err = [&](const std::string& text) {
+    return input_error([&] { parse_scene(text, name, {}, d.path().string()); });
+  };
+  expect_all(err("[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\ncount = 5\n"),
+             {"scene.toml:5", "particles.count", "not used"});
+  expect_all(err("[particles]\nfile = \"p.csv\"\n"), {"scene.toml", "box.width", "required"});
+}
+
+// ---- through the binary ----
+
+struct Result {
+  int rc;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Result run_bin(const TempDir& d, const std::string& args) {
+  const std::string cmd = "cd '" + d.path().string() + "' && '" JAMDEM_BIN "' " + args +
+                          " >stdout.txt 2>stderr.txt";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(d.path() / "stdout.txt");
+  r.err = slurp(d.path() / "stderr.txt");
+  return r;
+}
+
+TEST(InputBinary, BadInputExitsTwoAndNamesTheKey) {
+  const TempDir d("bin");
+  d.file("unknown.toml", "[run]\nsteps = 10\nstepz = 10\n");
+  auto r = run_bin(d, "run unknown.toml --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"unknown.toml:3", "run.stepz", "unknown key"});
+
+  r = run_bin(d, "run --set run.dt=-0.5 --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"run.dt", "(0, inf)"});
+
+  d.file("nan.toml", "[run]\ndt = nan\n");
+  r = run_bin(d, "run nan.toml --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"nan.toml:2", "run.dt", "not finite"});
+
+  r = run_bin(d, "run --set runsteps --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"--set runsteps", "section.key=value"});
+
+  r = run_bin(d, "run --backend gpu-magic --set run.steps=1 --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"gpu-magic", "scalar"});
+
+  d.file("over.toml", "[box]\nwidth = 20\n[particles]\ncount = 100\nphi = 0.4\n");
+  r = run_bin(d, "run over.toml --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"over.toml:5", "over-determine"});
+
+  r = run_bin(d, "run does_not_exist.toml --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"does_not_exist.toml", "cannot read"});
+}
+
+TEST(InputBinary, BadCsvExitsTwoAndNamesTheLine) {
+  const TempDir d("bincsv");
+  d.file("scene.toml", "[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\n[run]\nsteps = 10\n");
+  d.file("p.csv", std::string(kHeader) + "0,1,1,0,0,0,1\n1,5,inf,0,0,0,1\n");
+  auto r = run_bin(d, "run scene.toml --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"p.csv:3", "column 'y'", "not finite"});
+  d.file("p.csv", std::string(kHeader) + "0,1,1,0,0,0,1\n1,1.2,1.3,0,0,0,1\n");
+  r = run_bin(d, "run scene.toml --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"p.csv:2", "overlap"});
+  fs::remove(d.path() / "p.csv");
+  r = run_bin(d, "run scene.toml --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"p.csv", "cannot read"});
+  // and a good file runs
+  d.file("p.csv", std::string(kHeader) + "0,2,2,0,0,0,1\n1,5,5,0,0,0,1\n");
+  r = run_bin(d, "run scene.toml --quiet");
+  EXPECT_EQ(r.rc, 0) << r.err;
+}
+
+TEST(InputBinary, InputErrorWithOutWritesNoFile) {
+  const TempDir d("noout");
+  const auto r = run_bin(d, "run --set run.dt=0 --out result.h5 --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"run.dt"});
+  EXPECT_FALSE(fs::exists(d.path() / "result.h5"));
+  EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
+}
+
+TEST(InputBinary, BlownUpRunExitsThreeAndWritesNoFile) {
+  const TempDir d("blowup");
+  const auto r = run_bin(d,
+                         "run --set run.dt=50 --set particles.count=50 --set particles.speed=1.0 "
+                         "--set run.steps=200 --out result.h5 --quiet");
+  EXPECT_EQ(r.rc, 3) << r.err;
+  expect_all(r.err, {"non-finite", "dt = 50", "no output file"});
+  EXPECT_FALSE(fs::exists(d.path() / "result.h5"));
+  EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
+  // the same scene with a sane dt completes and writes the file
+  const auto ok = run_bin(d,
+                          "run --set particles.count=50 --set particles.speed=1.0 "
+                          "--set run.steps=20 --out result.h5 --quiet");
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+  EXPECT_TRUE(fs::exists(d.path() / "result.h5"));
+  EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
+}
+
+TEST(InputBinary, UnwritableOutputExitsThree) {
+  const TempDir d("unwritable");
+  const auto r = run_bin(d, "run --set particles.count=50 --set run.steps=5 --out no_such_dir/result.h5 --quiet");
+  EXPECT_EQ(r.rc, 3);
+  expect_all(r.err, {"no_such_dir/result.h5"});
+  EXPECT_FALSE(fs::exists(d.path() / "no_such_dir"));
+}
+
+}  // namespace
