@@ -1,1 +1,9 @@
+# Google Benchmark timings of the step, its phases and the kernels (docs/performance.md).
+add_executable(jamdem_bench bench_kernels.cpp)
+target_link_libraries(jamdem_bench PRIVATE jamdem_driver benchmark::benchmark)
 
+# Smoke test: every N = 1000 benchmark once, briefly (the trailing / keeps N:10000 out).
+# Google Benchmark 1.7: --benchmark_min_time is a plain number of seconds.
+add_test(NAME bench_smoke
+  COMMAND jamdem_bench --benchmark_filter=/N:1000/ --benchmark_min_time=0.01)
+set_tests_properties(bench_smoke PROPERTIES TIMEOUT 120 LABELS bench)

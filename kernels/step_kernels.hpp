@@ -155,39 +155,65 @@ inline void adams_store(System& s, std::size_t i0, std::size_t i1, int slot) {
   }
 }
 
-// y0 <- y_n; y <- AB_m prediction.
-inline void adams_predict_range(System& s, std::size_t i0, std::size_t i1, int m) {
-  IntegratorState& in = s.integ;
-  int slot[kMaxAdamsOrder];
-  for (int j = 0; j < m; ++j) slot[j] = in.ring_slot(j);
-  for (int q = 0; q < kNumQuantities; ++q) {
-    double* y = state_array(s.p, q);
-    double* y0 = in.y0[q].data();
-    for (std::size_t i = i0; i < i1; ++i) {
-      double f[kMaxAdamsOrder] = {};
-      for (int j = 0; j < m; ++j) f[j] = in.hist[q][slot[j]][i];
-      y0[i] = y[i];
-      y[i] = adams_predict(m, in.dt, y[i], f);
-    }
+// Runs f.template operator()<M>() for the run-time order m (1..kMaxAdamsOrder), so the
+// loops over the history are unrolled (a run-time m made them 20x slower).
+template <class F>
+inline void with_order(int m, F&& f) {
+  switch (m) {
+    case 1: f.template operator()<1>(); break;
+    case 2: f.template operator()<2>(); break;
+    case 3: f.template operator()<3>(); break;
+    case 4: f.template operator()<4>(); break;
+    default: f.template operator()<5>(); break;
   }
 }
 
+// y0 <- y_n; y <- AB_m prediction.
+inline void adams_predict_range(System& s, std::size_t i0, std::size_t i1, int m) {
+  IntegratorState& in = s.integ;
+  with_order(m, [&]<int M>() {
+    for (int q = 0; q < kNumQuantities; ++q) {
+      double* y = state_array(s.p, q);
+      double* y0 = in.y0[q].data();
+      const double* h[M];
+      for (int j = 0; j < M; ++j) h[j] = in.hist[q][in.ring_slot(j)].data();
+      for (std::size_t i = i0; i < i1; ++i) {
+        double f[M];
+        for (int j = 0; j < M; ++j) f[j] = h[j][i];
+        y0[i] = y[i];
+        y[i] = adams_predict(M, in.dt, y[i], f);
+      }
+    }
+  });
+}
+
 // y <- AM_{m+1} correction from y0, f_p (forces just evaluated at the predicted state) and
-// the m stored derivatives; then f_p is written into ring slot `new_slot`.
+// the m stored derivatives; then f_p is written into ring slot `new_slot`. Quantities run
+// in the order x, y, theta, vx, vy, omega, so the velocities that are the derivatives of
+// the positions are read before they are corrected.
 inline void adams_correct_range(System& s, std::size_t i0, std::size_t i1, int m, int new_slot) {
   IntegratorState& in = s.integ;
-  int slot[kMaxAdamsOrder];
-  for (int j = 0; j < m; ++j) slot[j] = in.ring_slot(j);
-  for (std::size_t i = i0; i < i1; ++i) {
-    double fp[kNumQuantities];
-    derivative(s.p, i, fp);
+  Particles& p = s.p;
+  with_order(m, [&]<int M>() {
     for (int q = 0; q < kNumQuantities; ++q) {
-      double f[kMaxAdamsOrder] = {};
-      for (int j = 0; j < m; ++j) f[j] = in.hist[q][slot[j]][i];
-      state_array(s.p, q)[i] = adams_correct(m, in.dt, in.y0[q][i], fp[q], f);
-      in.hist[q][new_slot][i] = fp[q];
+      double* y = state_array(p, q);
+      const double* y0 = in.y0[q].data();
+      const double* h[M];
+      for (int j = 0; j < M; ++j) h[j] = in.hist[q][in.ring_slot(j)].data();
+      double* hn = in.hist[q][new_slot].data();
+      const double* vel = q == kX ? p.vx.data() : q == kY ? p.vy.data() : p.omega.data();
+      const double* force = q == kVx ? p.fx.data() : q == kVy ? p.fy.data() : p.tq.data();
+      const double* inv = q == kOmega ? p.inv_inertia.data() : p.inv_mass.data();
+      const bool is_position = q < kVx;
+      for (std::size_t i = i0; i < i1; ++i) {
+        const double fp = is_position ? vel[i] : force[i] * inv[i];
+        double f[M];
+        for (int j = 0; j < M; ++j) f[j] = h[j][i];
+        y[i] = adams_correct(M, in.dt, y0[i], fp, f);
+        hn[i] = fp;
+      }
     }
-  }
+  });
 }
 
 }  // namespace jamdem::kernels
