@@ -1,10 +1,13 @@
 #include "backends/backend.hpp"
 
+#include "backends/lanes/lane_kernels.hpp"
+
 #include <stdexcept>
 
 namespace jamdem {
 
 std::unique_ptr<Backend> make_scalar_backend();
+std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const LaneKernels& k, int threads);
 
 void Backend::rebuild(System& s) {
   if (s.p.n == 0) {
@@ -55,26 +58,94 @@ void Backend::step(System& s) {
   ++s.step;
 }
 
+namespace {
+
+#if JAMDEM_HAVE_SIMD
+constexpr bool kHaveSimd = true;
+#else
+constexpr bool kHaveSimd = false;
+const LaneKernels* lane_kernels_avx2() { return nullptr; }
+const LaneKernels* lane_kernels_avx512() { return nullptr; }
+#endif
+
+bool cpu_has_avx512() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+         __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512cd");
+}
+bool cpu_has_avx2() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2");
+}
+
+// The lane kernels for an ISA request: "" (best this CPU runs), "avx2" or "avx512".
+const LaneKernels& simd_lanes(const std::string& isa) {
+  if (!kHaveSimd)
+    throw std::invalid_argument("SIMD backends were not compiled in (configure with -DJAMDEM_SIMD=ON)");
+  const bool a512 = cpu_has_avx512(), a2 = cpu_has_avx2();
+  if (isa == "avx512" || (isa.empty() && a512)) {
+    if (!a512)
+      throw std::invalid_argument("this CPU lacks AVX-512 (F, DQ, BW, VL, CD); use simd:avx2");
+    return *lane_kernels_avx512();
+  }
+  if (isa == "avx2" || isa.empty()) {
+    if (!a2) throw std::invalid_argument("this CPU lacks AVX2; the simd backends need AVX2 or AVX-512; use scalar or omp");
+    return *lane_kernels_avx2();
+  }
+  throw std::invalid_argument("unknown instruction set '" + isa + "'; use avx2 or avx512");
+}
+
+std::string cpu_simd_note() {
+  if (!kHaveSimd) return "not in this build";
+  if (cpu_has_avx512()) return "AVX-512, 8 lanes (also :avx2)";
+  if (cpu_has_avx2()) return "AVX2, 4 lanes (this CPU lacks AVX-512)";
+  return "compiled, but this CPU lacks AVX2";
+}
+
+}  // namespace
+
 std::vector<BackendInfo> list_backends() {
+  const std::string simd = cpu_simd_note();
+  const bool simd_runs = kHaveSimd && (cpu_has_avx2() || cpu_has_avx512());
   return {
-      {"scalar", true, "reference: one thread, plain loops (the oracle)"},
-      {"simd", false, "not in this build"},
-      {"omp", false, "not in this build"},
-      {"omp-simd", false, "not in this build"},
+      {"scalar", true, true, "reference: one thread, plain loops (the oracle)"},
+      {"simd", kHaveSimd, simd_runs, "one thread, xsimd lanes: " + simd},
+      {"omp", true, true, "OpenMP threads over the scalar kernels"},
+      {"omp-simd", kHaveSimd, simd_runs, "OpenMP threads over xsimd lanes: " + simd},
   };
 }
 
-std::unique_ptr<Backend> make_backend(const std::string& name, int threads) {
-  if (name == "scalar") {
+std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads) {
+  if (threads < 1) throw std::invalid_argument("--threads must be at least 1");
+  const auto colon = full_name.find(':');
+  const std::string name = full_name.substr(0, colon);
+  const std::string isa = colon == std::string::npos ? "" : full_name.substr(colon + 1);
+  auto one_thread = [&](const char* alt) {
     if (threads != 1)
-      throw std::invalid_argument("backend 'scalar' runs on one thread; --threads " +
-                                  std::to_string(threads) + " needs a threaded backend");
+      throw std::invalid_argument("backend '" + name + "' runs on one thread; for --threads " +
+                                  std::to_string(threads) + " use " + alt);
+  };
+  if (name == "scalar" && isa.empty()) {
+    one_thread("omp");
     return make_scalar_backend();
+  }
+  if (name == "omp" && isa.empty())
+    return make_parallel_backend(full_name, lane_kernels_scalar(), threads);
+  if (name == "simd") {
+    one_thread("omp-simd");
+    const LaneKernels& k = simd_lanes(isa);
+    return make_parallel_backend(std::string("simd:") + k.isa, k, 1);
+  }
+  if (name == "omp-simd") {
+    const LaneKernels& k = simd_lanes(isa);
+    return make_parallel_backend(std::string("omp-simd:") + k.isa, k, threads);
   }
   std::string known;
   for (const auto& b : list_backends())
-    known += "\n  " + b.name + (b.compiled ? "" : " (" + b.note + ")");
-  throw std::invalid_argument("unknown or unavailable backend '" + name + "'; backends:" + known);
+    known += "\n  " + b.name + (b.compiled ? "" : " (not compiled in)");
+  throw std::invalid_argument("unknown backend '" + full_name + "'; backends:" + known +
+                              "\n(simd and omp-simd take :avx2 or :avx512 to pick the instruction set)");
 }
 
 }  // namespace jamdem

@@ -56,14 +56,17 @@ class Backend {
 
 struct BackendInfo {
   std::string name;
-  bool compiled;
+  bool compiled;  // in this build
+  bool runs;      // compiled and this CPU has what it needs
   std::string note;
 };
 
 // Registry: every backend this build knows, compiled in or not.
 std::vector<BackendInfo> list_backends();
-// Throws std::invalid_argument with the list of available backends on an unknown name
-// or an unsupported thread count.
+// Names: scalar, omp, simd, omp-simd; simd and omp-simd accept ":avx2" or ":avx512" to
+// force the instruction set (default: the best this CPU runs). Throws
+// std::invalid_argument with the list of backends on an unknown name, a CPU that lacks
+// the instruction set, or an unsupported thread count.
 std::unique_ptr<Backend> make_backend(const std::string& name, int threads);
 
 }  // namespace jamdem

@@ -3,5 +3,7 @@
 #include "backends/backend.hpp"
 
 namespace jamdem {
-Observables reference_observables(const System& s);
+// threads > 1 computes the chunk sums in parallel; the bits do not depend on threads.
+Observables compute_observables(const System& s, int threads);
+inline Observables reference_observables(const System& s) { return compute_observables(s, 1); }
 }

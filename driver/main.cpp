@@ -34,7 +34,8 @@ int main(int argc, char** argv) {
   if (*run) return jamdem::run_command(ro);
   if (*backends) {
     for (const auto& b : jamdem::list_backends())
-      std::printf("%-10s %-4s %s\n", b.name.c_str(), b.compiled ? "yes" : "no", b.note.c_str());
+      std::printf("%-10s %-13s %s\n", b.name.c_str(),
+                  !b.compiled ? "not compiled" : b.runs ? "available" : "cpu lacks it", b.note.c_str());
     return 0;
   }
   if (*scene) {

@@ -95,11 +95,12 @@ struct PairGeometry {
 template <class T>
 inline PairGeometry<T> pair_geometry(T dx, T dy, T di, T dj) {
   using ops::select;
+  using ops::sqrt;  // unqualified, so a SIMD value type finds its own by ADL
   const T r2 = dx * dx + dy * dy;
   const T rsum = T(0.5) * di + T(0.5) * dj;
   PairGeometry<T> g;
   g.touching = r2 < rsum * rsum;
-  const T r = ops::sqrt(r2);
+  const T r = sqrt(r2);
   const auto nonzero = r > T(0.0);
   const T inv_r = T(1.0) / select(nonzero, r, T(1.0));
   g.nx = select(nonzero, dx * inv_r, T(1.0));

@@ -1,5 +1,9 @@
 #include "kernels/system.hpp"
 
+#include <cmath>
+
+#include "kernels/step_view.hpp"
+
 #include <algorithm>
 #include <stdexcept>
 
@@ -103,9 +107,54 @@ double max_displacement2(const System& s) {
   for (std::size_t i = 0; i < s.p.n; ++i) {
     const double dx = s.p.x[i] - s.nl.x_ref[i], dy = s.p.y[i] - s.nl.y_ref[i];
     const double d2 = dx * dx + dy * dy;
-    if (!(d2 <= m)) m = d2;  // NaN propagates: forces a rebuild, the guard catches it
+    if (std::isnan(d2)) return d2;  // NaN wins: forces a rebuild, the run's guard catches it
+    if (d2 > m) m = d2;
   }
   return m;
+}
+
+}  // namespace jamdem
+
+namespace jamdem {
+
+StepView make_view(System& s) {
+  StepView v;
+  Particles& p = s.p;
+  v.n = p.n;
+  v.x = p.x.data();
+  v.y = p.y.data();
+  v.vx = p.vx.data();
+  v.vy = p.vy.data();
+  v.theta = p.theta.data();
+  v.omega = p.omega.data();
+  v.fx = p.fx.data();
+  v.fy = p.fy.data();
+  v.tq = p.tq.data();
+  v.diameter = p.diameter.data();
+  v.inv_mass = p.inv_mass.data();
+  v.inv_inertia = p.inv_inertia.data();
+  v.npairs = s.nl.size();
+  v.pi = s.nl.i.data();
+  v.pj = s.nl.j.data();
+  v.ut = s.nl.ut.data();
+  v.active = s.nl.active.data();
+  for (int w = 0; w < kNumWalls; ++w) {
+    v.wall_ut[w] = s.wall.ut[w].data();
+    v.wall_active[w] = s.wall.active[w].data();
+  }
+  v.xlo = s.box.xlo;
+  v.xhi = s.box.xhi;
+  v.ylo = s.box.ylo;
+  v.yhi = s.box.yhi;
+  v.law = s.law;
+  v.dt = s.integ.dt;
+  v.order = s.integ.order;
+  v.head = s.integ.head;
+  for (int q = 0; q < kNumQuantities; ++q) {
+    v.y0[q] = s.integ.y0[q].data();
+    for (int k = 0; k < kMaxAdamsOrder; ++k) v.hist[q][k] = s.integ.hist[q][k].data();
+  }
+  return v;
 }
 
 }  // namespace jamdem

@@ -377,7 +377,7 @@ TEST(Cli, BackendsListsScalar) {
   const TempDir d("backends");
   const auto r = run_bin(d, "backends");
   EXPECT_EQ(r.rc, 0);
-  EXPECT_TRUE(std::regex_search(r.out, std::regex("(^|\n)scalar +yes"))) << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex("(^|\n)scalar +available"))) << r.out;
 }
 
 TEST(Cli, NoSubcommandIsAnError) {

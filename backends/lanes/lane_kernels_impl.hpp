@@ -1,0 +1,234 @@
+#pragma once
+// Implementation of LaneKernels over a value type T: double or xsimd::batch<double, A>.
+// Include only inside an anonymous namespace of an ISA translation unit.
+#include <algorithm>
+#include <cstdint>
+
+#include "backends/lanes/lane_kernels.hpp"
+#include "kernels/contact_law.hpp"
+#include "kernels/integrators.hpp"
+
+namespace jamdem::lanes {
+
+// Lane traits: W lanes; load/store of W consecutive values; gather by 32-bit index;
+// masks to bools.
+template <class T>
+struct Traits;
+
+template <>
+struct Traits<double> {
+  static constexpr int W = 1;
+  using Mask = bool;
+  static double load(const double* p) { return *p; }
+  static void store(double* p, double v) { *p = v; }
+  static double gather(const double* base, const std::uint32_t* idx) { return base[idx[0]]; }
+  static Mask mask_from(const bool* b) { return b[0]; }
+  static Mask both(Mask a, Mask b) { return a && b; }
+  static void bits(Mask m, bool* out) { out[0] = m; }
+};
+
+template <class T>
+struct Impl {
+  using L = Traits<T>;
+  static constexpr int W = L::W;
+  using Mask = typename L::Mask;
+
+  static void pair_compute(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
+                           const PairOut& o) {
+    using ops::select;
+    for (std::size_t k = k0; k < k1; k += W) {
+      const std::size_t cnt = std::min<std::size_t>(W, k1 - k);
+      alignas(64) std::uint32_t ii[W], jj[W];
+      alignas(64) bool valid[W];
+      for (int l = 0; l < W; ++l) {
+        const bool ok = static_cast<std::size_t>(l) < cnt;
+        ii[l] = ok ? v.pi[k + l] : 0u;
+        jj[l] = ok ? v.pj[k + l] : 0u;
+        valid[l] = ok;
+      }
+      const T di = L::gather(v.diameter, ii), dj = L::gather(v.diameter, jj);
+      const auto g = pair_geometry(L::gather(v.x, ii) - L::gather(v.x, jj),
+                                   L::gather(v.y, ii) - L::gather(v.y, jj), di, dj);
+      const Mask touch = L::both(g.touching, L::mask_from(valid));
+      const T spin = (di * L::gather(v.omega, ii) + dj * L::gather(v.omega, jj)) * T(0.5);
+      alignas(64) double uold[W];
+      for (int l = 0; l < W; ++l) uold[l] = static_cast<std::size_t>(l) < cnt ? v.ut[k + l] : 0.0;
+      const auto r = contact_law(v.law, v.dt, g.nx, g.ny, g.delta,
+                                 L::gather(v.vx, ii) - L::gather(v.vx, jj),
+                                 L::gather(v.vy, ii) - L::gather(v.vy, jj), spin, T(0.5) * di,
+                                 T(0.5) * dj, L::load(uold));
+      L::store(o.fx + k, r.fx);
+      L::store(o.fy + k, r.fy);
+      L::store(o.ti + k, r.ti);
+      L::store(o.tj + k, r.tj);
+      alignas(64) bool tb[W];
+      L::bits(touch, tb);
+      for (std::size_t l = 0; l < cnt; ++l) o.touch[k + l] = tb[l];
+      if (advance) {
+        alignas(64) double un[W];
+        L::store(un, select(touch, r.u, T(0.0)));
+        for (std::size_t l = 0; l < cnt; ++l) {
+          v.ut[k + l] = un[l];
+          v.active[k + l] = tb[l];
+        }
+      }
+    }
+  }
+
+  static void walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
+    using ops::select;
+    for (std::size_t i = i0; i < i1; i += W) {
+      const std::size_t cnt = std::min<std::size_t>(W, i1 - i);
+      alignas(64) bool valid[W];
+      for (int l = 0; l < W; ++l) valid[l] = static_cast<std::size_t>(l) < cnt;
+      const Mask ok = L::mask_from(valid);
+      const T x = L::load(v.x + i), y = L::load(v.y + i), d = L::load(v.diameter + i);
+      const T vx = L::load(v.vx + i), vy = L::load(v.vy + i), w = L::load(v.omega + i);
+      T fx = L::load(v.fx + i), fy = L::load(v.fy + i), tq = L::load(v.tq + i);
+      const T half_d = T(0.5) * d;
+      const T spin = (d * w) * T(0.5);
+      for (int wall = 0; wall < kNumWalls; ++wall) {
+        T dist;
+        switch (wall) {
+          case 0: dist = x - T(v.xlo); break;
+          case 1: dist = T(v.xhi) - x; break;
+          case 2: dist = y - T(v.ylo); break;
+          default: dist = T(v.yhi) - y; break;
+        }
+        const T delta = half_d - dist;
+        const Mask touch = L::both(delta > T(0.0), ok);
+        const auto r = contact_law(v.law, v.dt, T(kWallNormalX[wall]), T(kWallNormalY[wall]), delta,
+                                   vx, vy, spin, half_d, T(0.0), L::load(v.wall_ut[wall] + i));
+        fx = select(touch, fx + r.fx, fx);
+        fy = select(touch, fy + r.fy, fy);
+        tq = select(touch, tq + r.ti, tq);
+        if (advance) {
+          L::store(v.wall_ut[wall] + i, select(touch, r.u, T(0.0)));
+          alignas(64) bool tb[W];
+          L::bits(touch, tb);
+          for (std::size_t l = 0; l < cnt; ++l) v.wall_active[wall][i + l] = tb[l];
+        }
+      }
+      L::store(v.fx + i, fx);
+      L::store(v.fy + i, fy);
+      L::store(v.tq + i, tq);
+    }
+  }
+
+  static void verlet_first(const StepView& v, std::size_t i0, std::size_t i1) {
+    const T dt(v.dt), h(0.5 * v.dt);
+    for (std::size_t i = i0; i < i1; i += W) {
+      const T vx = L::load(v.vx + i) + h * (L::load(v.fx + i) * L::load(v.inv_mass + i));
+      const T vy = L::load(v.vy + i) + h * (L::load(v.fy + i) * L::load(v.inv_mass + i));
+      const T w = L::load(v.omega + i) + h * (L::load(v.tq + i) * L::load(v.inv_inertia + i));
+      L::store(v.vx + i, vx);
+      L::store(v.vy + i, vy);
+      L::store(v.omega + i, w);
+      L::store(v.x + i, L::load(v.x + i) + dt * vx);
+      L::store(v.y + i, L::load(v.y + i) + dt * vy);
+      L::store(v.theta + i, L::load(v.theta + i) + dt * w);
+    }
+  }
+
+  static void verlet_second(const StepView& v, std::size_t i0, std::size_t i1) {
+    const T h(0.5 * v.dt);
+    for (std::size_t i = i0; i < i1; i += W) {
+      L::store(v.vx + i, L::load(v.vx + i) + h * (L::load(v.fx + i) * L::load(v.inv_mass + i)));
+      L::store(v.vy + i, L::load(v.vy + i) + h * (L::load(v.fy + i) * L::load(v.inv_mass + i)));
+      L::store(v.omega + i, L::load(v.omega + i) + h * (L::load(v.tq + i) * L::load(v.inv_inertia + i)));
+    }
+  }
+
+  // f = (vx, vy, omega, fx/m, fy/m, tq/I) at slot i, as in kernels::derivative.
+  static void derivative(const StepView& v, std::size_t i, T f[6]) {
+    f[0] = L::load(v.vx + i);
+    f[1] = L::load(v.vy + i);
+    f[2] = L::load(v.omega + i);
+    f[3] = L::load(v.fx + i) * L::load(v.inv_mass + i);
+    f[4] = L::load(v.fy + i) * L::load(v.inv_mass + i);
+    f[5] = L::load(v.tq + i) * L::load(v.inv_inertia + i);
+  }
+
+  static double* state(const StepView& v, int q) {
+    double* const a[6] = {v.x, v.y, v.theta, v.vx, v.vy, v.omega};
+    return a[q];
+  }
+
+  static int ring_slot(const StepView& v, int j) { return ((v.head - j) % v.order + v.order) % v.order; }
+
+  static void adams_store(const StepView& v, std::size_t i0, std::size_t i1, int slot) {
+    for (std::size_t i = i0; i < i1; i += W) {
+      T f[6];
+      derivative(v, i, f);
+      for (int q = 0; q < 6; ++q) L::store(v.hist[q][slot] + i, f[q]);
+    }
+  }
+
+  template <int M>
+  static void adams_predict_m(const StepView& v, std::size_t i0, std::size_t i1) {
+    for (int q = 0; q < 6; ++q) {
+      double* y = state(v, q);
+      double* y0 = v.y0[q];
+      const double* h[M];
+      for (int j = 0; j < M; ++j) h[j] = v.hist[q][ring_slot(v, j)];
+      for (std::size_t i = i0; i < i1; i += W) {
+        T f[M];
+        for (int j = 0; j < M; ++j) f[j] = L::load(h[j] + i);
+        const T yn = L::load(y + i);
+        L::store(y0 + i, yn);
+        L::store(y + i, jamdem::adams_predict(M, v.dt, yn, f));
+      }
+    }
+  }
+
+  // Quantities in the order x, y, theta, vx, vy, omega: position derivatives (velocities)
+  // are read before the velocities are corrected.
+  template <int M>
+  static void adams_correct_m(const StepView& v, std::size_t i0, std::size_t i1, int new_slot) {
+    for (int q = 0; q < 6; ++q) {
+      double* y = state(v, q);
+      const double* y0 = v.y0[q];
+      const double* h[M];
+      for (int j = 0; j < M; ++j) h[j] = v.hist[q][ring_slot(v, j)];
+      double* hn = v.hist[q][new_slot];
+      const double* vel = q == 0 ? v.vx : q == 1 ? v.vy : v.omega;
+      const double* force = q == 3 ? v.fx : q == 4 ? v.fy : v.tq;
+      const double* inv = q == 5 ? v.inv_inertia : v.inv_mass;
+      const bool is_position = q < 3;
+      for (std::size_t i = i0; i < i1; i += W) {
+        const T fp = is_position ? L::load(vel + i) : L::load(force + i) * L::load(inv + i);
+        T f[M];
+        for (int j = 0; j < M; ++j) f[j] = L::load(h[j] + i);
+        L::store(y + i, jamdem::adams_correct(M, v.dt, L::load(y0 + i), fp, f));
+        L::store(hn + i, fp);
+      }
+    }
+  }
+
+  static void adams_predict(const StepView& v, std::size_t i0, std::size_t i1, int m) {
+    switch (m) {
+      case 1: adams_predict_m<1>(v, i0, i1); break;
+      case 2: adams_predict_m<2>(v, i0, i1); break;
+      case 3: adams_predict_m<3>(v, i0, i1); break;
+      case 4: adams_predict_m<4>(v, i0, i1); break;
+      default: adams_predict_m<5>(v, i0, i1); break;
+    }
+  }
+
+  static void adams_correct(const StepView& v, std::size_t i0, std::size_t i1, int m, int new_slot) {
+    switch (m) {
+      case 1: adams_correct_m<1>(v, i0, i1, new_slot); break;
+      case 2: adams_correct_m<2>(v, i0, i1, new_slot); break;
+      case 3: adams_correct_m<3>(v, i0, i1, new_slot); break;
+      case 4: adams_correct_m<4>(v, i0, i1, new_slot); break;
+      default: adams_correct_m<5>(v, i0, i1, new_slot); break;
+    }
+  }
+
+  static LaneKernels table(const char* isa) {
+    return LaneKernels{isa, W, &pair_compute, &walls, &verlet_first, &verlet_second,
+                       &adams_store, &adams_predict, &adams_correct};
+  }
+};
+
+}  // namespace jamdem::lanes

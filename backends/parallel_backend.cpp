@@ -1,0 +1,269 @@
+// The "omp", "simd" and "omp-simd" backends: one class, two choices.
+//   lanes:   which LaneKernels table runs the per-element work (scalar doubles, AVX2, AVX-512);
+//   threads: how many OpenMP threads split the ranges.
+// Force accumulation keeps the reference order (docs/ARCHITECTURE.md, rule 3): the per-pair
+// results go to buffers; one thread then scatters them in list order, or several threads
+// gather them per slot through an incidence list sorted by pair index. Either way every
+// slot adds the same terms in the same order as the scalar backend.
+#include <omp.h>
+
+#include <algorithm>
+#include <atomic>
+#include <limits>
+#include <stdexcept>
+
+#include "backends/backend.hpp"
+#include "backends/lanes/lane_kernels.hpp"
+#include "backends/observables.hpp"
+
+namespace jamdem {
+
+namespace {
+
+class ParallelBackend final : public Backend {
+ public:
+  ParallelBackend(std::string name, const LaneKernels& k, int threads)
+      : name_(std::move(name)), k_(k), nt_(threads) {}
+
+  std::string name() const override { return name_; }
+  int threads() const override { return nt_; }
+  Observables observe(const System& s) override { return compute_observables(s, nt_); }
+  std::string isa() const { return k_.isa; }
+
+ protected:
+  // Splits [0, n) into blocks starting on multiples of kPadLanes and runs f(b, e) on them.
+  template <class F>
+  void for_blocks(std::size_t n, F&& f) {
+    if (n == 0) return;
+    const std::size_t parts = static_cast<std::size_t>(nt_) * 4;
+    std::size_t block = (n + parts - 1) / parts;
+    block = (block + kPadLanes - 1) / kPadLanes * kPadLanes;
+    const std::size_t nb = (n + block - 1) / block;
+    if (nt_ == 1) {
+      for (std::size_t b = 0; b < nb; ++b) f(b * block, std::min(n, (b + 1) * block));
+      return;
+    }
+#pragma omp parallel for schedule(static) num_threads(nt_)
+    for (std::size_t b = 0; b < nb; ++b) f(b * block, std::min(n, (b + 1) * block));
+  }
+
+  double max_displacement2(const System& s) override {
+    const std::size_t n = s.p.n;
+    double m = 0.0;
+    bool nan = false;
+#pragma omp parallel for schedule(static) num_threads(nt_) if (nt_ > 1) reduction(max : m) reduction(|| : nan)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = s.p.x[i] - s.nl.x_ref[i], dy = s.p.y[i] - s.nl.y_ref[i];
+      const double d2 = dx * dx + dy * dy;
+      nan = nan || d2 != d2;
+      m = d2 > m ? d2 : m;
+    }
+    return nan ? std::numeric_limits<double>::quiet_NaN() : m;  // exact: max has no order
+  }
+
+  void build_list(System& s) override {
+    // 1. history -> hash (concurrent inserts; sized first so it cannot fill)
+    std::size_t live = 0;
+    for (auto a : s.nl.active) live += a;
+    for (const auto& w : s.wall.active)
+      for (std::size_t i = 0; i < s.p.n; ++i) live += w[i];
+    s.history.reserve(live);
+    std::atomic<bool> full{false};
+    for_blocks(s.nl.size(), [&](std::size_t b, std::size_t e) {
+      for (std::size_t k = b; k < e; ++k)
+        if (s.nl.active[k] &&
+            s.history.insert(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), s.nl.ut[k]) ==
+                ContactHistory::Insert::Full)
+          full = true;
+    });
+    for_blocks(s.p.n, [&](std::size_t b, std::size_t e) {
+      for (int w = 0; w < kNumWalls; ++w)
+        for (std::size_t i = b; i < e; ++i)
+          if (s.wall.active[w][i] &&
+              s.history.insert(wall_key(s.p.id[i], w), s.wall.ut[w][i]) == ContactHistory::Insert::Full)
+            full = true;
+    });
+    if (full) collect_history(s);  // not expected; the serial path grows the table as needed
+
+    // 2. reorder storage by cell
+    if (s.reorder_every > 0 && s.nl.builds % static_cast<std::uint64_t>(s.reorder_every) == 0) {
+      s.grid.build(s.p, s.box, s.list_cutoff());
+      const auto perm = s.grid.sorted();
+      std::vector<AlignedVector<double>*> arrays = s.p.double_arrays();
+      if (s.integ.kind == IntegratorKind::Adams)
+        for (auto* a : s.integ.arrays()) arrays.push_back(a);
+      if (scratch_.size() < arrays.size()) scratch_.resize(arrays.size());
+#pragma omp parallel for schedule(dynamic) num_threads(nt_) if (nt_ > 1)
+      for (std::size_t a = 0; a < arrays.size(); ++a) permute_array(*arrays[a], perm, scratch_[a]);
+      AlignedVector<std::uint32_t> iscratch;
+      permute_array(s.p.id, perm, iscratch);
+    }
+
+    // 3. enumerate pairs by row blocks, joined in row order
+    s.grid.build(s.p, s.box, s.list_cutoff());
+    const int rows = s.grid.ncy();
+    const int nblocks = std::min(rows, nt_ * 4);
+    std::vector<std::vector<std::uint32_t>> bi(nblocks), bj(nblocks);
+#pragma omp parallel for schedule(dynamic) num_threads(nt_) if (nt_ > 1)
+    for (int b = 0; b < nblocks; ++b) {
+      const int r0 = static_cast<int>(static_cast<long>(rows) * b / nblocks);
+      const int r1 = static_cast<int>(static_cast<long>(rows) * (b + 1) / nblocks);
+      enumerate_pairs(s.p, s.grid, s.nl.skin, r0, r1, bi[b], bj[b]);
+    }
+    s.nl.i.clear();
+    s.nl.j.clear();
+    for (int b = 0; b < nblocks; ++b) {
+      s.nl.i.insert(s.nl.i.end(), bi[b].begin(), bi[b].end());
+      s.nl.j.insert(s.nl.j.end(), bj[b].begin(), bj[b].end());
+    }
+
+    // 4. hash -> history beside the new list
+    const std::size_t np = s.nl.size();
+    s.nl.ut.assign(np, 0.0);
+    s.nl.active.assign(np, 0);
+    for_blocks(np, [&](std::size_t b, std::size_t e) {
+      for (std::size_t k = b; k < e; ++k) {
+        double u;
+        if (s.history.find(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), u)) {
+          s.nl.ut[k] = u;
+          s.nl.active[k] = 1;
+        }
+      }
+    });
+    for_blocks(s.p.n, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        for (int w = 0; w < kNumWalls; ++w) {
+          double u = 0.0;
+          const bool found = s.history.find(wall_key(s.p.id[i], w), u);
+          s.wall.ut[w][i] = found ? u : 0.0;
+          s.wall.active[w][i] = found ? 1 : 0;
+        }
+        s.nl.x_ref[i] = s.p.x[i];
+        s.nl.y_ref[i] = s.p.y[i];
+      }
+    });
+    ++s.nl.builds;
+  }
+
+  // Per-pair buffers and, for several threads, the incidence list (slot -> pair index and
+  // role, ascending in pair index), made once per list build.
+  void prepare_buffers(const System& s) {
+    if (stamp_system_ == &s && stamp_builds_ == s.nl.builds && stamp_pairs_ == s.nl.size()) return;
+    stamp_system_ = &s;
+    stamp_builds_ = s.nl.builds;
+    stamp_pairs_ = s.nl.size();
+    const std::size_t np = s.nl.size();
+    const std::size_t cap = padded_size(np);
+    for (auto* b : {&pfx_, &pfy_, &pti_, &ptj_})
+      if (b->size() < cap) b->resize(cap);
+    if (ptouch_.size() < cap) ptouch_.resize(cap);
+    if (nt_ > 1) {
+      inc_start_.assign(s.p.n + 1, 0u);
+      for (std::size_t k = 0; k < np; ++k) {
+        ++inc_start_[s.nl.i[k] + 1];
+        ++inc_start_[s.nl.j[k] + 1];
+      }
+      for (std::size_t i = 0; i < s.p.n; ++i) inc_start_[i + 1] += inc_start_[i];
+      inc_.resize(2 * np);
+      std::vector<std::uint32_t> fill(inc_start_.begin(), inc_start_.end() - 1);
+      for (std::size_t k = 0; k < np; ++k) {
+        inc_[fill[s.nl.i[k]]++] = static_cast<std::uint32_t>(k << 1);
+        inc_[fill[s.nl.j[k]]++] = static_cast<std::uint32_t>((k << 1) | 1u);
+      }
+    }
+  }
+
+  void forces(System& s, bool advance) override {
+    prepare_buffers(s);
+    const StepView v = make_view(s);
+    const PairOut out{pfx_.data(), pfy_.data(), pti_.data(), ptj_.data(), ptouch_.data()};
+    for_blocks(v.npairs, [&](std::size_t b, std::size_t e) { k_.pair_compute(v, advance, b, e, out); });
+    Particles& p = s.p;
+    if (nt_ == 1) {
+      std::fill(p.fx.begin(), p.fx.begin() + p.n, 0.0);
+      std::fill(p.fy.begin(), p.fy.begin() + p.n, 0.0);
+      std::fill(p.tq.begin(), p.tq.begin() + p.n, 0.0);
+      for (std::size_t k = 0; k < v.npairs; ++k) {
+        if (!ptouch_[k]) continue;
+        const std::uint32_t i = v.pi[k], j = v.pj[k];
+        p.fx[i] += pfx_[k];
+        p.fy[i] += pfy_[k];
+        p.tq[i] += pti_[k];
+        p.fx[j] -= pfx_[k];
+        p.fy[j] -= pfy_[k];
+        p.tq[j] += ptj_[k];
+      }
+    } else {
+      for_blocks(p.n, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) {
+          double fx = 0.0, fy = 0.0, tq = 0.0;
+          for (std::uint32_t a = inc_start_[i]; a < inc_start_[i + 1]; ++a) {
+            const std::uint32_t k = inc_[a] >> 1;
+            if (!ptouch_[k]) continue;
+            if ((inc_[a] & 1u) == 0) {
+              fx += pfx_[k];
+              fy += pfy_[k];
+              tq += pti_[k];
+            } else {
+              fx -= pfx_[k];
+              fy -= pfy_[k];
+              tq += ptj_[k];
+            }
+          }
+          p.fx[i] = fx;
+          p.fy[i] = fy;
+          p.tq[i] = tq;
+        }
+      });
+    }
+    for_blocks(p.n, [&](std::size_t b, std::size_t e) { k_.walls(v, advance, b, e); });
+  }
+
+  // Integration runs over whole lanes up to the padded size: padding slots have zero
+  // inverse mass and are never read by reductions.
+  std::size_t lane_end(const System& s) const {
+    const std::size_t w = static_cast<std::size_t>(k_.lanes);
+    return (s.p.n + w - 1) / w * w;
+  }
+  void verlet_first(System& s) override {
+    const StepView v = make_view(s);
+    for_blocks(lane_end(s), [&](std::size_t b, std::size_t e) { k_.verlet_first(v, b, e); });
+  }
+  void verlet_second(System& s) override {
+    const StepView v = make_view(s);
+    for_blocks(lane_end(s), [&](std::size_t b, std::size_t e) { k_.verlet_second(v, b, e); });
+  }
+  void adams_store(System& s, int slot) override {
+    const StepView v = make_view(s);
+    for_blocks(lane_end(s), [&](std::size_t b, std::size_t e) { k_.adams_store(v, b, e, slot); });
+  }
+  void adams_predict(System& s, int m) override {
+    const StepView v = make_view(s);
+    for_blocks(lane_end(s), [&](std::size_t b, std::size_t e) { k_.adams_predict(v, b, e, m); });
+  }
+  void adams_correct(System& s, int m, int new_slot) override {
+    const StepView v = make_view(s);
+    for_blocks(lane_end(s), [&](std::size_t b, std::size_t e) { k_.adams_correct(v, b, e, m, new_slot); });
+  }
+
+ private:
+  std::string name_;
+  const LaneKernels& k_;
+  int nt_;
+  AlignedVector<double> pfx_, pfy_, pti_, ptj_;
+  std::vector<std::uint8_t> ptouch_;
+  std::vector<std::uint32_t> inc_start_, inc_;
+  std::vector<AlignedVector<double>> scratch_;
+  const System* stamp_system_ = nullptr;
+  std::uint64_t stamp_builds_ = ~std::uint64_t{0};
+  std::size_t stamp_pairs_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const LaneKernels& k,
+                                               int threads) {
+  return std::make_unique<ParallelBackend>(name, k, threads);
+}
+
+}  // namespace jamdem
