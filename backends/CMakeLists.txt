@@ -18,6 +18,7 @@ if(JAMDEM_SIMD)
   target_link_libraries(jamdem_backends PRIVATE xsimd)
   set_source_files_properties(lanes/lanes_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
   set_source_files_properties(lanes/lanes_avx512.cpp PROPERTIES COMPILE_OPTIONS
-    "-mavx512f;-mavx512dq;-mavx512bw;-mavx512vl;-mavx512cd")
+    "-mavx512f;-mavx512dq;-mavx512bw;-mavx512vl;-mavx512cd;-Wno-maybe-uninitialized")
+# (xsimd 8.1's AVX-512 gather passes an uninitialised source operand to the intrinsic)
   target_compile_definitions(jamdem_backends PRIVATE JAMDEM_HAVE_SIMD=1)
 endif()

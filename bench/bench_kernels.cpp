@@ -69,29 +69,10 @@ std::string dense_scene_toml(std::size_t n, std::uint64_t seed) {
          "dt = 0.022\nintegrator = \"adams\"\nadams_order = 3\nskin = 0.3\nreorder_every = 1\n";
 }
 
-// System holds a ContactHistory (atomics behind unique_ptr), so it is not copyable in this
-// engine version; copy it member by member then, re-inserting the hash's live entries.
-// If System becomes copyable, plain assignment is used and the fallback is not compiled.
+// System is copyable (ContactHistory copies its live entries).
 template <class S>
 void copy_state(const S& src, S& dst) {
-  if constexpr (std::is_copy_assignable_v<S>) {
-    dst = src;
-  } else {
-    dst.p = src.p;
-    dst.box = src.box;
-    dst.law = src.law;
-    dst.integ = src.integ;
-    dst.nl = src.nl;
-    dst.wall = src.wall;
-    dst.grid = src.grid;
-    dst.reorder_every = src.reorder_every;
-    dst.max_diameter = src.max_diameter;
-    dst.step = src.step;
-    const auto live = src.history.entries();
-    dst.history.reserve(live.size());
-    for (const auto& [k, v] : live)
-      while (dst.history.insert(k, v) == ContactHistory::Insert::Full) dst.history.grow();
-  }
+  dst = src;
 }
 
 std::size_t count_active_pairs(const System& s) {

@@ -12,6 +12,15 @@ constexpr std::uint64_t kPending = 0x7ff8'dead'beef'0001ull;
 
 ContactHistory::ContactHistory(std::size_t capacity) { allocate(capacity); }
 
+ContactHistory::ContactHistory(const ContactHistory& other) { *this = other; }
+
+ContactHistory& ContactHistory::operator=(const ContactHistory& other) {
+  if (this == &other) return *this;
+  allocate(other.capacity_);
+  for (const auto& [k, v] : other.entries()) insert(k, v);
+  return *this;
+}
+
 std::uint64_t ContactHistory::mix(std::uint64_t k) {  // splitmix64 finaliser
   k ^= k >> 30;
   k *= 0xbf58476d1ce4e5b9ull;

@@ -40,6 +40,9 @@ class ContactHistory {
   enum class Insert { Inserted, Existed, Full };
 
   explicit ContactHistory(std::size_t capacity = 1024);
+  // Copies hold the same live entries (not thread-safe: between parallel phases only).
+  ContactHistory(const ContactHistory& other);
+  ContactHistory& operator=(const ContactHistory& other);
 
   // Thread-safe.
   Insert insert(std::uint64_t key, double ut);

@@ -707,3 +707,22 @@ TEST(EndedContacts, WallHistoryIsRemovedAfterBounce) {
 }
 
 }  // namespace
+
+TEST(ContactHistoryCopy, CopyHoldsTheSameLiveEntriesAndIsIndependent) {
+  jamdem::ContactHistory h(16);
+  for (std::uint32_t a = 0; a < 40; ++a)
+    while (h.insert(jamdem::pair_key(a, a + 100), 0.25 * a) == jamdem::ContactHistory::Insert::Full) h.grow();
+  h.erase(jamdem::pair_key(3, 103));
+  jamdem::ContactHistory c(h);
+  auto sorted = [](std::vector<std::pair<std::uint64_t, double>> e) {
+    std::sort(e.begin(), e.end());
+    return e;
+  };
+  EXPECT_EQ(sorted(c.entries()), sorted(h.entries()));
+  EXPECT_EQ(c.size(), 39u);
+  c.insert(jamdem::pair_key(3, 103), 9.0);
+  double u = 0;
+  EXPECT_FALSE(h.find(jamdem::pair_key(3, 103), u));
+  EXPECT_TRUE(c.find(jamdem::pair_key(3, 103), u));
+  EXPECT_EQ(u, 9.0);
+}
