@@ -140,10 +140,16 @@ struct Phases : Backend {
   static void run_verlet_second(Backend& b, System& s) { (b.*(&Phases::verlet_second))(s); }
 };
 
+// Threads a backend is benchmarked with: all hardware threads, or 1 for a backend that runs
+// on one thread only (make_backend refuses more: scalar, simd). Decided once per backend in
+// main(), by asking make_backend, so a new backend needs no entry here.
+std::map<std::string, int>& backend_threads() {
+  static std::map<std::string, int> t;
+  return t;
+}
 int threads_for(const std::string& backend) {
-  if (backend == "scalar") return 1;
-  const unsigned hw = std::thread::hardware_concurrency();
-  return hw > 0 ? static_cast<int>(hw) : 1;
+  const auto it = backend_threads().find(backend);
+  return it != backend_threads().end() ? it->second : 1;
 }
 
 enum class Phase { StepAdams, StepVerlet, Rebuild, Forces, AdamsPredictCorrect, VerletKicks, MaxDisplacement };
@@ -241,8 +247,9 @@ enum class Kernel {
 };
 
 // The same Adams kernels called with the order as a compile-time constant (the prepared
-// state uses order 3): a what-if that isolates the cost of a run-time m in the engine's
-// loops (same arithmetic, same order of operations, so the same bits).
+// state uses order 3). Before the kernels dispatched on m (with_order) this was the what-if
+// that exposed the cost of a run-time m; now it checks that the dispatch costs nothing
+// (these rows should equal ref/adams_predict and ref/adams_correct).
 template <int M>
 [[gnu::noinline]] void adams_predict_literal(System& s) {
   kernels::adams_predict_range(s, 0, s.p.n, M);
@@ -475,12 +482,25 @@ void register_reference() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const unsigned hw = std::thread::hardware_concurrency();
   for (const auto& info : list_backends()) {
     if (!info.compiled) continue;
-    try {
-      (void)make_backend(info.name, threads_for(info.name));
-    } catch (const std::invalid_argument& e) {
-      std::fprintf(stderr, "jamdem_bench: skipping backend '%s': %s\n", info.name.c_str(), e.what());
+    // All hardware threads where the backend takes them, else one (a one-thread backend
+    // refuses more); a backend that refuses both (e.g. no ISA it needs) is skipped.
+    bool ok = false;
+    std::string why;
+    for (int threads : {hw > 1 ? static_cast<int>(hw) : 1, 1}) {
+      try {
+        (void)make_backend(info.name, threads);
+        backend_threads()[info.name] = threads;
+        ok = true;
+        break;
+      } catch (const std::exception& e) {
+        why = e.what();
+      }
+    }
+    if (!ok) {
+      std::fprintf(stderr, "jamdem_bench: skipping backend '%s': %s\n", info.name.c_str(), why.c_str());
       continue;
     }
     register_backend(info.name);

@@ -6,6 +6,7 @@
 #   STAT (min | median: the aggregate the tables use, default min),
 #   RUN=0 (skip the benchmark run, format an existing results file),
 #   PROFILE=1 (also sample scalar/step with perf at each N: the share of each function).
+# docs/performance.md (scalar only): FILTER='^(scalar|ref|history)/' REPS=3 PROFILE=1
 # Repetitions are randomly interleaved across benchmarks, so that load from other processes
 # on a shared machine spreads over all rows alike rather than over a few.
 # The binary is copied first, so a concurrent rebuild of build/ cannot change it mid-run.
