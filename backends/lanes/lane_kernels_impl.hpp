@@ -19,12 +19,14 @@ template <>
 struct Traits<double> {
   static constexpr int W = 1;
   using Mask = bool;
+  using Index = std::uint32_t;
   static double load(const double* p) { return *p; }
   static void store(double* p, double v) { *p = v; }
-  static double gather(const double* base, const std::uint32_t* idx) { return base[idx[0]]; }
-  static Mask mask_from(const bool* b) { return b[0]; }
+  static Index index(const std::uint32_t* idx) { return idx[0]; }
+  static double gather(const double* base, Index i) { return base[i]; }
+  static Mask first_lanes(std::size_t cnt) { return cnt > 0; }  // lanes [0, cnt) valid
   static Mask both(Mask a, Mask b) { return a && b; }
-  static void bits(Mask m, bool* out) { out[0] = m; }
+  static unsigned bits(Mask m) { return m ? 1u : 0u; }
 };
 
 template <class T>
@@ -38,39 +40,51 @@ struct Impl {
     using ops::select;
     for (std::size_t k = k0; k < k1; k += W) {
       const std::size_t cnt = std::min<std::size_t>(W, k1 - k);
-      alignas(64) std::uint32_t ii[W], jj[W];
-      alignas(64) bool valid[W];
-      for (int l = 0; l < W; ++l) {
-        const bool ok = static_cast<std::size_t>(l) < cnt;
-        ii[l] = ok ? v.pi[k + l] : 0u;
-        jj[l] = ok ? v.pj[k + l] : 0u;
-        valid[l] = ok;
+      alignas(64) std::uint32_t ti[W], tj[W];
+      const std::uint32_t* pi = v.pi + k;
+      const std::uint32_t* pj = v.pj + k;
+      const bool tail = cnt < static_cast<std::size_t>(W);
+      if (tail) {  // unused lanes read slot 0 and are masked off
+        for (std::size_t l = 0; l < static_cast<std::size_t>(W); ++l) {
+          ti[l] = l < cnt ? pi[l] : 0u;
+          tj[l] = l < cnt ? pj[l] : 0u;
+        }
+        pi = ti;
+        pj = tj;
       }
+      const auto ii = L::index(pi);
+      const auto jj = L::index(pj);
       const T di = L::gather(v.diameter, ii), dj = L::gather(v.diameter, jj);
       const auto g = pair_geometry(L::gather(v.x, ii) - L::gather(v.x, jj),
                                    L::gather(v.y, ii) - L::gather(v.y, jj), di, dj);
-      const Mask touch = L::both(g.touching, L::mask_from(valid));
+      const Mask touch = tail ? L::both(g.touching, L::first_lanes(cnt)) : g.touching;
       const T spin = (di * L::gather(v.omega, ii) + dj * L::gather(v.omega, jj)) * T(0.5);
       alignas(64) double uold[W];
-      for (int l = 0; l < W; ++l) uold[l] = static_cast<std::size_t>(l) < cnt ? v.ut[k + l] : 0.0;
+      const double* up = v.ut + k;
+      if (tail) {
+        for (std::size_t l = 0; l < static_cast<std::size_t>(W); ++l) uold[l] = l < cnt ? up[l] : 0.0;
+        up = uold;
+      }
       const auto r = contact_law(v.law, v.dt, g.nx, g.ny, g.delta,
                                  L::gather(v.vx, ii) - L::gather(v.vx, jj),
                                  L::gather(v.vy, ii) - L::gather(v.vy, jj), spin, T(0.5) * di,
-                                 T(0.5) * dj, L::load(uold));
+                                 T(0.5) * dj, L::load(up));
       L::store(o.fx + k, r.fx);
       L::store(o.fy + k, r.fy);
       L::store(o.ti + k, r.ti);
       L::store(o.tj + k, r.tj);
-      alignas(64) bool tb[W];
-      L::bits(touch, tb);
-      for (std::size_t l = 0; l < cnt; ++l) o.touch[k + l] = tb[l];
+      const unsigned tb = L::bits(touch);
+      for (std::size_t l = 0; l < cnt; ++l) o.touch[k + l] = (tb >> l) & 1u;
       if (advance) {
-        alignas(64) double un[W];
-        L::store(un, select(touch, r.u, T(0.0)));
-        for (std::size_t l = 0; l < cnt; ++l) {
-          v.ut[k + l] = un[l];
-          v.active[k + l] = tb[l];
+        const T un = select(touch, r.u, T(0.0));
+        if (!tail) {
+          L::store(v.ut + k, un);
+        } else {
+          alignas(64) double tmp[W];
+          L::store(tmp, un);
+          for (std::size_t l = 0; l < cnt; ++l) v.ut[k + l] = tmp[l];
         }
+        for (std::size_t l = 0; l < cnt; ++l) v.active[k + l] = (tb >> l) & 1u;
       }
     }
   }
@@ -79,9 +93,7 @@ struct Impl {
     using ops::select;
     for (std::size_t i = i0; i < i1; i += W) {
       const std::size_t cnt = std::min<std::size_t>(W, i1 - i);
-      alignas(64) bool valid[W];
-      for (int l = 0; l < W; ++l) valid[l] = static_cast<std::size_t>(l) < cnt;
-      const Mask ok = L::mask_from(valid);
+      const Mask ok = L::first_lanes(cnt);
       const T x = L::load(v.x + i), y = L::load(v.y + i), d = L::load(v.diameter + i);
       const T vx = L::load(v.vx + i), vy = L::load(v.vy + i), w = L::load(v.omega + i);
       T fx = L::load(v.fx + i), fy = L::load(v.fy + i), tq = L::load(v.tq + i);
@@ -104,9 +116,8 @@ struct Impl {
         tq = select(touch, tq + r.ti, tq);
         if (advance) {
           L::store(v.wall_ut[wall] + i, select(touch, r.u, T(0.0)));
-          alignas(64) bool tb[W];
-          L::bits(touch, tb);
-          for (std::size_t l = 0; l < cnt; ++l) v.wall_active[wall][i + l] = tb[l];
+          const unsigned tb = L::bits(touch);
+          for (std::size_t l = 0; l < cnt; ++l) v.wall_active[wall][i + l] = (tb >> l) & 1u;
         }
       }
       L::store(v.fx + i, fx);
