@@ -177,23 +177,14 @@ class ParallelBackend final : public Backend {
     prepare_buffers(s);
     const StepView v = make_view(s);
     const PairOut out{pfx_.data(), pfy_.data(), pti_.data(), ptj_.data(), ptouch_.data()};
-    for_blocks(v.npairs, [&](std::size_t b, std::size_t e) { k_.pair_compute(v, advance, b, e, out); });
     Particles& p = s.p;
     if (nt_ == 1) {
       std::fill(p.fx.begin(), p.fx.begin() + p.n, 0.0);
       std::fill(p.fy.begin(), p.fy.begin() + p.n, 0.0);
       std::fill(p.tq.begin(), p.tq.begin() + p.n, 0.0);
-      for (std::size_t k = 0; k < v.npairs; ++k) {
-        if (!ptouch_[k]) continue;
-        const std::uint32_t i = v.pi[k], j = v.pj[k];
-        p.fx[i] += pfx_[k];
-        p.fy[i] += pfy_[k];
-        p.tq[i] += pti_[k];
-        p.fx[j] -= pfx_[k];
-        p.fy[j] -= pfy_[k];
-        p.tq[j] += ptj_[k];
-      }
+      k_.pair_scatter(v, advance, 0, v.npairs, out);
     } else {
+      for_blocks(v.npairs, [&](std::size_t b, std::size_t e) { k_.pair_compute(v, advance, b, e, out); });
       for_blocks(p.n, [&](std::size_t b, std::size_t e) {
         for (std::size_t i = b; i < e; ++i) {
           double fx = 0.0, fy = 0.0, tq = 0.0;

@@ -89,6 +89,27 @@ struct Impl {
     }
   }
 
+  // pair_compute, then the touching lanes of each block added to fx, fy, tq in list order
+  // (the reference order), for one thread: no per-pair buffers are read back.
+  static void pair_scatter(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
+                           const PairOut& o) {
+    constexpr std::size_t kChunk = 64;  // a few blocks per call, so their latencies overlap
+    for (std::size_t k = k0; k < k1; k += kChunk) {
+      const std::size_t e = std::min<std::size_t>(k + kChunk, k1);
+      pair_compute(v, advance, k, e, o);
+      for (std::size_t q = k; q < e; ++q) {
+        if (!o.touch[q]) continue;
+        const std::uint32_t i = v.pi[q], j = v.pj[q];
+        v.fx[i] += o.fx[q];
+        v.fy[i] += o.fy[q];
+        v.tq[i] += o.ti[q];
+        v.fx[j] -= o.fx[q];
+        v.fy[j] -= o.fy[q];
+        v.tq[j] += o.tj[q];
+      }
+    }
+  }
+
   static void walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
     using ops::select;
     for (std::size_t i = i0; i < i1; i += W) {
@@ -99,6 +120,20 @@ struct Impl {
       T fx = L::load(v.fx + i), fy = L::load(v.fy + i), tq = L::load(v.tq + i);
       const T half_d = T(0.5) * d;
       const T spin = (d * w) * T(0.5);
+      // Most slots touch no wall: then the law is skipped (the lanes would be masked off
+      // anyway, so the bits are the same) and only the history is cleared.
+      const unsigned any = L::bits(L::both(half_d - (x - T(v.xlo)) > T(0.0), ok)) |
+                           L::bits(L::both(half_d - (T(v.xhi) - x) > T(0.0), ok)) |
+                           L::bits(L::both(half_d - (y - T(v.ylo)) > T(0.0), ok)) |
+                           L::bits(L::both(half_d - (T(v.yhi) - y) > T(0.0), ok));
+      if (any == 0) {
+        if (advance)
+          for (int wall = 0; wall < kNumWalls; ++wall) {
+            L::store(v.wall_ut[wall] + i, T(0.0));
+            for (std::size_t l = 0; l < cnt; ++l) v.wall_active[wall][i + l] = 0;
+          }
+        continue;
+      }
       for (int wall = 0; wall < kNumWalls; ++wall) {
         T dist;
         switch (wall) {
@@ -237,7 +272,7 @@ struct Impl {
   }
 
   static LaneKernels table(const char* isa) {
-    return LaneKernels{isa, W, &pair_compute, &walls, &verlet_first, &verlet_second,
+    return LaneKernels{isa, W, &pair_compute, &pair_scatter, &walls, &verlet_first, &verlet_second,
                        &adams_store, &adams_predict, &adams_correct};
   }
 };
