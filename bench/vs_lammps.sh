@@ -11,12 +11,17 @@
 #   (integrator verlet, slip truncate, torque_arm contact_point).
 # Times: LAMMPS's "Loop time", jamdem's JSON wall_seconds (both exclude setup); the table
 # gives the median over the repeats in particle-steps/s, and the ratios jamdem/LAMMPS.
-# Before timing each size it waits (up to LOAD_WAIT s) for the 1-minute load to drop
-# below LOAD_MAX and reports the load it ran under.
+# Load: before each size it waits for the 1-minute load to drop below LOAD_MAX; every run
+# is wrapped in bench/lammps/timed.py, which measures the CPU time other processes used
+# meanwhile ("others' share" of the machine); a run with a share above FOREIGN_MAX is
+# repeated after a pause (up to RETRIES tries). Waiting stops once WAIT_BUDGET seconds of
+# waiting are spent; the share of every kept run is in the table. OpenMP threads that
+# spin-wait (OMP_WAIT_POLICY=active) are very sensitive to a busy machine.
 #
 # usage: bench/vs_lammps.sh            (environment overrides below)
 #   JAMDEM=build/bin/jamdem LMP=lmp WORK=<new temp dir> SIZES="1000:20000 100000:300"
-#   REPEATS=3 RELAX=300 LOAD_MAX=1.2 LOAD_WAIT=600 SKIP_CHECK=0
+#   REPEATS=3 RELAX=300 LOAD_MAX=1.2 FOREIGN_MAX=0.1 RETRIES=3 WAIT_BUDGET=900
+#   RUN_TIMEOUT=300 SKIP_CHECK=0
 # Needs: lmp with GRANULAR (apt-get install lammps), mpirun for 2 ranks, /usr/bin/python3
 # with h5py and numpy (.ci/setup installs python3-h5py).
 set -euo pipefail
@@ -28,7 +33,10 @@ SIZES="${SIZES:-1000:20000 100000:300}"
 REPEATS="${REPEATS:-3}"
 RELAX="${RELAX:-300}"
 LOAD_MAX="${LOAD_MAX:-1.2}"
-LOAD_WAIT="${LOAD_WAIT:-600}"
+FOREIGN_MAX="${FOREIGN_MAX:-0.1}"
+RETRIES="${RETRIES:-3}"
+WAIT_BUDGET="${WAIT_BUDGET:-900}"
+RUN_TIMEOUT="${RUN_TIMEOUT:-300}"
 SKIP_CHECK="${SKIP_CHECK:-0}"
 PY=/usr/bin/python3
 WORK="${WORK:-$(mktemp -d /tmp/vs_lammps.XXXXXX)}"
@@ -51,20 +59,39 @@ fi
 cp "$JAMDEM" "$WORK/jamdem"
 J="$WORK/jamdem"
 RES="$WORK/results.tsv"
-printf "n\tsteps\tengine\tconfig\tpar\trep\tseconds\tke\tbuilds\tload\n" >"$RES"
+printf "n\tsteps\tengine\tconfig\tpar\trep\tseconds\tke\tbuilds\tload\tothers\ttries\n" >"$RES"
 
 load1() { cut -d' ' -f1 /proc/loadavg; }
+WAITED=0
+pause() {  # seconds reason
+  if [ "$WAITED" -ge "$WAIT_BUDGET" ]; then return 1; fi
+  echo "vs_lammps: $2: waiting $1 s ($(uptime | sed 's/.*load/load/'))" >&2
+  sleep "$1"
+  WAITED=$((WAITED + $1))
+}
 wait_for_load() {
-  local waited=0
   while awk -v l="$(load1)" -v m="$LOAD_MAX" 'BEGIN{exit !(l > m)}'; do
-    if [ "$waited" -ge "$LOAD_WAIT" ]; then
-      echo "vs_lammps: load $(load1) still above $LOAD_MAX after ${waited}s: timing anyway" >&2
-      return
-    fi
-    echo "vs_lammps: load $(load1) > $LOAD_MAX, waiting 30 s ($(uptime))" >&2
-    sleep 30
-    waited=$((waited + 30))
+    pause 30 "load $(load1) > $LOAD_MAX" || {
+      echo "vs_lammps: wait budget spent, timing at load $(load1)" >&2; return; }
   done
+}
+# measure LOG CMD...: runs CMD under timed.py (and timeout), retrying while others used
+# more than FOREIGN_MAX of the machine; sets SHARE and TRIES.
+measure() {
+  local log=$1 line rc
+  shift
+  TRIES=0
+  while :; do
+    TRIES=$((TRIES + 1))
+    line=$("$PY" "$HERE/timed.py" "$log" timeout "$RUN_TIMEOUT" "$@")
+    rc=${line%% *}
+    SHARE=$(cut -d' ' -f5 <<<"$line")
+    if [ "$rc" != 0 ] && [ "$rc" != 124 ]; then tail -20 "$log" >&2; die "failed ($rc): $*"; fi
+    if [ "$rc" = 0 ] && awk -v s="$SHARE" -v m="$FOREIGN_MAX" 'BEGIN{exit !(s <= m)}'; then return; fi
+    [ "$TRIES" -lt "$RETRIES" ] && pause 20 "others used $SHARE of the machine during $(basename "$log")" \
+      || break
+  done
+  [ "$rc" = 0 ] || die "timed out after ${RUN_TIMEOUT}s: $* (see $log)"
 }
 
 {
@@ -91,13 +118,13 @@ lammps_run() {  # dir steps ranks rep
   local cmd=("$LMP" -in "$HERE/in.jamdem" -log none -var data "$d/conv/state.data" -var steps "$k"
              -var xlo "$XLO" -var xhi "$XHI" -var ylo "$YLO" -var yhi "$YHI")
   if [ ${#MPIRUN[@]} -gt 0 ]; then cmd=("${MPIRUN[@]}" -np "$np" "${cmd[@]}"); fi
-  OMP_NUM_THREADS=1 "${cmd[@]}" >"$log" 2>&1 || { tail -20 "$log" >&2; die "LAMMPS failed ($log)"; }
+  OMP_NUM_THREADS=1 measure "$log" "${cmd[@]}"
   local secs ke builds
   secs=$(awk '/^Loop time of/{print $4}' "$log")
   ke=$(awk '/^JAMDEM_KE/{print $2}' "$log")
   builds=$(awk '/^Neighbor list builds/{print $5}' "$log")
-  printf "%s\t%s\tlammps\tdefault\t%s\t%s\t%s\t%s\t%s\t%s\n" "$N" "$k" "$np" "$rep" "$secs" "$ke" \
-    "$builds" "$(load1)" >>"$RES"
+  printf "%s\t%s\tlammps\tdefault\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n" "$N" "$k" "$np" "$rep" "$secs" \
+    "$ke" "$builds" "$(load1)" "$SHARE" "$TRIES" >>"$RES"
 }
 
 jamdem_run() {  # dir steps backend threads config rep
@@ -108,16 +135,15 @@ jamdem_run() {  # dir steps backend threads config rep
     extra=(--set 'run.integrator="verlet"' --set 'contact.slip="truncate"'
            --set 'contact.torque_arm="contact_point"')
   fi
-  OMP_WAIT_POLICY=active "$J" run "$d/conv/scene.toml" --backend "$be" --threads "$th" \
-    --set run.steps="$k" --set run.output_every="$k" "${extra[@]}" --json --quiet >"$log" 2>&1 \
-    || { tail -20 "$log" >&2; die "jamdem failed ($log)"; }
+  OMP_WAIT_POLICY=active measure "$log" "$J" run "$d/conv/scene.toml" --backend "$be" \
+    --threads "$th" --set run.steps="$k" --set run.output_every="$k" "${extra[@]}" --json --quiet
   tail -1 "$log" | "$PY" -c '
 import json, sys
 r = json.loads(sys.stdin.read())
 print("\t".join(str(v) for v in (r["wall_seconds"], repr(r["kinetic_energy"]), r["list_builds"])))' |
     while IFS=$'\t' read -r secs ke builds; do
-      printf "%s\t%s\tjamdem-%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n" "$N" "$k" "$be" "$cfg" "$th" "$rep" \
-        "$secs" "$ke" "$builds" "$(load1)" >>"$RES"
+      printf "%s\t%s\tjamdem-%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n" "$N" "$k" "$be" "$cfg" "$th" \
+        "$rep" "$secs" "$ke" "$builds" "$(load1)" "$SHARE" "$TRIES" >>"$RES"
     done
 }
 
@@ -149,9 +175,9 @@ EOF
   echo "== N = $N: relaxing $RELAX steps, then K = $K steps per run, $REPEATS repeats"
   "$J" run "$d/prep.toml" --backend scalar --json --quiet --out "$d/state.h5" >"$d/prep.json"
   "$PY" "$HERE/convert.py" "$d/state.h5" "$d/conv"
-  wait_for_load
-  echo "   load before timing: $(cut -d' ' -f1-3 /proc/loadavg)"
   for rep in $(seq 1 "$REPEATS"); do
+    wait_for_load
+    echo "   repeat $rep: load $(cut -d' ' -f1-3 /proc/loadavg)"
     lammps_run "$d" "$K" 1 "$rep"
     if [ ${#MPIRUN[@]} -gt 0 ]; then lammps_run "$d" "$K" 2 "$rep"; fi
     for cfg in default lammps_like; do
@@ -160,8 +186,9 @@ EOF
       jamdem_run "$d" "$K" omp-simd 2 "$cfg" "$rep"
     done
   done
-  echo "   load after timing:  $(cut -d' ' -f1-3 /proc/loadavg)"
+  echo "   after timing: load $(cut -d' ' -f1-3 /proc/loadavg)"
 done
+echo "waited ${WAITED} s in all for the machine to become idle"
 
 "$PY" "$HERE/summarize.py" "$RES" | tee "$WORK/summary.md"
 echo "raw results: $RES"

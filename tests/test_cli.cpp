@@ -21,57 +21,17 @@
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
 #include "kernels/state_hash.hpp"
+#include "bin_util.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-class TempDir {
- public:
-  explicit TempDir(const std::string& tag) {
-    static std::atomic<int> counter{0};
-    path_ = fs::temp_directory_path() /
-            ("jamdem_cli_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  std::string file(const std::string& name, const std::string& text) const {
-    std::ofstream(path_ / name) << text;
-    return (path_ / name).string();
-  }
-
- private:
-  fs::path path_;
-};
-
-struct Result {
-  int rc;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-Result run_bin(const TempDir& d, const std::string& args) {
-  const std::string cmd = "cd '" + d.path().string() + "' && '" JAMDEM_BIN "' " + args +
-                          " >stdout.txt 2>stderr.txt";
-  const int status = std::system(cmd.c_str());
-  Result r;
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(d.path() / "stdout.txt");
-  r.err = slurp(d.path() / "stderr.txt");
-  return r;
-}
+using jamdem::test::Result;
+using jamdem::test::TempDir;
+using jamdem::test::run_bin;
+using jamdem::test::slurp;
 
 std::string last_line(const std::string& s) {
   std::istringstream is(s);

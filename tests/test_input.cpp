@@ -18,6 +18,7 @@
 #include "backends/backend.hpp"
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
+#include "bin_util.hpp"
 #include "kernels/system.hpp"
 
 using namespace jamdem;
@@ -25,33 +26,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-class TempDir {
- public:
-  explicit TempDir(const std::string& tag) {
-    static std::atomic<int> counter{0};
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = "jamdem_input_" + tag + "_" + std::to_string(::getpid()) + "_" +
-                       std::to_string(counter++) + "_" + (info ? info->name() : "x");
-    for (char& c : name)
-      if (c == '/') c = '_';
-    path_ = fs::temp_directory_path() / name;
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  std::string file(const std::string& name, const std::string& text) const {
-    const fs::path p = path_ / name;
-    std::ofstream(p) << text;
-    return p.string();
-  }
+using jamdem::test::Result;
+using jamdem::test::TempDir;
+using jamdem::test::run_bin;
+using jamdem::test::slurp;
 
- private:
-  fs::path path_;
-};
 
 // The message of the InputError f throws (a failure if it throws nothing or something else).
 template <class F>
@@ -343,29 +322,6 @@ TEST(InputCsv, SceneKeysThatConflictWithAFile) {
 }
 
 // ---- through the binary ----
-
-struct Result {
-  int rc;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-Result run_bin(const TempDir& d, const std::string& args) {
-  const std::string cmd = "cd '" + d.path().string() + "' && '" JAMDEM_BIN "' " + args +
-                          " >stdout.txt 2>stderr.txt";
-  const int status = std::system(cmd.c_str());
-  Result r;
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(d.path() / "stdout.txt");
-  r.err = slurp(d.path() / "stderr.txt");
-  return r;
-}
 
 TEST(InputBinary, BadInputExitsTwoAndNamesTheKey) {
   const TempDir d("bin");

@@ -5,7 +5,9 @@ usage: summarize.py results.tsv
 
 Per size: median seconds over the repeats, particle-steps/s (N K / seconds), the
 kinetic energy after the K steps (the same in every repeat for a deterministic run) and
-the neighbour-list builds; then the ratios jamdem / LAMMPS of particle-steps/s.
+the neighbour-list builds (LAMMPS counts the builds during the run, jamdem also the
+first one), the largest share of the machine other processes used during a kept run
+(bench/lammps/timed.py) and the number of tries; then the ratios jamdem / LAMMPS.
 """
 import csv
 import statistics
@@ -36,8 +38,8 @@ def main():
     for n, k in sizes:
         print(f"\n### N = {n}, K = {k} steps (median of the repeats)\n")
         print("| engine | ranks/threads | repeats | median s | min s | max s | M particle-steps/s "
-              "| KE after K steps | list builds | load (1 min) |")
-        print("|---|---|---|---|---|---|---|---|---|---|")
+              "| KE after K steps | list builds | others' share (max) | tries |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
         psps = {}
         for eng, cfg, par in order:
             rs = by.get((n, k, eng, cfg, par))
@@ -48,11 +50,12 @@ def main():
             psps[(eng, cfg, par)] = n * k / med
             kes = sorted({r["ke"] for r in rs})
             ke = f"{float(kes[0]):.6g}" + ("" if len(kes) == 1 else f" (differs: {len(kes)} values)")
-            loads = [float(r["load"]) for r in rs]
+            others = max(float(r["others"]) for r in rs)
+            tries = sum(int(r["tries"]) for r in rs)
             unit = "ranks" if eng == "lammps" else "threads"
             print(f"| {label[(eng, cfg)]} | {par} {unit} | {len(rs)} | {med:.4g} | {min(secs):.4g} | "
                   f"{max(secs):.4g} | {n * k / med / 1e6:.2f} | {ke} | {rs[0]['builds']} | "
-                  f"{min(loads):.2f}-{max(loads):.2f} |")
+                  f"{others:.2f} | {tries} |")
         print("\n| ratio (particle-steps/s) | default scene | LAMMPS-like options |")
         print("|---|---|---|")
         for name, jam, lam in (
