@@ -41,7 +41,7 @@ namespace {
 using namespace jamdem;
 
 constexpr std::uint64_t kRelaxSteps = 400;
-constexpr std::int64_t kSizes[] = {1000, 10000, 100000};
+constexpr std::int64_t kSizes[] = {1000, 10000, 100000, 1000000};
 
 // Every benchmark: real time (a threaded backend's work is wall-clock), microseconds, one
 // argument N, and a "min" aggregate beside mean/median/stddev (the least disturbed run on a
@@ -140,25 +140,13 @@ struct Phases : Backend {
   static void run_verlet_second(Backend& b, System& s) { (b.*(&Phases::verlet_second))(s); }
 };
 
-// Threads a backend is benchmarked with: all hardware threads, or 1 for a backend that runs
-// on one thread only (make_backend refuses more: scalar, simd). Decided once per backend in
-// main(), by asking make_backend, so a new backend needs no entry here.
-std::map<std::string, int>& backend_threads() {
-  static std::map<std::string, int> t;
-  return t;
-}
-int threads_for(const std::string& backend) {
-  const auto it = backend_threads().find(backend);
-  return it != backend_threads().end() ? it->second : 1;
-}
-
 enum class Phase { StepAdams, StepVerlet, Rebuild, Forces, AdamsPredictCorrect, VerletKicks, MaxDisplacement };
 
-void BM_backend(benchmark::State& st, std::string name, Phase phase) {
+void BM_backend(benchmark::State& st, std::string name, int threads, Phase phase) {
   const auto n = static_cast<std::size_t>(st.range(0));
   System s;
   copy_state(prepared(n), s);
-  auto b = make_backend(name, threads_for(name));
+  auto b = make_backend(name, threads);
   const std::uint64_t builds0 = s.nl.builds;
   switch (phase) {
     case Phase::StepAdams:
@@ -207,7 +195,7 @@ void BM_backend(benchmark::State& st, std::string name, Phase phase) {
 
 // One registration per compiled backend: adding "simd" or "omp" to list_backends() and
 // make_backend() is all it takes to benchmark it.
-void register_backend(const std::string& name) {
+void register_backend(const std::string& name, int threads) {
   const struct {
     const char* label;
     Phase phase;
@@ -221,7 +209,8 @@ void register_backend(const std::string& name) {
       {"max_displacement", Phase::MaxDisplacement},
   };
   for (const auto& ph : phases) {
-    configure(benchmark::RegisterBenchmark((name + "/" + ph.label).c_str(), BM_backend, name, ph.phase));
+    const std::string label = name + "/t" + std::to_string(threads) + "/" + ph.label;
+    configure(benchmark::RegisterBenchmark(label.c_str(), BM_backend, name, threads, ph.phase));
   }
 }
 
@@ -483,27 +472,26 @@ void register_reference() {
 
 int main(int argc, char** argv) {
   const unsigned hw = std::thread::hardware_concurrency();
+  // Every compiled backend at 1 thread and at all hardware threads where it takes them, and
+  // both instruction sets of the SIMD backends; what this CPU or build cannot run is skipped.
   for (const auto& info : list_backends()) {
     if (!info.compiled) continue;
-    // All hardware threads where the backend takes them, else one (a one-thread backend
-    // refuses more); a backend that refuses both (e.g. no ISA it needs) is skipped.
-    bool ok = false;
-    std::string why;
-    for (int threads : {hw > 1 ? static_cast<int>(hw) : 1, 1}) {
-      try {
-        (void)make_backend(info.name, threads);
-        backend_threads()[info.name] = threads;
-        ok = true;
-        break;
-      } catch (const std::exception& e) {
-        why = e.what();
+    std::vector<std::string> names{info.name};
+    if (info.name == "simd" || info.name == "omp-simd") names = {info.name + ":avx512", info.name + ":avx2"};
+    for (const auto& name : names) {
+      std::vector<int> counts{1};
+      if (hw > 1) counts.push_back(static_cast<int>(hw));
+      for (int threads : counts) {
+        try {
+          (void)make_backend(name, threads);
+        } catch (const std::exception& e) {
+          if (threads == 1)  // (one-thread backends refusing more threads are expected)
+            std::fprintf(stderr, "jamdem_bench: skipping %s: %s\n", name.c_str(), e.what());
+          continue;
+        }
+        register_backend(name, threads);
       }
     }
-    if (!ok) {
-      std::fprintf(stderr, "jamdem_bench: skipping backend '%s': %s\n", info.name.c_str(), why.c_str());
-      continue;
-    }
-    register_backend(info.name);
   }
   register_reference();
   benchmark::Initialize(&argc, argv);
