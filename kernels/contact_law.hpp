@@ -10,7 +10,8 @@
 //   torque on i and on j: +arm * F^t  (arm = d/2 as printed, or d/2 - delta/2)
 //
 // u^t is advanced once per force evaluation, u^t <- u^t + v^t dt, before h is formed
-// (observers pass dt = 0 to get the force implied by the stored u^t).
+// (observers and the start-up evaluation of an integrator pass dt = 0: the force implied
+// by the stored u^t).
 // Options (paper.md, Ambiguities 1-2):
 //   slip = literal : u^t is never reset (as printed);
 //   slip = truncate: on slip, u^t is rescaled so that |k_t u^t + eta_t v^t| = mu |F^n|

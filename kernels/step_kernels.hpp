@@ -52,7 +52,8 @@ inline void pair_forces_scatter(System& s, std::size_t k0, std::size_t k1) {
   Particles& p = s.p;
   LawResult<double> r;
   for (std::size_t k = k0; k < k1; ++k) {
-    if (!eval_pair<Advance>(s, k, s.integ.dt, r)) continue;
+    // Without Advance (the start-up evaluation) the force is that of the stored u^t.
+    if (!eval_pair<Advance>(s, k, Advance ? s.integ.dt : 0.0, r)) continue;
     const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
     p.fx[i] += r.fx;
     p.fy[i] += r.fy;
@@ -92,7 +93,7 @@ inline void wall_forces(System& s, std::size_t i0, std::size_t i1) {
   LawResult<double> r;
   for (std::size_t i = i0; i < i1; ++i) {
     for (int w = 0; w < kNumWalls; ++w) {
-      if (!eval_wall<Advance>(s, i, w, s.integ.dt, r)) continue;
+      if (!eval_wall<Advance>(s, i, w, Advance ? s.integ.dt : 0.0, r)) continue;
       p.fx[i] += r.fx;
       p.fy[i] += r.fy;
       p.tq[i] += r.ti;

@@ -65,7 +65,7 @@ struct Impl {
         for (std::size_t l = 0; l < static_cast<std::size_t>(W); ++l) uold[l] = l < cnt ? up[l] : 0.0;
         up = uold;
       }
-      const auto r = contact_law(v.law, v.dt, g.nx, g.ny, g.delta,
+      const auto r = contact_law(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
                                  L::gather(v.vx, ii) - L::gather(v.vx, jj),
                                  L::gather(v.vy, ii) - L::gather(v.vy, jj), spin, T(0.5) * di,
                                  T(0.5) * dj, L::load(up));
@@ -144,7 +144,7 @@ struct Impl {
         }
         const T delta = half_d - dist;
         const Mask touch = L::both(delta > T(0.0), ok);
-        const auto r = contact_law(v.law, v.dt, T(kWallNormalX[wall]), T(kWallNormalY[wall]), delta,
+        const auto r = contact_law(v.law, advance ? v.dt : 0.0, T(kWallNormalX[wall]), T(kWallNormalY[wall]), delta,
                                    vx, vy, spin, half_d, T(0.0), L::load(v.wall_ut[wall] + i));
         fx = select(touch, fx + r.fx, fx);
         fy = select(touch, fy + r.fy, fy);
