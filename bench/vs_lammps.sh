@@ -11,7 +11,9 @@
 #   (integrator verlet, slip truncate, torque_arm contact_point).
 # Times: LAMMPS's "Loop time", jamdem's JSON wall_seconds (both exclude setup); the table
 # gives the median over the repeats in particle-steps/s, and the ratios jamdem/LAMMPS.
-# Load: before each size it waits for the 1-minute load to drop below LOAD_MAX; every run
+# Then, untimed, bench/lammps/ke_trace.py: the kinetic energy every K/10 steps in LAMMPS
+# and in jamdem with five option sets. Everything lands in WORK (summary.md, results.tsv).
+# Load: before each repeat it waits for the 1-minute load to drop below LOAD_MAX; every run
 # is wrapped in bench/lammps/timed.py, which measures the CPU time other processes used
 # meanwhile ("others' share" of the machine); a run with a share above FOREIGN_MAX is
 # repeated after a pause (up to RETRIES tries). Waiting stops once WAIT_BUDGET seconds of
@@ -98,10 +100,10 @@ measure() {
   echo "date:    $(date -u '+%Y-%m-%d %H:%M UTC')"
   echo "cpu:     $(lscpu | grep -m1 'Model name' | sed 's/  */ /g'), $(nproc) CPUs"
   echo "lammps:  $(grep -m1 'Large-scale' <<<"$LMP_HELP" | sed 's/.*Simulator - //'), $(grep -m1 '^MPI v' <<<"$LMP_HELP")"
-  echo "jamdem:  $("$J" --help | head -1 | cut -d: -f1),"\
-       "git $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo '?')"\
-       "($(git -C "$ROOT" status --porcelain --untracked-files=no 2>/dev/null | grep -c . || true) tracked files modified),"\
-       "binary sha256 $(sha256sum "$J" | cut -c1-12)"
+  echo "jamdem:  $("$J" --help | head -1 | cut -d: -f1), git $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo '?'),"\
+       "binary sha256 $(sha256sum "$J" | cut -c1-12) (built $(date -u -r "$JAMDEM" '+%H:%M UTC'))"
+  echo "tree:    tracked files modified: $(git -C "$ROOT" status --porcelain --untracked-files=no 2>/dev/null |
+                                          awk '{print $2}' | tr '\n' ' ')"
   echo "launch:  LAMMPS ${MPIRUN[*]:-(no mpirun)} -np P lmp; jamdem with OMP_WAIT_POLICY=active"
   echo "work:    $WORK"
 } | tee "$WORK/header.txt"
@@ -191,4 +193,11 @@ done
 echo "waited ${WAITED} s in all for the machine to become idle"
 
 "$PY" "$HERE/summarize.py" "$RES" | tee "$WORK/summary.md"
+# Untimed: the kinetic energy along the K steps, LAMMPS vs jamdem option by option.
+for spec in $SIZES; do
+  N=${spec%%:*}
+  K=${spec##*:}
+  every=$((K / 10 > 0 ? K / 10 : 1))
+  "$PY" "$HERE/ke_trace.py" "$J" "$LMP" "$WORK/n$N" "$K" "$every" | tee -a "$WORK/summary.md"
+done
 echo "raw results: $RES"

@@ -37,8 +37,8 @@ def main():
     }
     for n, k in sizes:
         print(f"\n### N = {n}, K = {k} steps (median of the repeats)\n")
-        print("| engine | ranks/threads | repeats | median s | min s | max s | M particle-steps/s "
-              "| KE after K steps | list builds | others' share (max) | tries |")
+        print("| engine | ranks or threads | repeats | median s | min s | max s | M particle-steps/s "
+              "| KE after K steps | list builds | others' share (max) | runs incl. retries |")
         print("|---|---|---|---|---|---|---|---|---|---|---|")
         psps = {}
         for eng, cfg, par in order:
@@ -52,8 +52,7 @@ def main():
             ke = f"{float(kes[0]):.6g}" + ("" if len(kes) == 1 else f" (differs: {len(kes)} values)")
             others = max(float(r["others"]) for r in rs)
             tries = sum(int(r["tries"]) for r in rs)
-            unit = "ranks" if eng == "lammps" else "threads"
-            print(f"| {label[(eng, cfg)]} | {par} {unit} | {len(rs)} | {med:.4g} | {min(secs):.4g} | "
+            print(f"| {label[(eng, cfg)]} | {par} | {len(rs)} | {med:.4g} | {min(secs):.4g} | "
                   f"{max(secs):.4g} | {n * k / med / 1e6:.2f} | {ke} | {rs[0]['builds']} | "
                   f"{others:.2f} | {tries} |")
         print("\n| ratio (particle-steps/s) | default scene | LAMMPS-like options |")
