@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 
@@ -23,15 +24,27 @@ namespace {
 class ParallelBackend final : public Backend {
  public:
   ParallelBackend(std::string name, const LaneKernels& k, int threads)
-      : name_(std::move(name)), k_(k), nt_(threads) {}
+      : name_(std::move(name)), k_(k), nt_(threads), min_parallel_(min_parallel_from_env()) {}
 
   std::string name() const override { return name_; }
   int threads() const override { return nt_; }
-  Observables observe(const System& s) override { return compute_observables(s, nt_); }
+  Observables observe(const System& s) override {
+    return compute_observables(s, parallel(s.nl.size()) ? nt_ : 1);
+  }
   std::string isa() const { return k_.isa; }
 
  protected:
   // Splits [0, n) into blocks starting on multiples of kPadLanes and runs f(b, e) on them.
+  // Ranges shorter than this run on the calling thread: an OpenMP region costs a few
+  // microseconds, more than a small range's work (at N = 1000, two threads were slower than
+  // one). Only the schedule changes, never the bits. JAMDEM_PARALLEL_MIN overrides it
+  // (the tests set 0 so that small systems exercise the threaded paths).
+  static std::size_t min_parallel_from_env() {
+    if (const char* e = std::getenv("JAMDEM_PARALLEL_MIN")) return std::strtoull(e, nullptr, 10);
+    return 8192;
+  }
+  bool parallel(std::size_t n) const { return nt_ > 1 && n >= min_parallel_; }
+
   template <class F>
   void for_blocks(std::size_t n, F&& f) {
     if (n == 0) return;
@@ -39,7 +52,7 @@ class ParallelBackend final : public Backend {
     std::size_t block = (n + parts - 1) / parts;
     block = (block + kPadLanes - 1) / kPadLanes * kPadLanes;
     const std::size_t nb = (n + block - 1) / block;
-    if (nt_ == 1) {
+    if (!parallel(n)) {
       for (std::size_t b = 0; b < nb; ++b) f(b * block, std::min(n, (b + 1) * block));
       return;
     }
@@ -51,7 +64,7 @@ class ParallelBackend final : public Backend {
     const std::size_t n = s.p.n;
     double m = 0.0;
     bool nan = false;
-#pragma omp parallel for schedule(static) num_threads(nt_) if (nt_ > 1) reduction(max : m) reduction(|| : nan)
+#pragma omp parallel for schedule(static) num_threads(nt_) if (parallel(n)) reduction(max : m) reduction(|| : nan)
     for (std::size_t i = 0; i < n; ++i) {
       const double dx = s.p.x[i] - s.nl.x_ref[i], dy = s.p.y[i] - s.nl.y_ref[i];
       const double d2 = dx * dx + dy * dy;
@@ -93,7 +106,7 @@ class ParallelBackend final : public Backend {
       if (s.integ.kind == IntegratorKind::Adams)
         for (auto* a : s.integ.arrays()) arrays.push_back(a);
       if (scratch_.size() < arrays.size()) scratch_.resize(arrays.size());
-#pragma omp parallel for schedule(dynamic) num_threads(nt_) if (nt_ > 1)
+#pragma omp parallel for schedule(dynamic) num_threads(nt_) if (parallel(s.p.n))
       for (std::size_t a = 0; a < arrays.size(); ++a) permute_array(*arrays[a], perm, scratch_[a]);
       AlignedVector<std::uint32_t> iscratch;
       permute_array(s.p.id, perm, iscratch);
@@ -104,7 +117,7 @@ class ParallelBackend final : public Backend {
     const int rows = s.grid.ncy();
     const int nblocks = std::min(rows, nt_ * 4);
     std::vector<std::vector<std::uint32_t>> bi(nblocks), bj(nblocks);
-#pragma omp parallel for schedule(dynamic) num_threads(nt_) if (nt_ > 1)
+#pragma omp parallel for schedule(dynamic) num_threads(nt_) if (parallel(s.p.n))
     for (int b = 0; b < nblocks; ++b) {
       const int r0 = static_cast<int>(static_cast<long>(rows) * b / nblocks);
       const int r1 = static_cast<int>(static_cast<long>(rows) * (b + 1) / nblocks);
@@ -157,7 +170,7 @@ class ParallelBackend final : public Backend {
     for (auto* b : {&pfx_, &pfy_, &pti_, &ptj_})
       if (b->size() < cap) b->resize(cap);
     if (ptouch_.size() < cap) ptouch_.resize(cap);
-    if (nt_ > 1) {
+    if (parallel(np)) {
       inc_start_.assign(s.p.n + 1, 0u);
       for (std::size_t k = 0; k < np; ++k) {
         ++inc_start_[s.nl.i[k] + 1];
@@ -178,7 +191,7 @@ class ParallelBackend final : public Backend {
     const StepView v = make_view(s);
     const PairOut out{pfx_.data(), pfy_.data(), pti_.data(), ptj_.data(), ptouch_.data()};
     Particles& p = s.p;
-    if (nt_ == 1) {
+    if (!parallel(v.npairs)) {  // one thread (or a short list): fused scatter in list order
       std::fill(p.fx.begin(), p.fx.begin() + p.n, 0.0);
       std::fill(p.fy.begin(), p.fy.begin() + p.n, 0.0);
       std::fill(p.tq.begin(), p.tq.begin() + p.n, 0.0);
@@ -241,6 +254,7 @@ class ParallelBackend final : public Backend {
   std::string name_;
   const LaneKernels& k_;
   int nt_;
+  std::size_t min_parallel_;
   AlignedVector<double> pfx_, pfy_, pti_, ptj_;
   std::vector<std::uint8_t> ptouch_;
   std::vector<std::uint32_t> inc_start_, inc_;
