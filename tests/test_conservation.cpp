@@ -21,6 +21,7 @@
 
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
+#include "energy_gas.hpp"
 #include "test_util.hpp"
 
 using namespace jamdem;
@@ -209,57 +210,9 @@ INSTANTIATE_TEST_SUITE_P(Conservation, HalfDiameterArm,
 
 // ---- (d) energy of an elastic, frictionless gas ----------------------------------------
 
-struct EnergyRun {
-  double e0, max_dev, final_dev, seconds;
-  std::uint64_t steps;
-};
-
-// 1000 bidisperse disks at phi = 0.5, speed 1, in the walled box; no dissipation, no
-// friction, no tangential spring: E = KE + PE must be conserved up to the integrator's
-// error. max_dev: largest |E - E0| / E0 over samples every 100 steps; final_dev: at the end.
-EnergyRun energy_gas(IntegratorKind kind, std::uint64_t steps) {
-  const std::string text = R"([particles]
-count = 1000
-phi = 0.5
-speed = 1.0
-seed = 7
-[contact]
-kn = 1.0
-kt = 0.0
-eta_n = 0.0
-eta_t = 0.0
-mu = 0.0
-[run]
-dt = 0.022
-)";
-  const Scene scene = parse_scene(
-      text, "energy-gas",
-      {std::string("run.integrator=") + (kind == IntegratorKind::Adams ? "\"adams\"" : "\"verlet\"")});
-  System s;
-  build_system(scene, s);
-  auto backend = make_backend("scalar", 1);
-  const auto energy = [&] {
-    const Observables o = backend->observe(s);
-    return o.kinetic_energy + o.potential_energy;
-  };
-  EnergyRun r{};
-  r.e0 = energy();
-  r.steps = steps;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (std::uint64_t k = 1; k <= steps; ++k) {
-    backend->step(s);
-    if (k % 100 == 0 || k == steps) {
-      const double dev = std::fabs(energy() - r.e0) / r.e0;
-      r.max_dev = std::max(r.max_dev, dev);
-      if (k == steps) r.final_dev = (energy() - r.e0) / r.e0;
-    }
-  }
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return r;
-}
-
 void check_energy_gas(IntegratorKind kind, std::uint64_t steps, double bound) {
-  const EnergyRun r = energy_gas(kind, steps);
+  const test::EnergyRun r =
+      test::energy_gas(kind == IntegratorKind::Adams ? "adams" : "verlet", "0.022", steps);
   std::printf("[energy] %-6s %llu steps: E0 = %.6f, max |E-E0|/E0 = %.3e, final (E-E0)/E0 = "
               "%+.3e, %.1f s\n",
               name(kind), static_cast<unsigned long long>(r.steps), r.e0, r.max_dev,

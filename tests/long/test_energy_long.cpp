@@ -16,50 +16,14 @@
 #include "backends/backend.hpp"
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
+#include "../energy_gas.hpp"
 
 using namespace jamdem;
 
 namespace {
 
-struct EnergyRun {
-  double e0 = 0, max_dev = 0, final_dev = 0, seconds = 0;
-};
-
-EnergyRun energy_gas(const char* integrator, const char* dt, std::uint64_t steps) {
-  const std::string text = R"([particles]
-count = 1000
-phi = 0.5
-speed = 1.0
-seed = 7
-[contact]
-kn = 1.0
-kt = 0.0
-eta_n = 0.0
-eta_t = 0.0
-mu = 0.0
-)";
-  const Scene scene =
-      parse_scene(text, "energy-gas-long",
-                  {std::string("run.integrator=\"") + integrator + "\"", std::string("run.dt=") + dt});
-  System s;
-  build_system(scene, s);
-  auto backend = make_backend("scalar", 1);
-  const auto energy = [&] {
-    const Observables o = backend->observe(s);
-    return o.kinetic_energy + o.potential_energy;
-  };
-  EnergyRun r;
-  r.e0 = energy();
-  const auto t0 = std::chrono::steady_clock::now();
-  for (std::uint64_t k = 1; k <= steps; ++k) {
-    backend->step(s);
-    if (k % 100 == 0 || k == steps) {
-      const double dev = (energy() - r.e0) / r.e0;
-      r.max_dev = std::max(r.max_dev, std::fabs(dev));
-      if (k == steps) r.final_dev = dev;
-    }
-  }
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+test::EnergyRun energy_gas(const char* integrator, const char* dt, std::uint64_t steps) {
+  const test::EnergyRun r = test::energy_gas(integrator, dt, steps);
   std::printf("[energy long] %-6s dt=%s %llu steps: E0 = %.6f, max |E-E0|/E0 = %.3e, final "
               "(E-E0)/E0 = %+.3e, %.1f s\n",
               integrator, dt, static_cast<unsigned long long>(steps), r.e0, r.max_dev,
@@ -70,16 +34,16 @@ mu = 0.0
 }  // namespace
 
 TEST(EnergyLong, VerletErrorIsSecondOrder) {
-  const EnergyRun a = energy_gas("verlet", "0.022", 100000);
-  const EnergyRun b = energy_gas("verlet", "0.011", 200000);
+  const test::EnergyRun a = energy_gas("verlet", "0.022", 100000);
+  const test::EnergyRun b = energy_gas("verlet", "0.011", 200000);
   EXPECT_LT(a.max_dev, 1.5e-2);
   // Second order: halving dt quarters the error; asked: halves it.
   EXPECT_LT(b.max_dev, 0.5 * a.max_dev);
 }
 
 TEST(EnergyLong, AdamsDriftIsHighOrder) {
-  const EnergyRun a = energy_gas("adams", "0.022", 100000);
-  const EnergyRun b = energy_gas("adams", "0.011", 200000);
+  const test::EnergyRun a = energy_gas("adams", "0.022", 100000);
+  const test::EnergyRun b = energy_gas("adams", "0.011", 200000);
   EXPECT_LT(a.max_dev, 0.15);
   // Order above 3 was measured (ratio 0.10); asked: at least second order (ratio 1/4).
   EXPECT_LT(std::fabs(b.final_dev), 0.25 * std::fabs(a.final_dev));
