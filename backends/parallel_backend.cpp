@@ -1,10 +1,11 @@
 // The "omp", "simd" and "omp-simd" backends: one class, two choices.
 //   lanes:   which LaneKernels table runs the per-element work (scalar doubles, AVX2, AVX-512);
 //   threads: how many OpenMP threads split the ranges.
-// Force accumulation keeps the reference order (docs/ARCHITECTURE.md, rule 3): the per-pair
-// results go to buffers; one thread then scatters them in list order, or several threads
-// gather them per slot through an incidence list sorted by pair index. Either way every
-// slot adds the same terms in the same order as the scalar backend.
+// Force accumulation keeps the reference order (docs/ARCHITECTURE.md, rule 3): one thread
+// adds the pairs in list order; several threads each take a contiguous share of the list
+// and add directly to the slots only they touch, holding back the contributions to slots
+// shared with another share, which are then replayed share by share. Either way every slot
+// adds the same terms in the same order as the scalar backend.
 #include <omp.h>
 
 #include <algorithm>
@@ -158,67 +159,74 @@ class ParallelBackend final : public Backend {
     ++s.nl.builds;
   }
 
-  // Per-pair buffers and, for several threads, the incidence list (slot -> pair index and
-  // role, ascending in pair index), made once per list build.
-  void prepare_buffers(const System& s) {
+  // For several threads the pair list is cut into nt_ shares (on multiples of kPadLanes).
+  // A slot that receives contributions from two or more shares is a boundary slot: its
+  // contributions are recorded in the share's side buffer and replayed afterwards, share
+  // by share; every other slot is written by the one share that touches it. The shares,
+  // the boundary flags and the side capacities are made once per list build.
+  void prepare_shares(const System& s) {
     if (stamp_system_ == &s && stamp_builds_ == s.nl.builds && stamp_pairs_ == s.nl.size()) return;
     stamp_system_ = &s;
     stamp_builds_ = s.nl.builds;
     stamp_pairs_ = s.nl.size();
-    const std::size_t np = s.nl.size();
-    const std::size_t cap = padded_size(np);
-    for (auto* b : {&pfx_, &pfy_, &pti_, &ptj_})
-      if (b->size() < cap) b->resize(cap);
-    if (ptouch_.size() < cap) ptouch_.resize(cap);
-    if (parallel(np)) {
-      inc_start_.assign(s.p.n + 1, 0u);
-      for (std::size_t k = 0; k < np; ++k) {
-        ++inc_start_[s.nl.i[k] + 1];
-        ++inc_start_[s.nl.j[k] + 1];
-      }
-      for (std::size_t i = 0; i < s.p.n; ++i) inc_start_[i + 1] += inc_start_[i];
-      inc_.resize(2 * np);
-      std::vector<std::uint32_t> fill(inc_start_.begin(), inc_start_.end() - 1);
-      for (std::size_t k = 0; k < np; ++k) {
-        inc_[fill[s.nl.i[k]]++] = static_cast<std::uint32_t>(k << 1);
-        inc_[fill[s.nl.j[k]]++] = static_cast<std::uint32_t>((k << 1) | 1u);
-      }
+    const std::size_t np = s.nl.size(), n = s.p.n;
+    const std::size_t T = static_cast<std::size_t>(nt_);
+    share_.assign(T + 1, np);
+    for (std::size_t t = 0; t < T; ++t)
+      share_[t] = std::min(np, (np * t / T) / kPadLanes * kPadLanes);
+    constexpr std::uint16_t kNone = 0xFFFF;
+    std::vector<std::uint16_t> first(n, kNone), last(n, kNone);
+    for (std::size_t t = 0; t < T; ++t)
+      for (std::size_t k = share_[t]; k < share_[t + 1]; ++k)
+        for (const std::uint32_t a : {s.nl.i[k], s.nl.j[k]}) {
+          if (first[a] == kNone) first[a] = static_cast<std::uint16_t>(t);
+          last[a] = static_cast<std::uint16_t>(t);
+        }
+    boundary_.assign(padded_size(n), 0);
+    for (std::size_t a = 0; a < n; ++a) boundary_[a] = first[a] != last[a];
+    side_.resize(T);
+    for (std::size_t t = 0; t < T; ++t) {
+      std::size_t cap = 0;
+      for (std::size_t k = share_[t]; k < share_[t + 1]; ++k)
+        cap += boundary_[s.nl.i[k]] + boundary_[s.nl.j[k]];
+      side_[t].slot.resize(cap);
+      side_[t].f.resize(3 * cap);
     }
   }
 
   void forces(System& s, bool advance) override {
-    prepare_buffers(s);
     const StepView v = make_view(s);
-    const PairOut out{pfx_.data(), pfy_.data(), pti_.data(), ptj_.data(), ptouch_.data()};
     Particles& p = s.p;
-    if (!parallel(v.npairs)) {  // one thread (or a short list): fused scatter in list order
+    if (!parallel(v.npairs)) {  // one thread (or a short list): the whole list in order
       std::fill(p.fx.begin(), p.fx.begin() + p.n, 0.0);
       std::fill(p.fy.begin(), p.fy.begin() + p.n, 0.0);
       std::fill(p.tq.begin(), p.tq.begin() + p.n, 0.0);
-      k_.pair_scatter(v, advance, 0, v.npairs, out);
+      k_.pair_forces(v, advance, 0, v.npairs, nullptr, nullptr);
     } else {
-      for_blocks(v.npairs, [&](std::size_t b, std::size_t e) { k_.pair_compute(v, advance, b, e, out); });
+      prepare_shares(s);
       for_blocks(p.n, [&](std::size_t b, std::size_t e) {
-        for (std::size_t i = b; i < e; ++i) {
-          double fx = 0.0, fy = 0.0, tq = 0.0;
-          for (std::uint32_t a = inc_start_[i]; a < inc_start_[i + 1]; ++a) {
-            const std::uint32_t k = inc_[a] >> 1;
-            if (!ptouch_[k]) continue;
-            if ((inc_[a] & 1u) == 0) {
-              fx += pfx_[k];
-              fy += pfy_[k];
-              tq += pti_[k];
-            } else {
-              fx -= pfx_[k];
-              fy -= pfy_[k];
-              tq += ptj_[k];
-            }
-          }
-          p.fx[i] = fx;
-          p.fy[i] = fy;
-          p.tq[i] = tq;
-        }
+        std::fill(p.fx.begin() + b, p.fx.begin() + e, 0.0);
+        std::fill(p.fy.begin() + b, p.fy.begin() + e, 0.0);
+        std::fill(p.tq.begin() + b, p.tq.begin() + e, 0.0);
       });
+      const int T = nt_;
+#pragma omp parallel for schedule(static, 1) num_threads(nt_)
+      for (int t = 0; t < T; ++t) {
+        Side& sd = side_[static_cast<std::size_t>(t)];
+        const std::size_t cap = sd.slot.size();
+        SideBuffer buf{sd.slot.data(), sd.f.data(), sd.f.data() + cap, sd.f.data() + 2 * cap, 0};
+        k_.pair_forces(v, advance, share_[t], share_[t + 1], boundary_.data(), &buf);
+        sd.used = buf.n;
+      }
+      for (const Side& sd : side_) {  // replay in share order: list order per slot
+        const std::size_t cap = sd.slot.size();
+        for (std::size_t e = 0; e < sd.used; ++e) {
+          const std::uint32_t a = sd.slot[e];
+          p.fx[a] += sd.f[e];
+          p.fy[a] += sd.f[cap + e];
+          p.tq[a] += sd.f[2 * cap + e];
+        }
+      }
     }
     for_blocks(p.n, [&](std::size_t b, std::size_t e) { k_.walls(v, advance, b, e); });
   }
@@ -255,9 +263,14 @@ class ParallelBackend final : public Backend {
   const LaneKernels& k_;
   int nt_;
   std::size_t min_parallel_;
-  AlignedVector<double> pfx_, pfy_, pti_, ptj_;
-  std::vector<std::uint8_t> ptouch_;
-  std::vector<std::uint32_t> inc_start_, inc_;
+  struct Side {
+    std::vector<std::uint32_t> slot;
+    std::vector<double> f;  // fx, fy, tq blocks of slot.size() each
+    std::size_t used = 0;
+  };
+  std::vector<std::size_t> share_;
+  std::vector<std::uint8_t> boundary_;
+  std::vector<Side> side_;
   std::vector<AlignedVector<double>> scratch_;
   const System* stamp_system_ = nullptr;
   std::uint64_t stamp_builds_ = ~std::uint64_t{0};

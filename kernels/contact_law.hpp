@@ -87,6 +87,43 @@ inline LawResult<T> contact_law(const ContactParams& p, double dt, T nx, T ny, T
 
 // Geometry of a disk-disk pair: touching iff |r_ij|^2 < (d_i/2 + d_j/2)^2.
 // Coincident centres get n = (1, 0) so the law stays finite.
+// It comes in two halves so that a kernel can test contact first and finish the geometry
+// (sqrt, division) only for touching pairs; pair_geometry is the two in sequence, and the
+// halves run the same operations, so either way gives the same bits.
+template <class T>
+struct PairReach {
+  T r2, rsum;
+  decltype(T() < T()) touching;
+};
+
+template <class T>
+inline PairReach<T> pair_reach(T dx, T dy, T di, T dj) {
+  PairReach<T> c;
+  c.r2 = dx * dx + dy * dy;
+  c.rsum = T(0.5) * di + T(0.5) * dj;
+  c.touching = c.r2 < c.rsum * c.rsum;
+  return c;
+}
+
+template <class T>
+struct PairNormal {
+  T nx, ny, delta;
+};
+
+template <class T>
+inline PairNormal<T> pair_normal(T dx, T dy, T r2, T rsum) {
+  using ops::select;
+  using ops::sqrt;  // unqualified, so a SIMD value type finds its own by ADL
+  const T r = sqrt(r2);
+  const auto nonzero = r > T(0.0);
+  const T inv_r = T(1.0) / select(nonzero, r, T(1.0));
+  PairNormal<T> g;
+  g.nx = select(nonzero, dx * inv_r, T(1.0));
+  g.ny = select(nonzero, dy * inv_r, T(0.0));
+  g.delta = rsum - r;
+  return g;
+}
+
 template <class T>
 struct PairGeometry {
   T nx, ny, delta;
@@ -95,19 +132,9 @@ struct PairGeometry {
 
 template <class T>
 inline PairGeometry<T> pair_geometry(T dx, T dy, T di, T dj) {
-  using ops::select;
-  using ops::sqrt;  // unqualified, so a SIMD value type finds its own by ADL
-  const T r2 = dx * dx + dy * dy;
-  const T rsum = T(0.5) * di + T(0.5) * dj;
-  PairGeometry<T> g;
-  g.touching = r2 < rsum * rsum;
-  const T r = sqrt(r2);
-  const auto nonzero = r > T(0.0);
-  const T inv_r = T(1.0) / select(nonzero, r, T(1.0));
-  g.nx = select(nonzero, dx * inv_r, T(1.0));
-  g.ny = select(nonzero, dy * inv_r, T(0.0));
-  g.delta = rsum - r;
-  return g;
+  const PairReach<T> c = pair_reach(dx, dy, di, dj);
+  const PairNormal<T> q = pair_normal(dx, dy, c.r2, c.rsum);
+  return PairGeometry<T>{q.nx, q.ny, q.delta, c.touching};
 }
 
 // The four walls of the box, in the fixed order used everywhere (enumeration, history keys,

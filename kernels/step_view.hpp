@@ -30,10 +30,14 @@ struct StepView {
   double* hist[6][kMaxAdamsOrder];
 };
 
-// Per-pair results of the force kernel, padded to a multiple of 8 entries.
-struct PairOut {
-  double *fx, *fy, *ti, *tj;
-  std::uint8_t* touch;
+// Force contributions held back for the boundary slots of one thread's share of the pair
+// list (slots that also receive contributions from another share). They are recorded in
+// list order, as (slot, fx, fy, tq) to be added, and replayed share by share after all
+// shares are done, so each slot still adds its terms in list order.
+struct SideBuffer {
+  std::uint32_t* slot;
+  double *fx, *fy, *tq;
+  std::size_t n;  // entries recorded (capacity is known from the list: never exceeded)
 };
 
 StepView make_view(System& s);

@@ -13,11 +13,11 @@ namespace jamdem {
 struct LaneKernels {
   const char* isa;  // "scalar", "avx2", "avx512"
   int lanes;
-  // Pairs [k0, k1): per-pair results into out; with advance, u^t and contact flags.
-  void (*pair_compute)(const StepView&, bool advance, std::size_t k0, std::size_t k1, const PairOut& out);
-  // The same, then adds the touching pairs to fx, fy, tq in list order (one thread only;
-  // fx, fy, tq must be zeroed first).
-  void (*pair_scatter)(const StepView&, bool advance, std::size_t k0, std::size_t k1, const PairOut& out);
+  // Pairs [k0, k1): adds the touching pairs to fx, fy, tq in list order (+F to i, -F to
+  // j); with advance, u^t and contact flags. Slots with boundary[slot] != 0 are not written
+  // but recorded in side (boundary may be null: every slot written).
+  void (*pair_forces)(const StepView&, bool advance, std::size_t k0, std::size_t k1,
+                      const std::uint8_t* boundary, SideBuffer* side);
   // Slots [i0, i1): adds the four walls (in order) to fx, fy, tq; with advance, wall history.
   void (*walls)(const StepView&, bool advance, std::size_t i0, std::size_t i1);
   void (*verlet_first)(const StepView&, std::size_t i0, std::size_t i1);

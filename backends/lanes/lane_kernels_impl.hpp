@@ -27,7 +27,27 @@ struct Traits<double> {
   static Mask first_lanes(std::size_t cnt) { return cnt > 0; }  // lanes [0, cnt) valid
   static Mask both(Mask a, Mask b) { return a && b; }
   static unsigned bits(Mask m) { return m ? 1u : 0u; }
+  // Compaction: the lanes set in `bits`, in lane order, to dst[0..popcount) (dst has W
+  // entries of room; the other entries written are garbage).
+  static void compress(double v, unsigned, double* dst) { *dst = v; }
+  static void compress_index(Index i, unsigned, std::int64_t* dst) { *dst = i; }
+  static Index iota_index(std::size_t k) { return static_cast<Index>(k); }  // k, k+1, ...
+  static Index load_index64(const std::int64_t* p) { return static_cast<Index>(*p); }
 };
+
+// Bit l of b as byte l (0 or 1), for b < 256.
+struct ByteLanes {
+  std::uint64_t e[256];
+  constexpr ByteLanes() : e{} {
+    for (unsigned b = 0; b < 256; ++b)
+      for (unsigned l = 0; l < 8; ++l) e[b] |= static_cast<std::uint64_t>((b >> l) & 1u) << (8 * l);
+  }
+};
+inline constexpr ByteLanes kByteLanes{};
+inline void store_bits(std::uint8_t* dst, unsigned bits, std::size_t cnt) {
+  const std::uint64_t e = kByteLanes.e[bits & 0xFFu];
+  __builtin_memcpy(dst, &e, cnt);  // little endian: byte l is lane l
+}
 
 template <class T>
 struct Impl {
@@ -35,9 +55,24 @@ struct Impl {
   static constexpr int W = L::W;
   using Mask = typename L::Mask;
 
-  static void pair_compute(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
-                           const PairOut& o) {
-    using ops::select;
+  // The pair kernel works on chunks of the list in two passes. Pass 1 gathers positions
+  // and diameters of every pair, tests contact, records the flags (touch, active; u^t = 0 for
+  // pairs not touching) and compacts the touching ones into a stage, in list order. Pass 2
+  // finishes geometry and law on full vectors of touching pairs only. A pair's result is
+  // made by the same operations as in the reference kernel, so compaction changes no bit.
+  static constexpr std::size_t kChunk = 256;
+  struct Stage {
+    alignas(64) std::int64_t k[kChunk + 8], i[kChunk + 8], j[kChunk + 8];
+    alignas(64) double dx[kChunk + 8], dy[kChunk + 8], di[kChunk + 8], dj[kChunk + 8],
+        r2[kChunk + 8];
+    alignas(64) double fx[kChunk + 8], fy[kChunk + 8], ti[kChunk + 8], tj[kChunk + 8],
+        u[kChunk + 8];
+  };
+
+  // Pass 1 over [k0, k1) (at most kChunk pairs); returns the number staged.
+  static std::size_t stage_touching(const StepView& v, bool advance, std::size_t k0,
+                                    std::size_t k1, Stage& st) {
+    std::size_t ns = 0;
     for (std::size_t k = k0; k < k1; k += W) {
       const std::size_t cnt = std::min<std::size_t>(W, k1 - k);
       alignas(64) std::uint32_t ti[W], tj[W];
@@ -55,57 +90,102 @@ struct Impl {
       const auto ii = L::index(pi);
       const auto jj = L::index(pj);
       const T di = L::gather(v.diameter, ii), dj = L::gather(v.diameter, jj);
-      const auto g = pair_geometry(L::gather(v.x, ii) - L::gather(v.x, jj),
-                                   L::gather(v.y, ii) - L::gather(v.y, jj), di, dj);
-      const Mask touch = tail ? L::both(g.touching, L::first_lanes(cnt)) : g.touching;
-      const T spin = (di * L::gather(v.omega, ii) + dj * L::gather(v.omega, jj)) * T(0.5);
-      alignas(64) double uold[W];
-      const double* up = v.ut + k;
-      if (tail) {
-        for (std::size_t l = 0; l < static_cast<std::size_t>(W); ++l) uold[l] = l < cnt ? up[l] : 0.0;
-        up = uold;
+      const T dx = L::gather(v.x, ii) - L::gather(v.x, jj);
+      const T dy = L::gather(v.y, ii) - L::gather(v.y, jj);
+      const auto c = pair_reach(dx, dy, di, dj);
+      const Mask touch = tail ? L::both(c.touching, L::first_lanes(cnt)) : c.touching;
+      const unsigned tb = L::bits(touch);
+      if (advance) {
+        store_bits(v.active + k, tb, cnt);
+        // the contact ended (or never began): its history is removed; touching pairs are
+        // written in pass 2
+        for (std::size_t l = 0; l < cnt; ++l)
+          if (!((tb >> l) & 1u)) v.ut[k + l] = 0.0;
       }
+      if (tb == 0) continue;
+      L::compress_index(L::iota_index(k), tb, st.k + ns);
+      L::compress_index(ii, tb, st.i + ns);
+      L::compress_index(jj, tb, st.j + ns);
+      L::compress(dx, tb, st.dx + ns);
+      L::compress(dy, tb, st.dy + ns);
+      L::compress(di, tb, st.di + ns);
+      L::compress(dj, tb, st.dj + ns);
+      L::compress(c.r2, tb, st.r2 + ns);
+      ns += static_cast<std::size_t>(__builtin_popcount(tb));
+    }
+    return ns;
+  }
+
+  // Pass 2: the law for the ns staged pairs; results (force on i, torques, new u^t) into
+  // the stage.
+  static void law_staged(const StepView& v, bool advance, std::size_t ns, Stage& st) {
+    for (std::size_t q = ns; q % W != 0; ++q) {  // pad the last vector with a harmless pair
+      st.k[q] = st.i[q] = st.j[q] = 0;
+      st.dx[q] = st.di[q] = st.dj[q] = st.r2[q] = 1.0;
+      st.dy[q] = 0.0;
+    }
+    for (std::size_t q = 0; q < ns; q += W) {
+      const auto ii = L::load_index64(st.i + q);
+      const auto jj = L::load_index64(st.j + q);
+      const T dx = L::load(st.dx + q), dy = L::load(st.dy + q);
+      const T di = L::load(st.di + q), dj = L::load(st.dj + q);
+      const T rsum = T(0.5) * di + T(0.5) * dj;
+      const auto g = pair_normal(dx, dy, L::load(st.r2 + q), rsum);
+      const T spin = (di * L::gather(v.omega, ii) + dj * L::gather(v.omega, jj)) * T(0.5);
       const auto r = contact_law(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
                                  L::gather(v.vx, ii) - L::gather(v.vx, jj),
                                  L::gather(v.vy, ii) - L::gather(v.vy, jj), spin, T(0.5) * di,
-                                 T(0.5) * dj, L::load(up));
-      L::store(o.fx + k, r.fx);
-      L::store(o.fy + k, r.fy);
-      L::store(o.ti + k, r.ti);
-      L::store(o.tj + k, r.tj);
-      const unsigned tb = L::bits(touch);
-      for (std::size_t l = 0; l < cnt; ++l) o.touch[k + l] = (tb >> l) & 1u;
-      if (advance) {
-        const T un = select(touch, r.u, T(0.0));
-        if (!tail) {
-          L::store(v.ut + k, un);
-        } else {
-          alignas(64) double tmp[W];
-          L::store(tmp, un);
-          for (std::size_t l = 0; l < cnt; ++l) v.ut[k + l] = tmp[l];
-        }
-        for (std::size_t l = 0; l < cnt; ++l) v.active[k + l] = (tb >> l) & 1u;
-      }
+                                 T(0.5) * dj, L::gather(v.ut, L::load_index64(st.k + q)));
+      L::store(st.fx + q, r.fx);
+      L::store(st.fy + q, r.fy);
+      L::store(st.ti + q, r.ti);
+      L::store(st.tj + q, r.tj);
+      L::store(st.u + q, r.u);
     }
   }
 
-  // pair_compute, then the touching lanes of each block added to fx, fy, tq in list order
-  // (the reference order), for one thread: no per-pair buffers are read back.
-  static void pair_scatter(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
-                           const PairOut& o) {
-    constexpr std::size_t kChunk = 64;  // a few blocks per call, so their latencies overlap
-    for (std::size_t k = k0; k < k1; k += kChunk) {
-      const std::size_t e = std::min<std::size_t>(k + kChunk, k1);
-      pair_compute(v, advance, k, e, o);
-      for (std::size_t q = k; q < e; ++q) {
-        if (!o.touch[q]) continue;
-        const std::uint32_t i = v.pi[q], j = v.pj[q];
-        v.fx[i] += o.fx[q];
-        v.fy[i] += o.fy[q];
-        v.tq[i] += o.ti[q];
-        v.fx[j] -= o.fx[q];
-        v.fy[j] -= o.fy[q];
-        v.tq[j] += o.tj[q];
+  static void add_to(const StepView& v, const std::uint8_t* boundary, SideBuffer* side,
+                     std::size_t i, double fx, double fy, double tq) {
+    if (boundary && boundary[i]) {
+      const std::size_t e = side->n++;
+      side->slot[e] = static_cast<std::uint32_t>(i);
+      side->fx[e] = fx;
+      side->fy[e] = fy;
+      side->tq[e] = tq;
+      return;
+    }
+    v.fx[i] += fx;
+    v.fy[i] += fy;
+    v.tq[i] += tq;
+  }
+
+  // Pairs [k0, k1): the touching pairs added to fx, fy, tq in list order (the reference
+  // order); no per-pair buffers are written or read back. -F is added as the negated value:
+  // a - b and a + (-b) are the same IEEE operation.
+  static void pair_forces(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
+                          const std::uint8_t* boundary, SideBuffer* side) {
+    Stage st;
+    for (std::size_t c = k0; c < k1; c += kChunk) {
+      const std::size_t ns = stage_touching(v, advance, c, std::min(c + kChunk, k1), st);
+      law_staged(v, advance, ns, st);
+      if (!boundary) {
+        for (std::size_t q = 0; q < ns; ++q) {
+          const std::size_t i = static_cast<std::size_t>(st.i[q]);
+          const std::size_t j = static_cast<std::size_t>(st.j[q]);
+          v.fx[i] += st.fx[q];
+          v.fy[i] += st.fy[q];
+          v.tq[i] += st.ti[q];
+          v.fx[j] -= st.fx[q];
+          v.fy[j] -= st.fy[q];
+          v.tq[j] += st.tj[q];
+          if (advance) v.ut[static_cast<std::size_t>(st.k[q])] = st.u[q];
+        }
+      } else {
+        for (std::size_t q = 0; q < ns; ++q) {
+          add_to(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.fx[q], st.fy[q], st.ti[q]);
+          add_to(v, boundary, side, static_cast<std::size_t>(st.j[q]), -st.fx[q], -st.fy[q], st.tj[q]);
+          if (advance) v.ut[static_cast<std::size_t>(st.k[q])] = st.u[q];
+        }
       }
     }
   }
@@ -272,7 +352,7 @@ struct Impl {
   }
 
   static LaneKernels table(const char* isa) {
-    return LaneKernels{isa, W, &pair_compute, &pair_scatter, &walls, &verlet_first, &verlet_second,
+    return LaneKernels{isa, W, &pair_forces, &walls, &verlet_first, &verlet_second,
                        &adams_store, &adams_predict, &adams_correct};
   }
 };

@@ -8,6 +8,24 @@
 
 namespace jamdem::lanes {
 
+// For a 4-lane mask: the 32-bit source positions that move the set 64-bit lanes to the
+// front, in order.
+struct Perm4 {
+  alignas(32) std::int32_t p[16][8];
+  constexpr Perm4() : p{} {
+    for (unsigned m = 0; m < 16; ++m) {
+      int o = 0;
+      for (int l = 0; l < 4; ++l)
+        if ((m >> l) & 1u) {
+          p[m][o++] = 2 * l;
+          p[m][o++] = 2 * l + 1;
+        }
+      while (o < 8) p[m][o++] = 0;
+    }
+  }
+};
+inline constexpr Perm4 kPerm4{};
+
 template <class A>
 struct Traits<xsimd::batch<double, A>> {
   using B = xsimd::batch<double, A>;
@@ -37,6 +55,40 @@ struct Traits<xsimd::batch<double, A>> {
     return B::load_aligned(iota) < B(static_cast<double>(cnt));
   }
   [[gnu::always_inline]] static Mask both(const Mask& a, const Mask& b) { return a && b; }
+  // Compaction of the lanes set in `bits` to dst (W entries of room). AVX-512 has it in
+  // one instruction (register form: the memory form is slow on some cores); AVX2 permutes
+  // the 32-bit halves through a table.
+  [[gnu::always_inline]] static void compress(const B& v, unsigned bits, double* dst) {
+    if constexpr (W == 8) {
+      _mm512_storeu_pd(dst, _mm512_maskz_compress_pd(static_cast<__mmask8>(bits), v));
+    } else {
+      const __m256i perm = _mm256_load_si256(reinterpret_cast<const __m256i*>(kPerm4.p[bits & 15u]));
+      _mm256_storeu_pd(dst, _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(
+                                _mm256_castpd_si256(static_cast<__m256d>(v)), perm)));
+    }
+  }
+  [[gnu::always_inline]] static void compress_index(const Index& i, unsigned bits, std::int64_t* dst) {
+    if constexpr (W == 8) {
+      _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(static_cast<__mmask8>(bits), static_cast<__m512i>(i)));
+    } else {
+      const __m256i perm = _mm256_load_si256(reinterpret_cast<const __m256i*>(kPerm4.p[bits & 15u]));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst),
+                          _mm256_permutevar8x32_epi32(static_cast<__m256i>(i), perm));
+    }
+  }
+  [[gnu::always_inline]] static Index iota_index(std::size_t k) {
+    if constexpr (W == 8) {
+      return Index(_mm512_add_epi64(_mm512_set1_epi64(static_cast<long long>(k)),
+                                    _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0)));
+    } else {
+      return Index(_mm256_add_epi64(_mm256_set1_epi64x(static_cast<long long>(k)),
+                                    _mm256_set_epi64x(3, 2, 1, 0)));
+    }
+  }
+  [[gnu::always_inline]] static Index load_index64(const std::int64_t* p) {
+    if constexpr (W == 8) return Index(_mm512_loadu_si512(p));
+    else return Index(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+  }
   // Lane l of the mask as bit l.
   [[gnu::always_inline]] static unsigned bits(const Mask& m) {
     if constexpr (W == 8) return static_cast<unsigned>(static_cast<__mmask8>(m));
