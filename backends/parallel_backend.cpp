@@ -11,7 +11,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdlib>
-#include <limits>
 #include <stdexcept>
 
 #include "backends/backend.hpp"
@@ -63,39 +62,42 @@ class ParallelBackend final : public Backend {
 
   double max_displacement2(const System& s) override {
     const std::size_t n = s.p.n;
-    double m = 0.0;
-    bool nan = false;
-#pragma omp parallel for schedule(static) num_threads(nt_) if (parallel(n)) reduction(max : m) reduction(|| : nan)
-    for (std::size_t i = 0; i < n; ++i) {
-      const double dx = s.p.x[i] - s.nl.x_ref[i], dy = s.p.y[i] - s.nl.y_ref[i];
-      const double d2 = dx * dx + dy * dy;
-      nan = nan || d2 != d2;
-      m = d2 > m ? d2 : m;
+    const StepView v = make_view(const_cast<System&>(s));  // read only
+    const double* xr = s.nl.x_ref.data();
+    const double* yr = s.nl.y_ref.data();
+    if (!parallel(n)) return k_.max_disp2(v, xr, yr, 0, n);
+    const std::size_t parts = static_cast<std::size_t>(nt_);
+    std::vector<double> m(parts, 0.0);
+#pragma omp parallel for schedule(static) num_threads(nt_)
+    for (std::size_t t = 0; t < parts; ++t)
+      m[t] = k_.max_disp2(v, xr, yr, n * t / parts, n * (t + 1) / parts);
+    double r = 0.0;
+    for (const double x : m) {
+      if (x != x) return x;
+      r = x > r ? x : r;
     }
-    return nan ? std::numeric_limits<double>::quiet_NaN() : m;  // exact: max has no order
+    return r;  // exact: max has no order
   }
 
   void build_list(System& s) override {
     // 1. history -> hash (concurrent inserts; sized first so it cannot fill)
     std::size_t live = 0;
     for (auto a : s.nl.active) live += a;
-    for (const auto& w : s.wall.active)
-      for (std::size_t i = 0; i < s.p.n; ++i) live += w[i];
     s.history.reserve(live);
     std::atomic<bool> full{false};
+    constexpr std::size_t kBatch = 512;
     for_blocks(s.nl.size(), [&](std::size_t b, std::size_t e) {
-      for (std::size_t k = b; k < e; ++k)
-        if (s.nl.active[k] &&
-            s.history.insert(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), s.nl.ut[k]) ==
-                ContactHistory::Insert::Full)
-          full = true;
-    });
-    for_blocks(s.p.n, [&](std::size_t b, std::size_t e) {
-      for (int w = 0; w < kNumWalls; ++w)
-        for (std::size_t i = b; i < e; ++i)
-          if (s.wall.active[w][i] &&
-              s.history.insert(wall_key(s.p.id[i], w), s.wall.ut[w][i]) == ContactHistory::Insert::Full)
-            full = true;
+      std::uint64_t keys[kBatch];
+      double ut[kBatch];
+      for (std::size_t k0 = b; k0 < e; k0 += kBatch) {
+        std::size_t m = 0;
+        for (std::size_t k = k0; k < std::min(e, k0 + kBatch); ++k)
+          if (s.nl.active[k]) {
+            keys[m] = pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]);
+            ut[m++] = s.nl.ut[k];
+          }
+        if (s.history.insert_batch(keys, ut, m) != 0) full = true;
+      }
     });
     if (full) collect_history(s);  // not expected; the serial path grows the table as needed
 
@@ -111,6 +113,7 @@ class ParallelBackend final : public Backend {
       for (std::size_t a = 0; a < arrays.size(); ++a) permute_array(*arrays[a], perm, scratch_[a]);
       AlignedVector<std::uint32_t> iscratch;
       permute_array(s.p.id, perm, iscratch);
+      permute_wall_history(s.wall, perm);
     }
 
     // 3. enumerate pairs by row blocks, joined in row order
@@ -133,25 +136,19 @@ class ParallelBackend final : public Backend {
 
     // 4. hash -> history beside the new list
     const std::size_t np = s.nl.size();
-    s.nl.ut.assign(np, 0.0);
-    s.nl.active.assign(np, 0);
+    s.nl.ut.resize(np);
+    s.nl.active.resize(np);
     for_blocks(np, [&](std::size_t b, std::size_t e) {
-      for (std::size_t k = b; k < e; ++k) {
-        double u;
-        if (s.history.find(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), u)) {
-          s.nl.ut[k] = u;
-          s.nl.active[k] = 1;
-        }
+      std::uint64_t keys[kBatch];
+      for (std::size_t k0 = b; k0 < e; k0 += kBatch) {
+        const std::size_t m = std::min(e, k0 + kBatch) - k0;
+        for (std::size_t q = 0; q < m; ++q)
+          keys[q] = pair_key(s.p.id[s.nl.i[k0 + q]], s.p.id[s.nl.j[k0 + q]]);
+        s.history.find_batch(keys, m, s.nl.ut.data() + k0, s.nl.active.data() + k0);
       }
     });
     for_blocks(s.p.n, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
-        for (int w = 0; w < kNumWalls; ++w) {
-          double u = 0.0;
-          const bool found = s.history.find(wall_key(s.p.id[i], w), u);
-          s.wall.ut[w][i] = found ? u : 0.0;
-          s.wall.active[w][i] = found ? 1 : 0;
-        }
         s.nl.x_ref[i] = s.p.x[i];
         s.nl.y_ref[i] = s.p.y[i];
       }

@@ -12,6 +12,11 @@
 // Capacity: a power of two; insert refuses (returns Full) beyond 3/4 load. grow() and
 // reserve() are *not* concurrent: the caller grows between parallel phases and re-inserts;
 // if memory runs out the run stops with a message. History is never dropped silently.
+// Layout: key and value share one 16-byte slot, so a probe touches one cache line.
+// Batches: insert_batch and find_batch take many keys at once, prefetch the slots a few
+// keys ahead and update the shared counters once per batch; at a list rebuild the table
+// is far larger than the caches, and one miss per key in flight at a time was most of the
+// rebuild's cost.
 #include <atomic>
 #include <bit>
 #include <cstdint>
@@ -47,6 +52,11 @@ class ContactHistory {
   // Thread-safe.
   Insert insert(std::uint64_t key, double ut);
   bool find(std::uint64_t key, double& ut) const;
+  // insert for keys[0..n): returns how many could not be inserted for lack of room (those
+  // keys are left out; the caller grows and retries). Keys already present are kept.
+  std::size_t insert_batch(const std::uint64_t* keys, const double* ut, std::size_t n);
+  // find for keys[0..n): found[e] = 1 and ut[e] set when present, else found[e] = 0, ut[e] = 0.
+  void find_batch(const std::uint64_t* keys, std::size_t n, double* ut, std::uint8_t* found) const;
   bool erase(std::uint64_t key);
 
   // Not thread-safe: between parallel phases only.
@@ -62,13 +72,27 @@ class ContactHistory {
   std::vector<std::pair<std::uint64_t, double>> entries() const;
 
  private:
-  static std::uint64_t mix(std::uint64_t k);
+  static std::uint64_t mix(std::uint64_t k) {  // splitmix64 finaliser
+    k ^= k >> 30;
+    k *= 0xbf58476d1ce4e5b9ull;
+    k ^= k >> 27;
+    k *= 0x94d049bb133111ebull;
+    k ^= k >> 31;
+    return k;
+  }
+  struct alignas(16) Slot {
+    std::atomic<std::uint64_t> key;
+    std::atomic<std::uint64_t> value;  // bits of u^t
+  };
+  enum class Claim { Inserted, Existed, Full };
+  Claim claim(std::uint64_t key, double ut);
+  bool lookup(std::uint64_t key, double& ut) const;
+  void prefetch(std::uint64_t key) const { __builtin_prefetch(&slots_[mix(key) & (capacity_ - 1)]); }
   void allocate(std::size_t capacity);
   std::size_t max_load() const { return capacity_ - capacity_ / 4; }
 
   std::size_t capacity_ = 0;
-  std::unique_ptr<std::atomic<std::uint64_t>[]> keys_;
-  std::unique_ptr<std::atomic<std::uint64_t>[]> values_;  // bits of u^t
+  std::unique_ptr<Slot[]> slots_;
   std::atomic<std::size_t> size_{0};
   std::atomic<std::size_t> used_{0};  // live + tombstones: what probing sees
   std::atomic<std::size_t> tombstones_{0};

@@ -47,17 +47,21 @@ void System::prepare() {
 void collect_history(System& s) {
   std::size_t live = 0;
   for (auto a : s.nl.active) live += a;
-  for (const auto& w : s.wall.active)
-    for (std::size_t i = 0; i < s.p.n; ++i) live += w[i];
   s.history.reserve(live);
   auto put = [&](std::uint64_t key, double u) {
     while (s.history.insert(key, u) == ContactHistory::Insert::Full) s.history.grow();
   };
   for (std::size_t k = 0; k < s.nl.size(); ++k)
     if (s.nl.active[k]) put(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), s.nl.ut[k]);
-  for (int w = 0; w < kNumWalls; ++w)
-    for (std::size_t i = 0; i < s.p.n; ++i)
-      if (s.wall.active[w][i]) put(wall_key(s.p.id[i], w), s.wall.ut[w][i]);
+}
+
+void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm) {
+  AlignedVector<double> scratch;
+  std::vector<std::uint8_t> bscratch;
+  for (int k = 0; k < kNumWalls; ++k) {
+    permute_array(w.ut[k], perm, scratch);
+    permute_array(w.active[k], perm, bscratch);
+  }
 }
 
 void reorder_by_cell(System& s) {
@@ -67,6 +71,7 @@ void reorder_by_cell(System& s) {
   AlignedVector<double> scratch;
   if (s.integ.kind == IntegratorKind::Adams)
     for (auto* a : s.integ.arrays()) permute_array(*a, perm, scratch);
+  permute_wall_history(s.wall, perm);
 }
 
 void build_pairs(System& s) {
@@ -85,14 +90,6 @@ void restore_history(System& s) {
     if (s.history.find(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), u)) {
       s.nl.ut[k] = u;
       s.nl.active[k] = 1;
-    }
-  }
-  for (int w = 0; w < kNumWalls; ++w) {
-    for (std::size_t i = 0; i < s.p.n; ++i) {
-      double u = 0.0;
-      const bool found = s.history.find(wall_key(s.p.id[i], w), u);
-      s.wall.ut[w][i] = found ? u : 0.0;
-      s.wall.active[w][i] = found ? 1 : 0;
     }
   }
   for (std::size_t i = 0; i < s.p.n; ++i) {

@@ -35,7 +35,9 @@ struct IntegratorState {
   std::vector<AlignedVector<double>*> arrays();
 };
 
-// Tangential history of disk-wall contacts, per slot and wall.
+// Tangential history of disk-wall contacts, per slot and wall. A wall contact belongs to
+// one particle, so this history moves with the particle's slot when storage is permuted;
+// it never goes through the hash (which holds pair history only).
 struct WallHistory {
   std::array<AlignedVector<double>, kNumWalls> ut;
   std::array<std::vector<std::uint8_t>, kNumWalls> active;
@@ -62,8 +64,9 @@ struct System {
 };
 
 // Reference kernels for the list build, used by the scalar backend:
-void collect_history(System& s);               // active pair and wall u^t -> hash
-void reorder_by_cell(System& s);               // permute storage into cell order
+void collect_history(System& s);               // active pair u^t -> hash
+void reorder_by_cell(System& s);               // permute storage (and wall history) into cell order
+void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm);
 void build_pairs(System& s);                   // enumerate the list (reference order)
 void restore_history(System& s);               // hash -> u^t beside the new list
 double max_displacement2(const System& s);     // max |r - r_ref|^2 since the build

@@ -279,6 +279,85 @@ TEST(ContactHistory, EraseThenReinsertSameKeyBeforeGrow) {
 
 // ---- concurrency ----
 
+// Batches behave as the same single operations in sequence: present keys are kept (not
+// overwritten), the room limit is honoured and reported, find_batch zeroes what is absent.
+TEST(ContactHistory, BatchesMatchSingleOperations) {
+  const auto keys = pair_keys(500, 3000);
+  std::vector<double> vals(keys.size());
+  for (std::size_t n = 0; n < keys.size(); ++n) vals[n] = value_of(keys[n], 0);
+  ContactHistory single, batch;
+  single.reserve(keys.size());
+  batch.reserve(keys.size());
+  for (std::size_t n = 0; n < 1000; ++n) single.insert(keys[n], vals[n]);
+  EXPECT_EQ(batch.insert_batch(keys.data(), vals.data(), 1000), 0u);
+  // a second batch overlapping the first (500..1999) with other values: 500 new, 500 kept
+  std::vector<double> other(keys.size(), -7.0);
+  for (std::size_t n = 500; n < 2000; ++n) single.insert(keys[n], other[n]);
+  EXPECT_EQ(batch.insert_batch(keys.data() + 500, other.data() + 500, 1500), 0u);
+  EXPECT_EQ(batch.size(), single.size());
+  EXPECT_EQ(batch.size(), 2000u);
+  std::vector<double> got(keys.size(), 99.0);
+  std::vector<std::uint8_t> found(keys.size(), 7);
+  batch.find_batch(keys.data(), keys.size(), got.data(), found.data());
+  for (std::size_t n = 0; n < keys.size(); ++n) {
+    double u = 0.0;
+    const bool f = single.find(keys[n], u);
+    ASSERT_EQ(found[n], f ? 1 : 0) << n;
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(got[n]), std::bit_cast<std::uint64_t>(f ? u : 0.0)) << n;
+  }
+  EXPECT_EQ(got[10], vals[10]);        // first batch's value
+  EXPECT_EQ(got[600], vals[600]);      // kept: present before the second batch
+  EXPECT_EQ(got[1500], other[1500]);   // new in the second batch
+  EXPECT_EQ(found[2500], 0);
+}
+
+TEST(ContactHistory, BatchBeyondRoomReportsWhatWasLeftOut) {
+  ContactHistory h(64);
+  const std::size_t limit = 64 - 64 / 4;
+  const auto keys = pair_keys(40, 100);
+  std::vector<double> vals(keys.size());
+  for (std::size_t n = 0; n < keys.size(); ++n) vals[n] = value_of(keys[n], 1);
+  EXPECT_EQ(h.insert_batch(keys.data(), vals.data(), 40), 0u);
+  // 40 present + 60 new, room for limit - 40: the rest is reported, nothing is overwritten
+  EXPECT_EQ(h.insert_batch(keys.data(), vals.data(), keys.size()), keys.size() - limit);
+  EXPECT_EQ(h.size(), limit);
+  // after growing enough, the left-out keys go in and everything is exact
+  while (h.capacity() - h.capacity() / 4 < keys.size()) h.grow();
+  EXPECT_EQ(h.insert_batch(keys.data(), vals.data(), keys.size()), 0u);
+  EXPECT_EQ(h.size(), keys.size());
+  for (std::size_t n = 0; n < keys.size(); ++n) {
+    double u;
+    ASSERT_TRUE(h.find(keys[n], u));
+    EXPECT_EQ(u, vals[n]);
+  }
+}
+
+TEST(ContactHistoryConcurrent, OverlappingBatchesFromManyThreads) {
+  constexpr int kThreads = 4;
+  const auto keys = pair_keys(77, 20000);
+  ContactHistory h;
+  h.reserve(keys.size());
+  std::vector<std::size_t> full(kThreads, 0);
+  run_threads(kThreads, [&](int t) {
+    // thread t inserts keys [t * 4000, t * 4000 + 8000): neighbours overlap by half
+    const std::size_t b = static_cast<std::size_t>(t) * 4000;
+    std::vector<double> v(8000);
+    for (std::size_t n = 0; n < 8000; ++n) v[n] = value_of(keys[b + n], 0);
+    for (std::size_t c = 0; c < 8000; c += 333)
+      full[t] += h.insert_batch(keys.data() + b + c, v.data() + c, std::min<std::size_t>(333, 8000 - c));
+  });
+  for (int t = 0; t < kThreads; ++t) EXPECT_EQ(full[t], 0u);
+  const std::size_t covered = 3 * 4000 + 8000;
+  EXPECT_EQ(h.size(), covered);
+  std::vector<double> got(keys.size());
+  std::vector<std::uint8_t> found(keys.size());
+  h.find_batch(keys.data(), keys.size(), got.data(), found.data());
+  for (std::size_t n = 0; n < keys.size(); ++n) {
+    ASSERT_EQ(found[n], n < covered ? 1 : 0) << n;
+    if (n < covered) ASSERT_EQ(got[n], value_of(keys[n], 0)) << n;
+  }
+}
+
 TEST(ContactHistoryConcurrent, InsertDisjointAndOverlappingThenFind) {
   constexpr int kThreads = 4;
   constexpr std::size_t kOwn = 6000, kShared = 6000;

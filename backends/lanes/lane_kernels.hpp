@@ -20,6 +20,9 @@ struct LaneKernels {
                       const std::uint8_t* boundary, SideBuffer* side);
   // Slots [i0, i1): adds the four walls (in order) to fx, fy, tq; with advance, wall history.
   void (*walls)(const StepView&, bool advance, std::size_t i0, std::size_t i1);
+  // Slots [i0, i1): max |r - r_ref|^2, NaN if any is NaN.
+  double (*max_disp2)(const StepView&, const double* x_ref, const double* y_ref, std::size_t i0,
+                      std::size_t i1);
   void (*verlet_first)(const StepView&, std::size_t i0, std::size_t i1);
   void (*verlet_second)(const StepView&, std::size_t i0, std::size_t i1);
   void (*adams_store)(const StepView&, std::size_t i0, std::size_t i1, int slot);

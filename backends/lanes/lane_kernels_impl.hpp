@@ -33,6 +33,9 @@ struct Traits<double> {
   static void compress_index(Index i, unsigned, std::int64_t* dst) { *dst = i; }
   static Index iota_index(std::size_t k) { return static_cast<Index>(k); }  // k, k+1, ...
   static Index load_index64(const std::int64_t* p) { return static_cast<Index>(*p); }
+  static constexpr std::int64_t kWindow = 0;  // no window loads (see xsimd_traits.hpp)
+  static bool in_window(Index, std::int64_t) { return false; }
+  static double load_window(const double* base, Index i, std::int64_t) { return base[i]; }
 };
 
 // Bit l of b as byte l (0 or 1), for b < 256.
@@ -61,6 +64,27 @@ struct Impl {
   // finishes geometry and law on full vectors of touching pairs only. A pair's result is
   // made by the same operations as in the reference kernel, so compaction changes no bit.
   static constexpr std::size_t kChunk = 256;
+
+  // Per-slot arrays are padded to a multiple of 8 (kernels/aligned_vector.hpp).
+  static std::size_t slots_padded(const StepView& v) { return (v.n + 7) / 8 * 8; }
+
+  // Loads base[i] for the lanes' indices: a window load when they all lie in
+  // [first, first + kWindow) and that window is inside [0, bound), else a gather.
+  struct Fetch {
+    bool window;
+    std::int64_t first;
+    static Fetch make(const typename L::Index& i, std::int64_t first, std::size_t bound) {
+      if constexpr (L::kWindow > 0)
+        return Fetch{first + L::kWindow <= static_cast<std::int64_t>(bound) && L::in_window(i, first), first};
+      else
+        return Fetch{false, first};
+    }
+    T operator()(const double* base, const typename L::Index& i) const {
+      if constexpr (L::kWindow > 0)
+        if (window) return L::load_window(base, i, first);
+      return L::gather(base, i);
+    }
+  };
   struct Stage {
     alignas(64) std::int64_t k[kChunk + 8], i[kChunk + 8], j[kChunk + 8];
     alignas(64) double dx[kChunk + 8], dy[kChunk + 8], di[kChunk + 8], dj[kChunk + 8],
@@ -89,18 +113,24 @@ struct Impl {
       }
       const auto ii = L::index(pi);
       const auto jj = L::index(pj);
-      const T di = L::gather(v.diameter, ii), dj = L::gather(v.diameter, jj);
-      const T dx = L::gather(v.x, ii) - L::gather(v.x, jj);
-      const T dy = L::gather(v.y, ii) - L::gather(v.y, jj);
+      const Fetch fi = Fetch::make(ii, pi[0], slots_padded(v));
+      const T di = fi(v.diameter, ii), dj = L::gather(v.diameter, jj);
+      const T dx = fi(v.x, ii) - L::gather(v.x, jj);
+      const T dy = fi(v.y, ii) - L::gather(v.y, jj);
       const auto c = pair_reach(dx, dy, di, dj);
       const Mask touch = tail ? L::both(c.touching, L::first_lanes(cnt)) : c.touching;
       const unsigned tb = L::bits(touch);
       if (advance) {
         store_bits(v.active + k, tb, cnt);
         // the contact ended (or never began): its history is removed; touching pairs are
-        // written in pass 2
-        for (std::size_t l = 0; l < cnt; ++l)
-          if (!((tb >> l) & 1u)) v.ut[k + l] = 0.0;
+        // written in pass 2.
+        if (!tail) {
+          using ops::select;
+          L::store(v.ut + k, select(touch, L::load(v.ut + k), T(0.0)));
+        } else {
+          for (std::size_t l = 0; l < cnt; ++l)
+            if (!((tb >> l) & 1u)) v.ut[k + l] = 0.0;
+        }
       }
       if (tb == 0) continue;
       L::compress_index(L::iota_index(k), tb, st.k + ns);
@@ -131,11 +161,14 @@ struct Impl {
       const T di = L::load(st.di + q), dj = L::load(st.dj + q);
       const T rsum = T(0.5) * di + T(0.5) * dj;
       const auto g = pair_normal(dx, dy, L::load(st.r2 + q), rsum);
-      const T spin = (di * L::gather(v.omega, ii) + dj * L::gather(v.omega, jj)) * T(0.5);
+      const Fetch fi = Fetch::make(ii, st.i[q], slots_padded(v));
+      const auto kk = L::load_index64(st.k + q);
+      const Fetch fk = Fetch::make(kk, st.k[q], v.npairs);
+      const T spin = (di * fi(v.omega, ii) + dj * L::gather(v.omega, jj)) * T(0.5);
       const auto r = contact_law(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
-                                 L::gather(v.vx, ii) - L::gather(v.vx, jj),
-                                 L::gather(v.vy, ii) - L::gather(v.vy, jj), spin, T(0.5) * di,
-                                 T(0.5) * dj, L::gather(v.ut, L::load_index64(st.k + q)));
+                                 fi(v.vx, ii) - L::gather(v.vx, jj),
+                                 fi(v.vy, ii) - L::gather(v.vy, jj), spin, T(0.5) * di,
+                                 T(0.5) * dj, fk(v.ut, kk));
       L::store(st.fx + q, r.fx);
       L::store(st.fy + q, r.fy);
       L::store(st.ti + q, r.ti);
@@ -239,6 +272,33 @@ struct Impl {
       L::store(v.fy + i, fy);
       L::store(v.tq + i, tq);
     }
+  }
+
+  // max over [i0, i1) of |r - r_ref|^2, NaN if any is NaN (a maximum has no order, so
+  // any grouping gives the same value).
+  static double max_disp2(const StepView& v, const double* xr, const double* yr,
+                          std::size_t i0, std::size_t i1) {
+    using ops::select;
+    T m(0.0);
+    unsigned nan = 0;
+    std::size_t i = i0;
+    for (; i + W <= i1; i += W) {
+      const T dx = L::load(v.x + i) - L::load(xr + i), dy = L::load(v.y + i) - L::load(yr + i);
+      const T d2 = dx * dx + dy * dy;
+      nan |= L::bits(d2 != d2);
+      m = select(d2 > m, d2, m);
+    }
+    alignas(64) double lanes[W];
+    L::store(lanes, m);
+    double r = 0.0;
+    for (int l = 0; l < W; ++l) r = lanes[l] > r ? lanes[l] : r;
+    for (; i < i1; ++i) {
+      const double dx = v.x[i] - xr[i], dy = v.y[i] - yr[i];
+      const double d2 = dx * dx + dy * dy;
+      nan |= d2 != d2;
+      r = d2 > r ? d2 : r;
+    }
+    return nan ? __builtin_nan("") : r;
   }
 
   static void verlet_first(const StepView& v, std::size_t i0, std::size_t i1) {
@@ -352,7 +412,7 @@ struct Impl {
   }
 
   static LaneKernels table(const char* isa) {
-    return LaneKernels{isa, W, &pair_forces, &walls, &verlet_first, &verlet_second,
+    return LaneKernels{isa, W, &pair_forces, &walls, &max_disp2, &verlet_first, &verlet_second,
                        &adams_store, &adams_predict, &adams_correct};
   }
 };

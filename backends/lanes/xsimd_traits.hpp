@@ -89,6 +89,30 @@ struct Traits<xsimd::batch<double, A>> {
     if constexpr (W == 8) return Index(_mm512_loadu_si512(p));
     else return Index(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
   }
+  // Window loads: when every index of a vector lies in [first, first + kWindow), two
+  // contiguous loads and a two-register permute fetch the same values as a gather, at a
+  // fraction of its cost. Pair lists are ordered by first member, so the first members of
+  // 8 consecutive pairs (and the list positions of 8 consecutive touching pairs) nearly
+  // always qualify. AVX-512 only; AVX2 has no two-register permute of doubles.
+  static constexpr std::int64_t kWindow = W == 8 ? 16 : 0;
+  [[gnu::always_inline]] static bool in_window(const Index& i, std::int64_t first) {
+    if constexpr (W == 8) {
+      const __m512i local = _mm512_sub_epi64(static_cast<__m512i>(i), _mm512_set1_epi64(first));
+      return _mm512_cmplt_epu64_mask(local, _mm512_set1_epi64(kWindow)) == 0xFF;
+    } else {
+      return false;
+    }
+  }
+  // base[first .. first + kWindow) must be readable.
+  [[gnu::always_inline]] static B load_window(const double* base, const Index& i, std::int64_t first) {
+    if constexpr (W == 8) {
+      const __m512i local = _mm512_sub_epi64(static_cast<__m512i>(i), _mm512_set1_epi64(first));
+      return B(_mm512_permutex2var_pd(_mm512_loadu_pd(base + first), local,
+                                      _mm512_loadu_pd(base + first + 8)));
+    } else {
+      return gather(base, i);
+    }
+  }
   // Lane l of the mask as bit l.
   [[gnu::always_inline]] static unsigned bits(const Mask& m) {
     if constexpr (W == 8) return static_cast<unsigned>(static_cast<__mmask8>(m));
