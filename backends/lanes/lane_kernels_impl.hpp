@@ -36,6 +36,11 @@ struct Traits<double> {
   static constexpr std::int64_t kWindow = 0;  // no window loads (see xsimd_traits.hpp)
   static bool in_window(Index, std::int64_t) { return false; }
   static double load_window(const double* base, Index i, std::int64_t) { return base[i]; }
+  struct Window2 {
+    bool ok;
+  };
+  static Window2 window2(Index, std::size_t) { return Window2{false}; }
+  static double load_window2(const double* base, const Window2&, Index i) { return base[i]; }
 };
 
 // Bit l of b as byte l (0 or 1), for b < 256.
@@ -85,6 +90,21 @@ struct Impl {
       return L::gather(base, i);
     }
   };
+  // The same for indices in two clusters (second members): two windows or a gather.
+  struct Fetch2 {
+    typename L::Window2 w;
+    static Fetch2 make(const typename L::Index& i, std::size_t bound) {
+      if constexpr (L::kWindow > 0)
+        return Fetch2{L::window2(i, bound)};
+      else
+        return Fetch2{typename L::Window2{false}};
+    }
+    T operator()(const double* base, const typename L::Index& i) const {
+      if constexpr (L::kWindow > 0)
+        if (w.ok) return L::load_window2(base, w, i);
+      return L::gather(base, i);
+    }
+  };
   struct Stage {
     alignas(64) std::int64_t k[kChunk + 8], i[kChunk + 8], j[kChunk + 8];
     alignas(64) double dx[kChunk + 8], dy[kChunk + 8], di[kChunk + 8], dj[kChunk + 8],
@@ -114,9 +134,10 @@ struct Impl {
       const auto ii = L::index(pi);
       const auto jj = L::index(pj);
       const Fetch fi = Fetch::make(ii, pi[0], slots_padded(v));
-      const T di = fi(v.diameter, ii), dj = L::gather(v.diameter, jj);
-      const T dx = fi(v.x, ii) - L::gather(v.x, jj);
-      const T dy = fi(v.y, ii) - L::gather(v.y, jj);
+      const Fetch2 fj = Fetch2::make(jj, slots_padded(v));
+      const T di = fi(v.diameter, ii), dj = fj(v.diameter, jj);
+      const T dx = fi(v.x, ii) - fj(v.x, jj);
+      const T dy = fi(v.y, ii) - fj(v.y, jj);
       const auto c = pair_reach(dx, dy, di, dj);
       const Mask touch = tail ? L::both(c.touching, L::first_lanes(cnt)) : c.touching;
       const unsigned tb = L::bits(touch);
@@ -164,10 +185,11 @@ struct Impl {
       const Fetch fi = Fetch::make(ii, st.i[q], slots_padded(v));
       const auto kk = L::load_index64(st.k + q);
       const Fetch fk = Fetch::make(kk, st.k[q], v.npairs);
-      const T spin = (di * fi(v.omega, ii) + dj * L::gather(v.omega, jj)) * T(0.5);
+      const Fetch2 fj = Fetch2::make(jj, slots_padded(v));
+      const T spin = (di * fi(v.omega, ii) + dj * fj(v.omega, jj)) * T(0.5);
       const auto r = contact_law(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
-                                 fi(v.vx, ii) - L::gather(v.vx, jj),
-                                 fi(v.vy, ii) - L::gather(v.vy, jj), spin, T(0.5) * di,
+                                 fi(v.vx, ii) - fj(v.vx, jj),
+                                 fi(v.vy, ii) - fj(v.vy, jj), spin, T(0.5) * di,
                                  T(0.5) * dj, fk(v.ut, kk));
       L::store(st.fx + q, r.fx);
       L::store(st.fy + q, r.fy);
@@ -229,12 +251,9 @@ struct Impl {
       const std::size_t cnt = std::min<std::size_t>(W, i1 - i);
       const Mask ok = L::first_lanes(cnt);
       const T x = L::load(v.x + i), y = L::load(v.y + i), d = L::load(v.diameter + i);
-      const T vx = L::load(v.vx + i), vy = L::load(v.vy + i), w = L::load(v.omega + i);
-      T fx = L::load(v.fx + i), fy = L::load(v.fy + i), tq = L::load(v.tq + i);
       const T half_d = T(0.5) * d;
-      const T spin = (d * w) * T(0.5);
       // Most slots touch no wall: then the law is skipped (the lanes would be masked off
-      // anyway, so the bits are the same) and only the history is cleared.
+      // anyway, so the bits are the same) and only history still flagged is cleared.
       const unsigned any = L::bits(L::both(half_d - (x - T(v.xlo)) > T(0.0), ok)) |
                            L::bits(L::both(half_d - (T(v.xhi) - x) > T(0.0), ok)) |
                            L::bits(L::both(half_d - (y - T(v.ylo)) > T(0.0), ok)) |
@@ -242,11 +261,17 @@ struct Impl {
       if (any == 0) {
         if (advance)
           for (int wall = 0; wall < kNumWalls; ++wall) {
-            L::store(v.wall_ut[wall] + i, T(0.0));
-            for (std::size_t l = 0; l < cnt; ++l) v.wall_active[wall][i + l] = 0;
+            std::uint64_t flags = 0;
+            __builtin_memcpy(&flags, v.wall_active[wall] + i, cnt);
+            if (flags == 0) continue;  // inactive entries hold u^t = 0 already
+            for (std::size_t l = 0; l < cnt; ++l) v.wall_ut[wall][i + l] = 0.0;
+            store_bits(v.wall_active[wall] + i, 0u, cnt);
           }
         continue;
       }
+      const T vx = L::load(v.vx + i), vy = L::load(v.vy + i), w = L::load(v.omega + i);
+      T fx = L::load(v.fx + i), fy = L::load(v.fy + i), tq = L::load(v.tq + i);
+      const T spin = (d * w) * T(0.5);
       for (int wall = 0; wall < kNumWalls; ++wall) {
         T dist;
         switch (wall) {
@@ -264,8 +289,7 @@ struct Impl {
         tq = select(touch, tq + r.ti, tq);
         if (advance) {
           L::store(v.wall_ut[wall] + i, select(touch, r.u, T(0.0)));
-          const unsigned tb = L::bits(touch);
-          for (std::size_t l = 0; l < cnt; ++l) v.wall_active[wall][i + l] = (tb >> l) & 1u;
+          store_bits(v.wall_active[wall] + i, L::bits(touch), cnt);
         }
       }
       L::store(v.fx + i, fx);

@@ -113,6 +113,47 @@ struct Traits<xsimd::batch<double, A>> {
       return gather(base, i);
     }
   }
+  // Two windows: second members of a pair block cluster in two groups (the first
+  // member's own cell and the next cell, and the cells of the row above), so they are
+  // fetched from a window at the smallest index and one ending at the largest, blended.
+  struct Window2 {
+    __m512i la, lb;
+    __mmask8 in_b;
+    std::int64_t a, b;
+    bool ok;
+  };
+  [[gnu::always_inline]] static Window2 window2(const Index& i, std::size_t bound) {
+    Window2 w{};
+    if constexpr (W == 8) {
+      const __m512i v = static_cast<__m512i>(i);
+      w.a = _mm512_reduce_min_epi64(v);
+      const std::int64_t mx = _mm512_reduce_max_epi64(v);
+      w.b = mx - (kWindow - 1) > 0 ? mx - (kWindow - 1) : 0;
+      w.la = _mm512_sub_epi64(v, _mm512_set1_epi64(w.a));
+      w.lb = _mm512_sub_epi64(v, _mm512_set1_epi64(w.b));
+      const __m512i width = _mm512_set1_epi64(kWindow);
+      const __mmask8 in_a = _mm512_cmplt_epu64_mask(w.la, width);
+      const __mmask8 in_b = _mm512_cmplt_epu64_mask(w.lb, width);
+      w.in_b = static_cast<__mmask8>(~in_a);
+      const auto lim = static_cast<std::int64_t>(bound);
+      w.ok = static_cast<__mmask8>(in_a | in_b) == 0xFF && w.a >= 0 && w.a + kWindow <= lim &&
+             w.b + kWindow <= lim;
+    } else {
+      w.ok = false;
+    }
+    return w;
+  }
+  [[gnu::always_inline]] static B load_window2(const double* base, const Window2& w, const Index& i) {
+    if constexpr (W == 8) {
+      const __m512d ra = _mm512_permutex2var_pd(_mm512_loadu_pd(base + w.a), w.la,
+                                                _mm512_loadu_pd(base + w.a + 8));
+      const __m512d rb = _mm512_permutex2var_pd(_mm512_loadu_pd(base + w.b), w.lb,
+                                                _mm512_loadu_pd(base + w.b + 8));
+      return B(_mm512_mask_blend_pd(w.in_b, ra, rb));
+    } else {
+      return gather(base, i);
+    }
+  }
   // Lane l of the mask as bit l.
   [[gnu::always_inline]] static unsigned bits(const Mask& m) {
     if constexpr (W == 8) return static_cast<unsigned>(static_cast<__mmask8>(m));
