@@ -111,21 +111,36 @@ class ParallelBackend final : public Backend {
       if (scratch_.size() < arrays.size()) scratch_.resize(arrays.size());
 #pragma omp parallel for schedule(dynamic) num_threads(nt_) if (parallel(s.p.n))
       for (std::size_t a = 0; a < arrays.size(); ++a) permute_array(*arrays[a], perm, scratch_[a]);
-      AlignedVector<std::uint32_t> iscratch;
-      permute_array(s.p.id, perm, iscratch);
-      permute_wall_history(s.wall, perm);
+      permute_array(s.p.id, perm, id_scratch_);
+      permute_wall_history(s.wall, perm, scratch_[0], flag_scratch_);
     }
 
     // 3. enumerate pairs by row blocks, joined in row order
     s.grid.build(s.p, s.box, s.list_cutoff());
     const int rows = s.grid.ncy();
     const int nblocks = std::min(rows, nt_ * 4);
-    std::vector<std::vector<std::uint32_t>> bi(nblocks), bj(nblocks);
+    // The block buffers persist across builds: fresh ones would be paged in anew at every
+    // build (page faults serialise the threads in the kernel).
+    if (block_i_.size() < static_cast<std::size_t>(nblocks)) {
+      block_i_.resize(nblocks);
+      block_j_.resize(nblocks);
+    }
+    auto& bi = block_i_;
+    auto& bj = block_j_;
 #pragma omp parallel for schedule(dynamic) num_threads(nt_) if (parallel(s.p.n))
     for (int b = 0; b < nblocks; ++b) {
       const int r0 = static_cast<int>(static_cast<long>(rows) * b / nblocks);
       const int r1 = static_cast<int>(static_cast<long>(rows) * (b + 1) / nblocks);
-      enumerate_pairs(s.p, s.grid, s.nl.skin, r0, r1, bi[b], bj[b]);
+      // Filled through thread-local vectors: the headers of neighbouring blocks share a
+      // cache line, and pushing into them in place made two threads slower than one.
+      std::vector<std::uint32_t> li, lj;
+      li.swap(bi[b]);
+      lj.swap(bj[b]);
+      li.clear();
+      lj.clear();
+      enumerate_pairs(s.p, s.grid, s.nl.skin, r0, r1, li, lj);
+      bi[b].swap(li);
+      bj[b].swap(lj);
     }
     s.nl.i.clear();
     s.nl.j.clear();
@@ -172,7 +187,10 @@ class ParallelBackend final : public Backend {
     for (std::size_t t = 0; t < T; ++t)
       share_[t] = std::min(np, (np * t / T) / kPadLanes * kPadLanes);
     constexpr std::uint16_t kNone = 0xFFFF;
-    std::vector<std::uint16_t> first(n, kNone), last(n, kNone);
+    auto& first = share_first_;
+    auto& last = share_last_;
+    first.assign(n, kNone);
+    last.assign(n, kNone);
     for (std::size_t t = 0; t < T; ++t)
       for (std::size_t k = share_[t]; k < share_[t + 1]; ++k)
         for (const std::uint32_t a : {s.nl.i[k], s.nl.j[k]}) {
@@ -266,9 +284,13 @@ class ParallelBackend final : public Backend {
     std::size_t used = 0;
   };
   std::vector<std::size_t> share_;
+  std::vector<std::uint16_t> share_first_, share_last_;
   std::vector<std::uint8_t> boundary_;
   std::vector<Side> side_;
   std::vector<AlignedVector<double>> scratch_;
+  AlignedVector<std::uint32_t> id_scratch_;
+  std::vector<std::uint8_t> flag_scratch_;
+  std::vector<std::vector<std::uint32_t>> block_i_, block_j_;
   const System* stamp_system_ = nullptr;
   std::uint64_t stamp_builds_ = ~std::uint64_t{0};
   std::size_t stamp_pairs_ = 0;

@@ -55,9 +55,8 @@ void collect_history(System& s) {
     if (s.nl.active[k]) put(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), s.nl.ut[k]);
 }
 
-void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm) {
-  AlignedVector<double> scratch;
-  std::vector<std::uint8_t> bscratch;
+void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm,
+                          AlignedVector<double>& scratch, std::vector<std::uint8_t>& bscratch) {
   for (int k = 0; k < kNumWalls; ++k) {
     permute_array(w.ut[k], perm, scratch);
     permute_array(w.active[k], perm, bscratch);
@@ -71,7 +70,8 @@ void reorder_by_cell(System& s) {
   AlignedVector<double> scratch;
   if (s.integ.kind == IntegratorKind::Adams)
     for (auto* a : s.integ.arrays()) permute_array(*a, perm, scratch);
-  permute_wall_history(s.wall, perm);
+  std::vector<std::uint8_t> bscratch;
+  permute_wall_history(s.wall, perm, scratch, bscratch);
 }
 
 void build_pairs(System& s) {

@@ -66,7 +66,8 @@ struct System {
 // Reference kernels for the list build, used by the scalar backend:
 void collect_history(System& s);               // active pair u^t -> hash
 void reorder_by_cell(System& s);               // permute storage (and wall history) into cell order
-void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm);
+void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm,
+                          AlignedVector<double>& scratch, std::vector<std::uint8_t>& bscratch);
 void build_pairs(System& s);                   // enumerate the list (reference order)
 void restore_history(System& s);               // hash -> u^t beside the new list
 double max_displacement2(const System& s);     // max |r - r_ref|^2 since the build
