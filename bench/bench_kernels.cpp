@@ -161,6 +161,9 @@ void BM_backend(benchmark::State& st, std::string name, int threads, Phase phase
       for (auto _ : st) b->step(s);
       break;
     case Phase::Rebuild:
+      // One untimed build first: the backends keep their buffers between builds, and the
+      // first one pays for allocating and paging them in (at N = 1e6, most of a 1 s call).
+      b->rebuild(s);
       for (auto _ : st) b->rebuild(s);
       break;
     case Phase::Forces:

@@ -4,8 +4,10 @@ Google Benchmark JSON file written by jamdem_bench (--benchmark_out=FILE.json).
 
     /usr/bin/python3 bench/plot_performance.py build/bench_results.json docs/performance.png
 
-Uses the "min" aggregate where repetitions were run (the least disturbed run on a shared
-machine), else the single run. Prints the table it plots.
+Where repetitions were run, the rate is N / (minimum real time per call): the least
+disturbed run on a shared machine. (Google Benchmark's "min" aggregate of a rate counter is
+the *lowest* rate, so the rate is recomputed from the "min" of the time.) Else the single
+run. Prints the table it plots.
 """
 import json
 import re
@@ -32,6 +34,9 @@ def main(src, dst, phase="step"):
         rate = b.get("particle_steps_per_second")
         if rate is None:
             continue
+        if agg == "min":  # from the fastest call; real_time is in b["time_unit"]
+            unit = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b.get("time_unit", "ns")]
+            rate = int(m.group(4)) / (b["real_time"] * unit)
         if agg == "min" or key not in best:
             best[key] = rate
     series = defaultdict(list)
