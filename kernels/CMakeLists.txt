@@ -5,6 +5,7 @@ add_library(jamdem_kernels
   neighbor_list.cpp
   particles.cpp
   state_hash.cpp
-  system.cpp)
+  system.cpp
+  measure.cpp)
 target_include_directories(jamdem_kernels PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(jamdem_kernels PUBLIC Eigen3::Eigen)

@@ -1,0 +1,228 @@
+#include "kernels/measure.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "kernels/reduction.hpp"
+#include "kernels/step_kernels.hpp"
+
+namespace jamdem {
+
+namespace {
+
+// Primitive of sqrt(r^2 - x^2) on [-r, r].
+double prim(double x, double r) {
+  const double q = std::max(0.0, r * r - x * x);
+  const double t = std::clamp(x / r, -1.0, 1.0);
+  return 0.5 * (x * std::sqrt(q) + r * r * std::asin(t));
+}
+
+// Integral over [u, v] (clipped to [lo, hi]) of c + k sqrt(r^2 - x^2).
+double piece(double u, double v, double lo, double hi, double c, double k, double r) {
+  const double a = std::max(u, lo), b = std::min(v, hi);
+  if (!(b > a)) return 0.0;
+  return c * (b - a) + k * (prim(b, r) - prim(a, r));
+}
+
+// Area of the disk of radius r at the origin with x <= X and y <= Y.
+double quadrant_area(double X, double Y, double r) {
+  if (!(X > -r) || !(Y > -r)) return 0.0;
+  const double xc = std::min(X, r);
+  if (Y >= r) return piece(-r, xc, -r, r, 0.0, 2.0, r);
+  const double a = std::sqrt(r * r - Y * Y);
+  if (Y >= 0.0) {
+    // |x| > a: the whole chord (2 s); |x| < a: from -s up to Y.
+    return piece(-r, xc, -r, -a, 0.0, 2.0, r) + piece(-r, xc, -a, a, Y, 1.0, r) +
+           piece(-r, xc, a, r, 0.0, 2.0, r);
+  }
+  return piece(-r, xc, -a, a, Y, 1.0, r);  // only |x| < a reaches below Y < 0
+}
+
+}  // namespace
+
+double clipped_disk_area(double cx, double cy, double r, const Window& w) {
+  if (cx - r >= w.xlo && cx + r <= w.xhi && cy - r >= w.ylo && cy + r <= w.yhi)
+    return std::numbers::pi * r * r;
+  if (cx + r <= w.xlo || cx - r >= w.xhi || cy + r <= w.ylo || cy - r >= w.yhi) return 0.0;
+  const double x0 = w.xlo - cx, x1 = w.xhi - cx, y0 = w.ylo - cy, y1 = w.yhi - cy;
+  const double a = quadrant_area(x1, y1, r) - quadrant_area(x0, y1, r) -
+                   quadrant_area(x1, y0, r) + quadrant_area(x0, y0, r);
+  return std::max(0.0, a);
+}
+
+Window interior_window(const Box& b, double margin) {
+  return Window{b.xlo + margin, b.xhi - margin, b.ylo + margin, b.yhi - margin};
+}
+
+double interior_phi(const System& s, const Window& w) {
+  if (!(w.xhi > w.xlo) || !(w.yhi > w.ylo)) return 0.0;
+  const Particles& p = s.p;
+  const double area = fixed_order_sum(p.n, [&](std::size_t i) {
+    return clipped_disk_area(p.x[i], p.y[i], 0.5 * p.diameter[i], w);
+  });
+  return area / w.area();
+}
+
+double kinetic_energy(const System& s) {
+  const Particles& p = s.p;
+  const double tr = fixed_order_sum(p.n, [&](std::size_t i) {
+    return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]);
+  });
+  const double rot = fixed_order_sum(p.n, [&](std::size_t i) {
+    return 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]);
+  });
+  return tr + rot;
+}
+
+double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
+                       const std::vector<std::uint32_t>& b, std::size_t* n_angles) {
+  const Particles& p = s.p;
+  // Bonds per disk (in list order), then sorted by angle.
+  std::vector<std::uint32_t> start(p.n + 1, 0);
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ++start[a[k] + 1];
+    ++start[b[k] + 1];
+  }
+  for (std::size_t i = 0; i < p.n; ++i) start[i + 1] += start[i];
+  std::vector<double> ang(start[p.n]);
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    const std::uint32_t i = a[k], j = b[k];
+    ang[fill[i]++] = std::atan2(p.y[j] - p.y[i], p.x[j] - p.x[i]);
+    ang[fill[j]++] = std::atan2(p.y[i] - p.y[j], p.x[i] - p.x[j]);
+  }
+  double re = 0.0, im = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < p.n; ++i) {
+    const std::uint32_t b0 = start[i], b1 = start[i + 1];
+    if (b1 - b0 < 2) continue;
+    std::sort(ang.begin() + b0, ang.begin() + b1);
+    for (std::uint32_t k = b0; k < b1; ++k) {
+      const double th = k + 1 < b1 ? ang[k + 1] - ang[k] : ang[b0] + 2.0 * std::numbers::pi - ang[k];
+      re += std::cos(6.0 * th);
+      im += std::sin(6.0 * th);
+      ++count;
+    }
+  }
+  if (n_angles) *n_angles = count;
+  return count ? std::sqrt(re * re + im * im) / static_cast<double>(count) : 0.0;
+}
+
+Measurement measure(const System& s, const MeasureOptions& opt) {
+  const Particles& p = s.p;
+  Measurement m;
+  m.time = s.time();
+  m.step = s.step;
+  m.kinetic_energy = kinetic_energy(s);
+  m.window = interior_window(s.box, opt.window * s.max_diameter);
+  m.phi = interior_phi(s, m.window);
+
+  // Disk-disk contacts in list order, with their virial terms.
+  std::vector<std::uint32_t> ca, cb;
+  double sxx = 0, sxy = 0, syx = 0, syy = 0;
+  LawResult<double> r;
+  const Window& w = m.window;
+  for (std::size_t k = 0; k < s.nl.size(); ++k) {
+    if (!kernels::eval_pair<false>(s, k, 0.0, r)) continue;
+    const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
+    ca.push_back(i);
+    cb.push_back(j);
+    const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
+    const double len = std::sqrt(lx * lx + ly * ly);
+    const double delta = 0.5 * p.diameter[i] + 0.5 * p.diameter[j] - len;
+    const double arm = len > 0 ? (0.5 * p.diameter[i] - 0.5 * delta) / len : 0.0;
+    if (!w.contains(p.x[i] - arm * lx, p.y[i] - arm * ly)) continue;
+    sxx += lx * r.fx;
+    sxy += lx * r.fy;
+    syx += ly * r.fx;
+    syy += ly * r.fy;
+  }
+  for (std::size_t i = 0; i < p.n; ++i) {
+    if (!w.contains(p.x[i], p.y[i])) continue;
+    const double mass = 1.0 / p.inv_mass[i];
+    sxx += mass * p.vx[i] * p.vx[i];
+    sxy += mass * p.vx[i] * p.vy[i];
+    syx += mass * p.vy[i] * p.vx[i];
+    syy += mass * p.vy[i] * p.vy[i];
+  }
+  const double area = w.area();
+  if (area > 0 && w.xhi > w.xlo) {
+    m.sigma_xx = sxx / area;
+    m.sigma_xy = sxy / area;
+    m.sigma_yx = syx / area;
+    m.sigma_yy = syy / area;
+  }
+  m.pressure_virial = 0.5 * (m.sigma_xx + m.sigma_yy);
+  m.n_contacts = ca.size();
+
+  // Wall contacts and pressures.
+  std::vector<int> contacts(p.n, 0);
+  double mean = 0;
+  for (int wl = 0; wl < kNumWalls; ++wl) {
+    double force = 0;
+    for (std::size_t i = 0; i < p.n; ++i) {
+      if (!kernels::eval_wall<false>(s, i, wl, 0.0, r)) continue;
+      force += -r.fn;
+      ++contacts[i];
+      ++m.n_wall_contacts;
+    }
+    const double len = s.box.wall_length(wl);
+    m.wall_pressure[wl] = len > 0 ? force / len : 0.0;
+    mean += m.wall_pressure[wl];
+  }
+  m.pressure_wall = 0.25 * mean;
+
+  // Coordination and rattlers (iterative removal).
+  for (std::size_t k = 0; k < ca.size(); ++k) {
+    ++contacts[ca[k]];
+    ++contacts[cb[k]];
+  }
+  // Partners per disk (CSR), then a work list: removing a rattler lowers its partners'
+  // counts, which may make them rattlers. The final set does not depend on the order.
+  std::vector<std::uint32_t> first(p.n + 1, 0), partner(2 * ca.size());
+  for (std::size_t k = 0; k < ca.size(); ++k) {
+    ++first[ca[k] + 1];
+    ++first[cb[k] + 1];
+  }
+  for (std::size_t i = 0; i < p.n; ++i) first[i + 1] += first[i];
+  {
+    std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+    for (std::size_t k = 0; k < ca.size(); ++k) {
+      partner[fill[ca[k]]++] = cb[k];
+      partner[fill[cb[k]]++] = ca[k];
+    }
+  }
+  std::vector<std::uint8_t> rattler(p.n, 0);
+  std::vector<std::uint32_t> work;
+  for (std::size_t i = 0; i < p.n; ++i)
+    if (contacts[i] < opt.rattler_min_contacts) {
+      rattler[i] = 1;
+      work.push_back(static_cast<std::uint32_t>(i));
+    }
+  while (!work.empty()) {
+    const std::uint32_t i = work.back();
+    work.pop_back();
+    for (std::uint32_t k = first[i]; k < first[i + 1]; ++k) {
+      const std::uint32_t j = partner[k];
+      if (rattler[j]) continue;
+      if (--contacts[j] < opt.rattler_min_contacts) {
+        rattler[j] = 1;
+        work.push_back(j);
+      }
+    }
+  }
+  std::size_t n_r = 0, c_nr = 0;
+  for (std::size_t i = 0; i < p.n; ++i) n_r += rattler[i];
+  for (std::size_t k = 0; k < ca.size(); ++k) c_nr += !rattler[ca[k]] && !rattler[cb[k]];
+  if (p.n > 0) {
+    m.z = 2.0 * static_cast<double>(ca.size()) / static_cast<double>(p.n);
+    m.rattler_fraction = static_cast<double>(n_r) / static_cast<double>(p.n);
+  }
+  if (p.n > n_r) m.z_no_rattlers = 2.0 * static_cast<double>(c_nr) / static_cast<double>(p.n - n_r);
+  m.psi6 = psi6_from_bonds(s, ca, cb, &m.n_bond_angles);
+  return m;
+}
+
+}  // namespace jamdem

@@ -1,0 +1,74 @@
+#pragma once
+// Measurements of a (relaxed) packing, from the state alone. Single-threaded, every sum in
+// a fixed order (kernels/reduction.hpp) over storage or list order, so two states with the
+// same bits give the same numbers whatever backend produced them.
+//
+// Definitions (docs/scenes.md, [measure]):
+// - Contact: a disk-disk pair of the neighbour list with overlap (|r_ij| < d_i/2 + d_j/2),
+//   a disk-wall contact with overlap; forces are those implied by the stored u^t (dt = 0).
+// - Interior window: the box shrunk by `window` * d_max on every side (paper: 2 d).
+// - phi: sum of the exact areas of the disks clipped to the window / window area.
+// - Virial stress of the window: sigma_ab = (1/A) [ sum_i m_i v_ia v_ib (centre in the
+//   window) + sum over disk-disk contacts whose contact point lies in the window of
+//   l_a f_b ], l = r_i - r_j, f = force on i. Compression is positive: a repulsive contact
+//   gives l.f > 0. pressure_virial = (sigma_xx + sigma_yy) / 2.
+// - Wall pressure: sum of -F^n on the wall / wall length (as Observables::wall_pressure).
+// - Z = 2 C / N with C the disk-disk contacts. Rattlers: a disk with fewer than
+//   `rattler_min_contacts` contacts (disk-disk with non-rattlers, plus walls) is a rattler;
+//   removal is repeated until no disk changes. Z_no_rattlers = 2 C' / N', C' the contacts
+//   between non-rattlers, N' the non-rattlers (0 when N' = 0).
+// - psi_6 (the paper's interbond definition): for every disk with at least two disk-disk
+//   contacts, its bonds in angular order and theta_jk the angle between consecutive bonds
+//   (they sum to 2 pi); psi_6 = | sum_i sum_<jk> exp(6 i theta_jk) | / N_bond, N_bond the
+//   number of angles summed. Wall contacts are not bonds.
+#include <array>
+#include <cstddef>
+
+#include "kernels/system.hpp"
+
+namespace jamdem {
+
+struct MeasureOptions {
+  double window = 2.0;          // window margin in units of the largest diameter
+  int rattler_min_contacts = 3; // fewer contacts than this: rattler
+};
+
+struct Window {
+  double xlo, xhi, ylo, yhi;
+  double area() const { return (xhi - xlo) * (yhi - ylo); }
+  bool contains(double x, double y) const { return x >= xlo && x <= xhi && y >= ylo && y <= yhi; }
+};
+
+struct Measurement {
+  double phi = 0;                          // interior packing fraction
+  Window window{};
+  std::array<double, kNumWalls> wall_pressure{};
+  double pressure_wall = 0;                // mean of the four
+  double sigma_xx = 0, sigma_xy = 0, sigma_yx = 0, sigma_yy = 0;  // virial stress of the window
+  double pressure_virial = 0;              // (sigma_xx + sigma_yy) / 2
+  double z = 0;                            // 2 C / N
+  double z_no_rattlers = 0;                // 2 C' / N'
+  double rattler_fraction = 0;             // rattlers / N
+  std::size_t n_contacts = 0;              // disk-disk
+  std::size_t n_wall_contacts = 0;
+  double psi6 = 0;
+  std::size_t n_bond_angles = 0;
+  double kinetic_energy = 0;               // translational + rotational
+  double time = 0;
+  std::uint64_t step = 0;
+};
+
+// Area of the disk of radius r centred at (cx, cy) inside the rectangle w (exact).
+double clipped_disk_area(double cx, double cy, double r, const Window& w);
+// The interior window of the box for a margin of `margin` (absolute length).
+Window interior_window(const Box& b, double margin);
+double interior_phi(const System& s, const Window& w);
+// Total kinetic energy (translational + rotational), fixed-order sums as in Observables.
+double kinetic_energy(const System& s);
+// psi_6 from an explicit contact list of slots (pairs a[k]-b[k]) and centres.
+double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
+                       const std::vector<std::uint32_t>& b, std::size_t* n_angles = nullptr);
+
+Measurement measure(const System& s, const MeasureOptions& opt = {});
+
+}  // namespace jamdem
