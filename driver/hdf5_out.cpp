@@ -8,6 +8,7 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "driver/protocol.hpp"
 #include "kernels/state_hash.hpp"
 #include "kernels/step_kernels.hpp"
 
@@ -15,7 +16,7 @@ namespace jamdem {
 
 namespace {
 
-constexpr int kSchemaVersion = 1;
+constexpr int kSchemaVersion = 2;
 
 struct H5Error : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -88,8 +89,149 @@ hid_t group(hid_t f, const char* name) {
   return check(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create a group");
 }
 
+// rows x cols, row-major.
+void write_mat(hid_t loc, const char* name, std::size_t rows, std::size_t cols, const std::vector<double>& v) {
+  const hsize_t dims[2] = {rows, cols};
+  const hid_t space = check(H5Screate_simple(2, dims, nullptr), "create a dataspace");
+  const hid_t ds = check(H5Dcreate2(loc, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                         "create a dataset");
+  if (!v.empty() && H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+    throw H5Error(std::string("HDF5: cannot write ") + name);
+  H5Dclose(ds);
+  H5Sclose(space);
+}
+
+// One entry per relaxed, measured state: the arrays of docs/hdf5.md ("measurement arrays").
+void write_relaxed(hid_t g, const std::vector<const Relaxed*>& rs) {
+  const std::size_t n = rs.size();
+  auto col = [&](auto get) {
+    std::vector<double> v;
+    for (const Relaxed* r : rs) v.push_back(get(*r));
+    return v;
+  };
+  auto ucol = [&](auto get) {
+    std::vector<std::uint64_t> v;
+    for (const Relaxed* r : rs) v.push_back(get(*r));
+    return v;
+  };
+  write_vec(g, "phi", col([](const Relaxed& r) { return r.m.phi; }));
+  write_vec(g, "pressure", col([](const Relaxed& r) { return r.pressure; }));
+  write_vec(g, "pressure_wall", col([](const Relaxed& r) { return r.m.pressure_wall; }));
+  std::vector<double> wp, sig, win;
+  for (const Relaxed* r : rs) {
+    wp.insert(wp.end(), r->m.wall_pressure.begin(), r->m.wall_pressure.end());
+    sig.insert(sig.end(), {r->m.sigma_xx, r->m.sigma_xy, r->m.sigma_yx, r->m.sigma_yy});
+    win.insert(win.end(), {r->m.window.xlo, r->m.window.xhi, r->m.window.ylo, r->m.window.yhi});
+  }
+  write_mat(g, "wall_pressure", n, kNumWalls, wp);
+  write_mat(g, "stress_virial", n, 4, sig);
+  write_mat(g, "window", n, 4, win);
+  write_vec(g, "pressure_virial", col([](const Relaxed& r) { return r.m.pressure_virial; }));
+  write_vec(g, "z", col([](const Relaxed& r) { return r.m.z; }));
+  write_vec(g, "z_no_rattlers", col([](const Relaxed& r) { return r.m.z_no_rattlers; }));
+  write_vec(g, "rattler_fraction", col([](const Relaxed& r) { return r.m.rattler_fraction; }));
+  write_vec(g, "psi6", col([](const Relaxed& r) { return r.m.psi6; }));
+  write_vec(g, "n_contacts", ucol([](const Relaxed& r) { return r.m.n_contacts; }));
+  write_vec(g, "n_wall_contacts", ucol([](const Relaxed& r) { return r.m.n_wall_contacts; }));
+  write_vec(g, "kinetic_energy", col([](const Relaxed& r) { return r.m.kinetic_energy; }));
+  write_vec(g, "time", col([](const Relaxed& r) { return r.m.time; }));
+  write_vec(g, "step", ucol([](const Relaxed& r) { return r.m.step; }));
+  write_vec(g, "relax_steps", ucol([](const Relaxed& r) { return r.relax.steps; }));
+  write_vec(g, "static", ucol([](const Relaxed& r) -> std::uint64_t { return r.relax.reached ? 1 : 0; }));
+}
+
+void write_protocol(hid_t f, const Scene& scene, const ProtocolResult& r) {
+  write_string_attr(f, "protocol", kind_name(scene.protocol.kind));
+  if (r.has_final) {
+    const hid_t g = group(f, "measurements");
+    write_relaxed(g, {&r.final});
+    H5Gclose(g);
+  }
+  if (!r.compaction.empty()) {
+    const hid_t g = group(f, "compaction");
+    std::vector<std::uint64_t> jump, step;
+    std::vector<double> time, width, height, phi, p;
+    for (const auto& c : r.compaction) {
+      jump.push_back(c.jump);
+      step.push_back(c.step);
+      time.push_back(c.time);
+      width.push_back(c.width);
+      height.push_back(c.height);
+      phi.push_back(c.phi);
+      p.push_back(c.pressure_wall);
+    }
+    write_vec(g, "jump", jump);
+    write_vec(g, "step", step);
+    write_vec(g, "time", time);
+    write_vec(g, "width", width);
+    write_vec(g, "height", height);
+    write_vec(g, "phi", phi);
+    write_vec(g, "pressure_wall_dynamic", p);
+    write_scalar_attr<double>(g, "strain_rate", scene.protocol.strain_rate);
+    write_scalar_attr<double>(g, "delta_tau", scene.protocol.delta_tau);
+    write_scalar_attr<double>(g, "delta_w", scene.protocol.delta_w);
+    H5Gclose(g);
+  }
+  if (!r.probes.empty()) {
+    const hid_t g = group(f, "probes");
+    std::vector<std::uint64_t> jump;
+    std::vector<const Relaxed*> rs;
+    for (const auto& pr : r.probes) {
+      jump.push_back(pr.jump);
+      rs.push_back(&pr.r);
+    }
+    write_vec(g, "jump", jump);
+    write_relaxed(g, rs);
+    write_scalar_attr<double>(g, "pressure_target", scene.protocol.pressure_target);
+    write_scalar_attr<std::int64_t>(g, "bracketed", r.pressure_bracketed ? 1 : 0);
+    H5Gclose(g);
+  }
+  if (!r.curve.empty()) {
+    const hid_t g = group(f, "pressure_curve");
+    std::vector<double> target;
+    std::vector<std::uint64_t> jump;
+    std::vector<const Relaxed*> rs;
+    for (const auto& c : r.curve) {
+      target.push_back(c.phi_target);
+      jump.push_back(c.jump);
+      rs.push_back(&c.r);
+    }
+    write_vec(g, "phi_target", target);
+    write_vec(g, "jump", jump);
+    write_relaxed(g, rs);
+    write_scalar_attr<double>(g, "phi_c_fit", r.phi_c.fit);
+    write_scalar_attr<double>(g, "phi_c_fit_error", r.phi_c.fit_error);
+    write_scalar_attr<std::int64_t>(g, "phi_c_fit_points", static_cast<std::int64_t>(r.phi_c.fit_points));
+    write_scalar_attr<double>(g, "phi_c_fit_slope", r.phi_c.slope);
+    write_scalar_attr<double>(g, "phi_c_threshold", r.phi_c.threshold);
+    write_scalar_attr<double>(g, "phi_c_threshold_error", r.phi_c.threshold_error);
+    write_scalar_attr<double>(g, "threshold_pressure", scene.protocol.phi_c_threshold);
+    write_scalar_attr<double>(g, "fit_max_pressure", scene.protocol.phi_c_fit_max_pressure);
+    H5Gclose(g);
+  }
+  if (!r.biaxial.empty()) {
+    const hid_t g = group(f, "biaxial");
+    std::vector<double> eps, sxx, syy;
+    std::vector<const Relaxed*> rs;
+    for (const auto& b : r.biaxial) {
+      eps.push_back(b.eps_yy);
+      sxx.push_back(b.sigma_xx);
+      syy.push_back(b.sigma_yy);
+      rs.push_back(&b.r);
+    }
+    write_vec(g, "eps_yy", eps);
+    write_vec(g, "sigma_xx", sxx);
+    write_vec(g, "sigma_yy", syy);
+    write_relaxed(g, rs);
+    write_scalar_attr<double>(g, "E", r.E);
+    write_scalar_attr<double>(g, "nu", r.nu);
+    write_string_attr(g, "stress", scene.biaxial.virial_stress ? "virial" : "wall");
+    H5Gclose(g);
+  }
+}
+
 void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeries& ts,
-                    const std::string& summary_json) {
+                    const std::string& summary_json, const ProtocolResult* protocol) {
   write_scalar_attr<std::int64_t>(f, "schema_version", kSchemaVersion);
   write_string_attr(f, "engine", "jamdem " JAMDEM_VERSION);
   write_string_attr(f, "summary", summary_json);
@@ -163,19 +305,20 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
     write_vec(g, "pressure_wall", ts.pressure_wall);
     H5Gclose(g);
   }
+  if (protocol) write_protocol(f, scene, *protocol);
   write_string_attr(f, "status", "complete");
 }
 
 }  // namespace
 
 void write_run_h5(const std::string& path, const Scene& scene, const System& s,
-                  const TimeSeries& ts, const std::string& summary_json) {
+                  const TimeSeries& ts, const std::string& summary_json, const ProtocolResult* protocol) {
   const std::string tmp = path + ".partial";
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported by us, once
   const hid_t f = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (f < 0) throw std::runtime_error(path + ": cannot create the output file (directory missing or not writable?)");
   try {
-    write_contents(f, scene, s, ts, summary_json);
+    write_contents(f, scene, s, ts, summary_json, protocol);
   } catch (...) {
     H5Fclose(f);
     std::remove(tmp.c_str());

@@ -23,7 +23,12 @@ struct TimeSeries {
   }
 };
 
+struct ProtocolResult;  // driver/protocol.hpp
+
+// protocol: the measurements of a protocol run (groups /measurements, /compaction,
+// /probes, /pressure_curve, /biaxial), or null for protocol.kind = "run".
 void write_run_h5(const std::string& path, const Scene& scene, const System& s,
-                  const TimeSeries& ts, const std::string& summary_json);
+                  const TimeSeries& ts, const std::string& summary_json,
+                  const ProtocolResult* protocol = nullptr);
 
 }  // namespace jamdem

@@ -20,7 +20,10 @@ int main(int argc, char** argv) {
   run->add_option("--backend", ro.backend, "Execution backend (see `jamdem backends`)")
       ->capture_default_str();
   run->add_option("--threads", ro.threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024));
-  run->add_option("--out", ro.out, "Write the run to this HDF5 file (docs/hdf5.md)");
+  run->add_option("--out", ro.out, "Write the run to this HDF5 file (docs/hdf5.md); default: output.hdf5 of the scene");
+  run->add_option("--png", ro.png,
+                  "Draw the final packing and its contact forces to this PNG (needs an HDF5 file; "
+                  "/usr/bin/python3 with matplotlib and h5py); default: output.png of the scene");
   run->add_flag("--json", ro.json, "Print a JSON summary as the last line of stdout");
   run->add_flag("--quiet", ro.quiet, "No summary and no progress (with --json: JSON only)");
 

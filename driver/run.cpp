@@ -3,12 +3,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
 
 #include "backends/backend.hpp"
 #include "driver/hdf5_out.hpp"
+#include "driver/protocol.hpp"
 #include "driver/setup.hpp"
 #include "kernels/state_hash.hpp"
 
@@ -25,18 +27,64 @@ std::string json_num(double x) {
   return b;
 }
 
-std::string fmt_seconds(double s) {
-  char b[32];
-  if (s < 120) std::snprintf(b, sizeof b, "%.0f s", s);
-  else if (s < 7200) std::snprintf(b, sizeof b, "%.1f min", s / 60);
-  else std::snprintf(b, sizeof b, "%.1f h", s / 3600);
-  return b;
+void print_relaxed(const char* label, const Relaxed& r) {
+  const Measurement& m = r.m;
+  std::printf("  %-16s phi %.4f, p %.4e (wall %.4e, virial %.4e), Z %.3f (%.3f without %.1f%% rattlers), psi_6 %.4f\n",
+              label, m.phi, r.pressure, m.pressure_wall, m.pressure_virial, m.z, m.z_no_rattlers,
+              100.0 * m.rattler_fraction, m.psi6);
+  if (r.relax.reached)
+    std::printf("  %-16s static: KE %.3e after %llu relaxation steps\n", "", r.relax.kinetic_energy,
+                static_cast<unsigned long long>(r.relax.steps));
+  else
+    std::printf("  %-16s NOT static: the max_relax_steps guard stopped relaxation after %llu steps at KE %.3e\n",
+                "", static_cast<unsigned long long>(r.relax.steps), r.relax.kinetic_energy);
 }
 
-class RunFailure : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+void print_protocol(const Scene& sc, const ProtocolResult& r) {
+  const Scene::Protocol& pr = sc.protocol;
+  std::printf("  protocol         %s", kind_name(pr.kind).c_str());
+  if (pr.kind == Scene::Kind::Compact || pr.kind == Scene::Kind::PressureCurve)
+    std::printf(", strain rate %.4g (delta_w %g every delta_tau %.4g), %zu jumps", pr.strain_rate,
+                pr.delta_w, pr.delta_tau, r.compaction.size());
+  if (pr.kind == Scene::Kind::Compact && pr.pressure_target > 0)
+    std::printf(", stop at static %s pressure %g: %zu relaxed probes%s", pr.pressure_virial ? "virial" : "wall",
+                pr.pressure_target, r.probes.size(), r.pressure_bracketed ? "" : " (no probe below the target was kept: open bracket)");
+  if (pr.kind == Scene::Kind::Compact && pr.phi_target > 0) std::printf(", stop at phi %g", pr.phi_target);
+  std::printf("\n");
+  if (r.has_final) print_relaxed(pr.kind == Scene::Kind::PressureCurve ? "last point" : "packing", r.final);
+  if (!r.curve.empty()) {
+    std::printf("  p(phi)           %zu points", r.curve.size());
+    std::printf("; phi_c %.4f +- %.4f (fit of %zu points p <= %g), %.4f +- %.4f (p > %g)\n", r.phi_c.fit,
+                r.phi_c.fit_error, r.phi_c.fit_points, pr.phi_c_fit_max_pressure, r.phi_c.threshold,
+                r.phi_c.threshold_error, pr.phi_c_threshold);
+  }
+  if (!r.biaxial.empty())
+    std::printf("  biaxial          eps_yy %g in %d increments (%s stress): E %.4f, nu %.4f\n", sc.biaxial.strain,
+                sc.biaxial.increments, sc.biaxial.virial_stress ? "virial" : "wall", r.E, r.nu);
+  std::printf("  relaxations      %llu, %llu steps in all, %llu stopped by the guard\n",
+              static_cast<unsigned long long>(r.relaxations), static_cast<unsigned long long>(r.relax_steps_total),
+              static_cast<unsigned long long>(r.relax_guard_hits));
+}
+
+// Draws the packing and its contact forces with the plot script next to the binary
+// (bin/jamdem_plot.py, /usr/bin/python3 with matplotlib and h5py). Returns "" or a note.
+std::string draw_packing(const std::string& h5, const std::string& png) {
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  const auto script = exe.parent_path() / "jamdem_plot.py";
+  if (ec || !std::filesystem::exists(script)) {
+    std::fprintf(stderr, "jamdem: warning: no PNG: the plot script %s is missing\n", script.c_str());
+    return "not written (plot script missing)";
+  }
+  const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + h5 + "' '" + png + "'";
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    std::fprintf(stderr, "jamdem: warning: no PNG: `%s` failed (matplotlib and h5py for /usr/bin/python3: .ci/setup installs them)\n",
+                 cmd.c_str());
+    return "not written (plot script failed)";
+  }
+  return "";
+}
 
 }  // namespace
 
@@ -56,56 +104,72 @@ int run_command(const RunOptions& opt) {
     std::cerr << "jamdem: error: " << e.what() << "\n";
     return 2;
   }
+  const std::string out = !opt.out.empty() ? opt.out : scene.out_hdf5;
+  const std::string png = !opt.png.empty() ? opt.png : scene.out_png;
+  if (!png.empty() && out.empty()) {
+    std::cerr << "jamdem: error: a PNG (--png or output.png) is drawn from the HDF5 file: give --out or output.hdf5 too\n";
+    return 2;
+  }
+  const bool is_run = scene.protocol.kind == Scene::Kind::Run;
 
   const std::uint64_t every = scene.sample_interval();
   TimeSeries ts;
   Observables obs = backend->observe(sys);
   const double ke0 = obs.kinetic_energy;
-  ts.add(sys.step, sys.time(), obs);
   const bool show_progress = !opt.quiet;
   const auto t0 = Clock::now();
   auto last_report = t0;
   double wall_seconds = 0.0;
+  ProtocolResult pres;
   try {
-    for (std::uint64_t k = 0; k < scene.steps; ++k) {
-      backend->step(sys);
-      if (sys.step % every == 0 || k + 1 == scene.steps) {
-        obs = backend->observe(sys);
-        if (!std::isfinite(obs.kinetic_energy) || !std::isfinite(obs.pressure_wall))
-          throw RunFailure("the state became non-finite (NaN or Inf) by step " +
-                           std::to_string(sys.step) + "; dt = " + json_num(scene.dt) +
-                           " may be too large for this scene");
-        ts.add(sys.step, sys.time(), obs);
-        const auto now = Clock::now();
-        if (show_progress && now - last_report > std::chrono::seconds(5)) {
-          const double el = std::chrono::duration<double>(now - t0).count();
-          const double rate = static_cast<double>(k + 1) / el;
-          std::fprintf(stderr, "jamdem: step %llu/%llu (%.0f%%), %.2f M particle-steps/s, ETA %s\n",
-                       static_cast<unsigned long long>(k + 1),
-                       static_cast<unsigned long long>(scene.steps),
-                       100.0 * static_cast<double>(k + 1) / static_cast<double>(scene.steps),
-                       rate * static_cast<double>(sys.p.n) / 1e6,
-                       fmt_seconds(static_cast<double>(scene.steps - k - 1) / rate).c_str());
-          last_report = now;
+    if (is_run) {
+      ts.add(sys.step, sys.time(), obs);
+      for (std::uint64_t k = 0; k < scene.steps; ++k) {
+        backend->step(sys);
+        if (sys.step % every == 0 || k + 1 == scene.steps) {
+          obs = backend->observe(sys);
+          if (!std::isfinite(obs.kinetic_energy) || !std::isfinite(obs.pressure_wall))
+            throw RunFailure("the state became non-finite (NaN or Inf) by step " +
+                             std::to_string(sys.step) + "; dt = " + json_num(scene.dt) +
+                             " may be too large for this scene");
+          ts.add(sys.step, sys.time(), obs);
+          const auto now = Clock::now();
+          if (show_progress && now - last_report > std::chrono::seconds(5)) {
+            const double el = std::chrono::duration<double>(now - t0).count();
+            const double rate = static_cast<double>(k + 1) / el;
+            std::fprintf(stderr, "jamdem: step %llu/%llu (%.0f%%), %.2f M particle-steps/s, ETA %s\n",
+                         static_cast<unsigned long long>(k + 1),
+                         static_cast<unsigned long long>(scene.steps),
+                         100.0 * static_cast<double>(k + 1) / static_cast<double>(scene.steps),
+                         rate * static_cast<double>(sys.p.n) / 1e6,
+                         fmt_seconds(static_cast<double>(scene.steps - k - 1) / rate).c_str());
+            last_report = now;
+          }
         }
       }
+    } else {
+      pres = run_protocol(scene, sys, *backend, ts, every, show_progress);
+      obs = backend->observe(sys);
+      ts.add(sys.step, sys.time(), obs);
     }
     wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   } catch (const std::exception& e) {
     std::cerr << "jamdem: error: run aborted at step " << sys.step << ": " << e.what();
-    if (!opt.out.empty())
-      std::cerr << "; no output file was written to " << opt.out
-                << (std::filesystem::exists(opt.out) ? " (the file there is from an earlier run)" : "");
+    if (!out.empty())
+      std::cerr << "; no output file was written to " << out
+                << (std::filesystem::exists(out) ? " (the file there is from an earlier run)" : "");
     std::cerr << "\n";
     return 3;
   }
 
+  const std::uint64_t steps_run = is_run ? scene.steps : sys.step;
   const double psps = wall_seconds > 0
-                          ? static_cast<double>(scene.steps) * static_cast<double>(sys.p.n) / wall_seconds
+                          ? static_cast<double>(steps_run) * static_cast<double>(sys.p.n) / wall_seconds
                           : 0.0;
   const std::string hash = hash_hex(state_hash(sys));
+  const Measurement& fm = pres.final.m;
   std::ostringstream js;
-  js << "{\"steps\":" << scene.steps << ",\"n_particles\":" << sys.p.n
+  js << "{\"steps\":" << steps_run << ",\"n_particles\":" << sys.p.n
      << ",\"wall_seconds\":" << json_num(wall_seconds)
      << ",\"particle_steps_per_second\":" << json_num(psps)
      << ",\"kinetic_energy\":" << json_num(obs.kinetic_energy)
@@ -113,21 +177,45 @@ int run_command(const RunOptions& opt) {
      << ",\"n_contacts\":" << obs.n_contacts() << ",\"n_wall_contacts\":" << obs.n_wall_contacts
      << ",\"pressure_wall\":" << json_num(obs.pressure_wall) << ",\"time\":" << json_num(sys.time())
      << ",\"list_builds\":" << sys.nl.builds << ",\"backend\":\"" << backend->name()
-     << "\",\"threads\":" << backend->threads() << ",\"state_hash\":\"" << hash << "\"}";
+     << "\",\"threads\":" << backend->threads();
+  if (!is_run) {
+    js << ",\"protocol\":\"" << kind_name(scene.protocol.kind) << "\"";
+    if (pres.has_final)
+      js << ",\"phi\":" << json_num(fm.phi) << ",\"pressure\":" << json_num(pres.final.pressure)
+         << ",\"pressure_wall_static\":" << json_num(fm.pressure_wall)
+         << ",\"pressure_virial\":" << json_num(fm.pressure_virial) << ",\"z\":" << json_num(fm.z)
+         << ",\"z_no_rattlers\":" << json_num(fm.z_no_rattlers)
+         << ",\"rattler_fraction\":" << json_num(fm.rattler_fraction) << ",\"psi6\":" << json_num(fm.psi6)
+         << ",\"static\":" << (pres.final.relax.reached ? "true" : "false")
+         << ",\"relax_steps\":" << pres.final.relax.steps;
+    if (scene.protocol.kind == Scene::Kind::Compact && scene.protocol.pressure_target > 0)
+      js << ",\"pressure_target\":" << json_num(scene.protocol.pressure_target)
+         << ",\"pressure_bracketed\":" << (pres.pressure_bracketed ? "true" : "false");
+    if (!pres.biaxial.empty()) js << ",\"E\":" << json_num(pres.E) << ",\"nu\":" << json_num(pres.nu);
+    if (!pres.curve.empty())
+      js << ",\"phi_c\":" << json_num(pres.phi_c.fit) << ",\"phi_c_error\":" << json_num(pres.phi_c.fit_error)
+         << ",\"phi_c_threshold\":" << json_num(pres.phi_c.threshold)
+         << ",\"phi_c_threshold_error\":" << json_num(pres.phi_c.threshold_error);
+    js << ",\"relaxations\":" << pres.relaxations << ",\"relax_guard_hits\":" << pres.relax_guard_hits
+       << ",\"relax_steps_total\":" << pres.relax_steps_total;
+  }
+  js << ",\"state_hash\":\"" << hash << "\"}";
 
-  if (!opt.out.empty()) {
+  if (!out.empty()) {
     try {
-      write_run_h5(opt.out, scene, sys, ts, js.str());
+      write_run_h5(out, scene, sys, ts, js.str(), is_run ? nullptr : &pres);
     } catch (const std::exception& e) {
       std::cerr << "jamdem: error: " << e.what() << "\n";
       return 3;
     }
   }
+  std::string png_note;
+  if (!png.empty()) png_note = draw_packing(out, png);
 
   if (!opt.quiet) {
     std::printf("jamdem run: %s\n", scene.origin.c_str());
-    std::printf("  particles        %zu in a %.6g x %.6g box (phi %.4f)\n", sys.p.n, sys.box.width(),
-                sys.box.height(), scene.phi);
+    std::printf("  particles        %zu in a %.6g x %.6g box (initial phi %.4f)\n", sys.p.n, scene.width,
+                scene.height, scene.phi);
     std::printf("  contact law      kn %g kt %g eta_n %g eta_t %g mu %g, slip %s%s\n", scene.law.kn,
                 scene.law.kt, scene.law.eta_n, scene.law.eta_t, scene.law.mu,
                 scene.law.slip == SlipRule::Literal ? "literal" : "truncate",
@@ -137,17 +225,19 @@ int run_command(const RunOptions& opt) {
                   scene.adams_order, scene.adams_order + 1, scene.dt);
     else
       std::printf("  integrator       velocity Verlet, dt %g\n", scene.dt);
+    if (!is_run) print_protocol(scene, pres);
     std::printf("  steps            %llu (time %.6g), %llu neighbour-list builds\n",
-                static_cast<unsigned long long>(scene.steps), sys.time(),
+                static_cast<unsigned long long>(steps_run), sys.time(),
                 static_cast<unsigned long long>(sys.nl.builds));
     std::printf("  kinetic energy   %.6e -> %.6e\n", ke0, obs.kinetic_energy);
     std::printf("  contacts         %zu (%zu with walls)\n", obs.n_contacts(), obs.n_wall_contacts);
-    std::printf("  wall pressure    %.6e\n", obs.pressure_wall);
+    std::printf("  wall pressure    %.6e%s\n", obs.pressure_wall, is_run ? "" : " (final state)");
     std::printf("  wall time        %.3f s, %.3g particle-steps/s (backend %s, %d thread%s)\n",
                 wall_seconds, psps, backend->name().c_str(), backend->threads(),
                 backend->threads() == 1 ? "" : "s");
     std::printf("  state hash       %s\n", hash.c_str());
-    if (!opt.out.empty()) std::printf("  output           %s\n", opt.out.c_str());
+    if (!out.empty()) std::printf("  output           %s\n", out.c_str());
+    if (!png.empty()) std::printf("  picture          %s\n", png_note.empty() ? png.c_str() : png_note.c_str());
   }
   if (opt.json) std::printf("%s\n", js.str().c_str());
   return 0;

@@ -9,7 +9,8 @@ struct RunOptions {
   std::vector<std::string> overrides;
   std::string backend = "scalar";
   int threads = 1;
-  std::string out;  // HDF5 path, empty: none
+  std::string out;  // HDF5 path, empty: output.hdf5 of the scene (empty: none)
+  std::string png;  // PNG of the final packing, empty: output.png of the scene (empty: none)
   bool json = false;
   bool quiet = false;
 };

@@ -17,6 +17,15 @@
 
 namespace jamdem {
 
+std::string kind_name(Scene::Kind k) {
+  switch (k) {
+    case Scene::Kind::Run: return "run";
+    case Scene::Kind::Compact: return "compact";
+    case Scene::Kind::PressureCurve: return "pressure_curve";
+    default: return "relax";
+  }
+}
+
 namespace {
 
 using Table = toml::table;
@@ -43,13 +52,20 @@ std::string fmt_num(double x) {
 // Allowed keys per section; anything else is an error.
 const std::map<std::string, std::set<std::string>>& schema() {
   static const std::map<std::string, std::set<std::string>> s = {
-      {"box", {"width"}},
+      {"box", {"width", "height"}},
       {"particles",
        {"count", "phi", "diameters", "fractions", "seed", "speed", "density", "file",
         "placement", "allow_overlap"}},
       {"contact", {"kn", "kt", "eta_n", "eta_t", "mu", "slip", "normal_clamp", "torque_arm"}},
       {"run",
        {"dt", "integrator", "adams_order", "steps", "skin", "reorder_every", "output_every"}},
+      {"protocol",
+       {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
+        "phi_targets", "ke_threshold", "max_relax_steps", "probe_every", "keep_states", "phi_max",
+        "phi_c_threshold", "phi_c_fit_max_pressure", "pressure"}},
+      {"biaxial", {"enabled", "strain", "increments", "stress"}},
+      {"measure", {"window", "rattler_min_contacts"}},
+      {"output", {"hdf5", "png"}},
   };
   return s;
 }
@@ -219,6 +235,109 @@ double mean_disk_area(const std::vector<double>& d, const std::vector<double>& f
   return a;
 }
 
+
+// [protocol], [biaxial], [measure], [output]
+void parse_protocol(const Reader& r, Scene& s) {
+  using Kind = Scene::Kind;
+  Scene::Protocol& pr = s.protocol;
+  std::string sv;
+  std::int64_t iv = 0;
+  static const std::map<std::string, Kind> kinds = {
+      {"run", Kind::Run}, {"compact", Kind::Compact}, {"pressure_curve", Kind::PressureCurve},
+      {"relax", Kind::Relax}};
+  if (r.choice("protocol", "kind", {"run", "compact", "pressure_curve", "relax"}, sv)) pr.kind = kinds.at(sv);
+  // Keys each kind uses; any other [protocol] key is an error for that kind.
+  static const std::map<Kind, std::set<std::string>> uses = {
+      {Kind::Run, {"kind"}},
+      {Kind::Relax, {"kind", "ke_threshold", "max_relax_steps"}},
+      {Kind::Compact,
+       {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
+        "ke_threshold", "max_relax_steps", "probe_every", "keep_states", "phi_max", "pressure"}},
+      {Kind::PressureCurve,
+       {"kind", "strain_rate", "delta_tau", "delta_w", "phi_targets", "ke_threshold",
+        "max_relax_steps", "phi_max", "phi_c_threshold", "phi_c_fit_max_pressure", "pressure"}},
+  };
+  for (const auto& key : schema().at("protocol"))
+    if (const auto* v = r.get("protocol", key); v && !uses.at(pr.kind).count(key))
+      fail(*v, "protocol." + key,
+           "not used with protocol.kind = \"" + kind_name(pr.kind) + "\"; it takes: " + join(uses.at(pr.kind)));
+  const bool compacts = pr.kind == Kind::Compact || pr.kind == Kind::PressureCurve;
+  r.real("protocol", "delta_w", Range{0.0, kInf, true, true}, pr.delta_w);
+  const bool has_rate = r.real("protocol", "strain_rate", kPositive, pr.strain_rate);
+  const bool has_tau = r.real("protocol", "delta_tau", kPositive, pr.delta_tau);
+  if (has_rate && has_tau)
+    fail(*r.get("protocol", "delta_tau"), "protocol.delta_tau",
+         "give protocol.strain_rate or protocol.delta_tau, not both (delta_tau = delta_w / (box.width * strain_rate))");
+  if (compacts) {
+    if (!(pr.delta_w < s.width))
+      fail(*r.get("protocol", "delta_w"), "protocol.delta_w",
+           "must be below box.width = " + fmt_num(s.width));
+    pr.rate_given_as_strain_rate = !has_tau;
+    if (has_tau) pr.strain_rate = pr.delta_w / (s.width * pr.delta_tau);
+    else pr.delta_tau = pr.delta_w / (s.width * pr.strain_rate);
+    if (pr.delta_tau < s.dt)
+      fail(*r.get("protocol", has_tau ? "delta_tau" : "strain_rate"),
+           has_tau ? "protocol.delta_tau" : "protocol.strain_rate",
+           "gives delta_tau = " + fmt_num(pr.delta_tau) + ", below one time step run.dt = " + fmt_num(s.dt) +
+               "; jumps would come faster than steps");
+  }
+  r.real("protocol", "phi_max", Range{0.0, 1.0, true, true}, pr.phi_max);
+  const Range unit_open{0.0, 1.0, true, true};
+  const bool has_phi = r.real("protocol", "phi_target", unit_open, pr.phi_target);
+  const bool has_p = r.real("protocol", "pressure_target", kPositive, pr.pressure_target);
+  if (pr.kind == Kind::Compact) {
+    if (has_phi == has_p) {
+      const std::string msg = "protocol.kind = \"compact\" needs exactly one of protocol.phi_target and protocol.pressure_target";
+      if (has_phi) fail(*r.get("protocol", "pressure_target"), "protocol.pressure_target", msg);
+      throw InputError(s.origin + ": key 'protocol.phi_target': " + msg);
+    }
+    if (has_phi && !(pr.phi_target < pr.phi_max))
+      fail(*r.get("protocol", "phi_target"), "protocol.phi_target",
+           "must be below protocol.phi_max = " + fmt_num(pr.phi_max));
+  }
+  if (pr.kind == Kind::PressureCurve) {
+    if (!r.reals("protocol", "phi_targets", unit_open, pr.phi_targets))
+      throw InputError(s.origin + ": key 'protocol.phi_targets': required with protocol.kind = \"pressure_curve\" (an ascending array of interior packing fractions)");
+    for (std::size_t k = 1; k < pr.phi_targets.size(); ++k)
+      if (!(pr.phi_targets[k] > pr.phi_targets[k - 1]))
+        fail(*r.get("protocol", "phi_targets"), "protocol.phi_targets",
+             "must be strictly ascending (entry " + std::to_string(k + 1) + " is " +
+                 fmt_num(pr.phi_targets[k]) + " after " + fmt_num(pr.phi_targets[k - 1]) + ")");
+    if (!(pr.phi_targets.back() < pr.phi_max))
+      fail(*r.get("protocol", "phi_targets"), "protocol.phi_targets",
+           "the last target must be below protocol.phi_max = " + fmt_num(pr.phi_max));
+  }
+  if (r.choice("protocol", "pressure", {"wall", "virial"}, sv)) pr.pressure_virial = sv == "virial";
+  r.real("protocol", "ke_threshold", kPositive, pr.ke_threshold);
+  if (r.integer("protocol", "max_relax_steps", 1, std::numeric_limits<std::int64_t>::max(), iv))
+    pr.max_relax_steps = static_cast<std::uint64_t>(iv);
+  if (r.integer("protocol", "probe_every", 1, 1000000, iv)) pr.probe_every = static_cast<std::uint64_t>(iv);
+  if (r.integer("protocol", "keep_states", 2, 100000, iv)) pr.keep_states = static_cast<std::uint64_t>(iv);
+  if (pr.keep_states < pr.probe_every + 1)
+    fail(*r.get("protocol", r.get("protocol", "keep_states") ? "keep_states" : "probe_every"),
+         r.get("protocol", "keep_states") ? "protocol.keep_states" : "protocol.probe_every",
+         "protocol.keep_states must be at least protocol.probe_every + 1 (the bisection needs the states between two probes)");
+  r.real("protocol", "phi_c_threshold", kPositive, pr.phi_c_threshold);
+  r.real("protocol", "phi_c_fit_max_pressure", kPositive, pr.phi_c_fit_max_pressure);
+  if (!(pr.phi_c_fit_max_pressure > pr.phi_c_threshold))
+    fail(*r.get("protocol", r.get("protocol", "phi_c_fit_max_pressure") ? "phi_c_fit_max_pressure" : "phi_c_threshold"),
+         "protocol.phi_c_fit_max_pressure", "must be above protocol.phi_c_threshold = " + fmt_num(pr.phi_c_threshold));
+
+  Scene::Biaxial& bx = s.biaxial;
+  r.boolean("biaxial", "enabled", bx.enabled);
+  r.real("biaxial", "strain", Range{0.0, 0.5, true, false}, bx.strain);
+  if (r.integer("biaxial", "increments", 1, 100000, iv)) bx.increments = static_cast<int>(iv);
+  if (r.choice("biaxial", "stress", {"virial", "wall"}, sv)) bx.virial_stress = sv == "virial";
+  if (bx.enabled && pr.kind != Kind::Compact && pr.kind != Kind::Relax)
+    fail(*r.get("biaxial", "enabled"), "biaxial.enabled",
+         "the biaxial test follows protocol.kind = \"compact\" or \"relax\", not \"" + kind_name(pr.kind) + "\"");
+
+  r.real("measure", "window", kNonNegative, s.measure.window);
+  if (r.integer("measure", "rattler_min_contacts", 0, 100, iv)) s.measure.rattler_min_contacts = static_cast<int>(iv);
+
+  r.text("output", "hdf5", s.out_hdf5);
+  r.text("output", "png", s.out_png);
+}
 }  // namespace
 
 Scene parse_scene(const std::string& text, const std::string& name,
@@ -275,36 +394,44 @@ Scene parse_scene(const std::string& text, const std::string& name,
   r.choice("particles", "placement", {"random", "lattice"}, s.placement);
   r.boolean("particles", "allow_overlap", s.allow_overlap);
 
-  // [box], count and phi: any two of the three determine the third.
+  // [box], count and phi: any two of width, count and phi determine the third (the box
+  // is square unless box.height is given, which needs box.width).
   const bool has_width = r.real("box", "width", kPositive, s.width);
+  const bool has_height = r.real("box", "height", kPositive, s.height);
+  if (has_height && !has_width)
+    fail(*r.get("box", "height"), "box.height", "needs box.width (a rectangular box is given by both sides)");
   const bool has_count = r.integer("particles", "count", 0, kFirstWallId - 1, iv);
   if (has_count) s.count = static_cast<std::size_t>(iv);
   const bool has_phi = r.real("particles", "phi", Range{0.0, 1.0, true, true}, s.phi);
   if (from_file) {
     if (!has_width)
       throw InputError(name + ": key 'box.width': required when particles.file is given");
+    if (!has_height) s.height = s.width;
   } else {
     const double a = mean_disk_area(s.diameters, s.fractions);
     if (has_width && has_count && has_phi) {
-      const double implied = static_cast<double>(s.count) * a / (s.width * s.width);
+      if (!has_height) s.height = s.width;
+      const double implied = static_cast<double>(s.count) * a / (s.width * s.height);
       fail(*r.get("particles", "phi"), "particles.phi",
-           "box.width, particles.count and particles.phi over-determine the scene (width " +
-               fmt_num(s.width) + " and count " + std::to_string(s.count) + " give phi = " +
-               fmt_num(implied) + "); give two of the three");
+           "box.width, particles.count and particles.phi over-determine the scene (the box and count " +
+               std::to_string(s.count) + " give phi = " + fmt_num(implied) + "); give two of the three");
     }
     if (has_width && has_count) {
-      s.phi = static_cast<double>(s.count) * a / (s.width * s.width);
+      if (!has_height) s.height = s.width;
+      s.phi = static_cast<double>(s.count) * a / (s.width * s.height);
       if (!(s.phi < 1.0))
         fail(*r.get("box", "width"), "box.width",
              "too small for particles.count disks (phi would be " + fmt_num(s.phi) + ")");
     } else if (has_width) {
+      if (!has_height) s.height = s.width;
       if (!has_phi) s.phi = 0.5;
-      s.count = static_cast<std::size_t>(std::llround(s.phi * s.width * s.width / a));
+      s.count = static_cast<std::size_t>(std::llround(s.phi * s.width * s.height / a));
     } else {
       if (!has_count) s.count = 1000;
       if (!has_phi) s.phi = 0.5;
       s.width = std::sqrt(static_cast<double>(s.count) * a / s.phi);
       if (s.count == 0) s.width = 10.0;
+      s.height = s.width;
     }
   }
 
@@ -331,6 +458,8 @@ Scene parse_scene(const std::string& text, const std::string& name,
   if (r.integer("run", "reorder_every", 0, 1000000, iv)) s.reorder_every = static_cast<int>(iv);
   if (r.integer("run", "output_every", 0, std::numeric_limits<std::int64_t>::max(), iv))
     s.output_every = static_cast<std::uint64_t>(iv);
+
+  parse_protocol(r, s);
   return s;
 }
 
@@ -356,7 +485,8 @@ std::string Scene::resolved_toml() const {
     for (std::size_t k = 0; k < v.size(); ++k) os << (k ? ", " : "") << v[k];
     os << "]";
   };
-  os << "# resolved from " << origin << "\n[box]\nwidth = " << width << "\n\n[particles]\n";
+  os << "# resolved from " << origin << "\n[box]\nwidth = " << width << "\nheight = " << height
+     << "\n\n[particles]\n";
   if (!file.empty()) {
     os << "file = \"" << file << "\"\n";
   } else {
@@ -376,6 +506,34 @@ std::string Scene::resolved_toml() const {
      << (integrator == IntegratorKind::Adams ? "adams" : "verlet") << "\"\nadams_order = "
      << adams_order << "\nsteps = " << steps << "\nskin = " << skin
      << "\nreorder_every = " << reorder_every << "\noutput_every = " << sample_interval() << "\n";
+  const Protocol& pr = protocol;
+  os << "\n[protocol]\nkind = \"" << kind_name(pr.kind) << "\"\n";
+  if (pr.kind == Kind::Compact || pr.kind == Kind::PressureCurve) {
+    if (pr.rate_given_as_strain_rate)
+      os << "strain_rate = " << pr.strain_rate << "\n# delta_tau = " << pr.delta_tau << " (follows)\n";
+    else
+      os << "delta_tau = " << pr.delta_tau << "\n# strain_rate = " << pr.strain_rate << " (follows)\n";
+    os << "delta_w = " << pr.delta_w << "\nphi_max = " << pr.phi_max << "\npressure = \""
+       << (pr.pressure_virial ? "virial" : "wall") << "\"\n";
+  }
+  if (pr.kind == Kind::Compact) {
+    if (pr.phi_target > 0) os << "phi_target = " << pr.phi_target << "\n";
+    else
+      os << "pressure_target = " << pr.pressure_target << "\nprobe_every = " << pr.probe_every
+         << "\nkeep_states = " << pr.keep_states << "\n";
+  }
+  if (pr.kind == Kind::PressureCurve) {
+    os << "phi_targets = ";
+    list(pr.phi_targets);
+    os << "\nphi_c_threshold = " << pr.phi_c_threshold
+       << "\nphi_c_fit_max_pressure = " << pr.phi_c_fit_max_pressure << "\n";
+  }
+  if (pr.kind != Kind::Run)
+    os << "ke_threshold = " << pr.ke_threshold << "\nmax_relax_steps = " << pr.max_relax_steps << "\n";
+  os << "\n[biaxial]\nenabled = " << (biaxial.enabled ? "true" : "false") << "\nstrain = "
+     << biaxial.strain << "\nincrements = " << biaxial.increments << "\nstress = \""
+     << (biaxial.virial_stress ? "virial" : "wall") << "\"\n\n[measure]\nwindow = " << measure.window
+     << "\nrattler_min_contacts = " << measure.rattler_min_contacts << "\n";
   return os.str();
 }
 

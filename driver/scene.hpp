@@ -8,6 +8,7 @@
 
 #include "kernels/contact_law.hpp"
 #include "kernels/integrators.hpp"
+#include "kernels/measure.hpp"
 
 namespace jamdem {
 
@@ -21,7 +22,8 @@ struct Scene {
   std::string origin = "<default scene>";  // where it was read from
 
   // [box]
-  double width = 0.0;  // resolved: walls at 0 and width
+  double width = 0.0;   // resolved: walls at x = 0 and width
+  double height = 0.0;  // resolved: walls at y = 0 and height (default: width)
 
   // [particles]
   std::string file;              // CSV to read (empty: generate)
@@ -47,10 +49,47 @@ struct Scene {
   int reorder_every = 1;
   std::uint64_t output_every = 0;  // 0: steps / 100 (at least 1)
 
+  // [protocol] (docs/scenes.md): what the run does with the system.
+  enum class Kind { Run, Compact, PressureCurve, Relax };
+  struct Protocol {
+    Kind kind = Kind::Run;
+    bool rate_given_as_strain_rate = true;  // which of the two the scene gave
+    double strain_rate = 1.42e-3;           // resolved from delta_tau if that was given
+    double delta_tau = 0.0;                 // resolved: delta_w / (width * strain_rate)
+    double delta_w = 0.05;
+    double phi_target = 0.0;                // compact: stop at this interior phi (0: unused)
+    double pressure_target = 0.0;           // compact: stop at this static pressure (0: unused)
+    std::vector<double> phi_targets;        // pressure_curve
+    double ke_threshold = 1e-14;
+    std::uint64_t max_relax_steps = 200000;
+    std::uint64_t probe_every = 4;          // pressure_target: jumps between relaxed probes
+    std::uint64_t keep_states = 64;         // pressure_target: stored jump states to bisect on
+    double phi_max = 0.95;                  // compaction gives up beyond this interior phi
+    bool pressure_virial = false;           // pressure = "wall" (mean of the four) or "virial"
+    double phi_c_threshold = 1e-5;          // phi_c: first phi with static p above this
+    double phi_c_fit_max_pressure = 5e-3;   // phi_c: linear fit over threshold < p <= this
+  } protocol;
+
+  // [biaxial] (after compact or relax)
+  struct Biaxial {
+    bool enabled = false;
+    double strain = 0.01;
+    int increments = 10;
+    bool virial_stress = true;  // stress = "virial" (interior window) or "wall"
+  } biaxial;
+
+  // [measure]
+  MeasureOptions measure;
+
+  // [output] (command-line --out / --png take precedence; not part of the resolved scene)
+  std::string out_hdf5, out_png;
+
   // The scene with every default filled in, as TOML (stored in output files).
   std::string resolved_toml() const;
   std::uint64_t sample_interval() const;
 };
+
+std::string kind_name(Scene::Kind k);  // "run", "compact", "pressure_curve", "relax"
 
 // Parses TOML text (name is used in messages) and applies `--set section.key=value`
 // overrides. `base_dir` resolves a relative particles.file. Throws InputError.

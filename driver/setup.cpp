@@ -59,36 +59,39 @@ std::vector<std::size_t> species_counts(std::size_t n, const std::vector<double>
 void place_random(const Scene& sc, const std::vector<double>& d, std::vector<double>& x,
                   std::vector<double>& y, Rng& rng) {
   const std::size_t n = d.size();
-  const double W = sc.width;
+  const double W = sc.width, H = sc.height;
   const double dmax = *std::max_element(d.begin(), d.end());
-  const int nc = std::max(1, static_cast<int>(std::floor(W / dmax)));
-  const double cs = W / nc;
-  std::vector<std::vector<std::uint32_t>> cells(static_cast<std::size_t>(nc) * nc);
+  const int ncx = std::max(1, static_cast<int>(std::floor(W / dmax)));
+  const int ncy = std::max(1, static_cast<int>(std::floor(H / dmax)));
+  const double csx = W / ncx, csy = H / ncy;
+  std::vector<std::vector<std::uint32_t>> cells(static_cast<std::size_t>(ncx) * ncy);
   std::vector<std::uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
   std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return d[a] > d[b]; });
   const std::uint64_t max_attempts = 200000;
-  auto cell = [&](double v) { return std::clamp(static_cast<int>(v / cs), 0, nc - 1); };
+  auto cell_x = [&](double v) { return std::clamp(static_cast<int>(v / csx), 0, ncx - 1); };
+  auto cell_y = [&](double v) { return std::clamp(static_cast<int>(v / csy), 0, ncy - 1); };
   for (std::size_t placed = 0; placed < n; ++placed) {
     const std::uint32_t i = order[placed];
     const double r = 0.5 * d[i];
-    if (2 * r > W)
-      throw InputError(sc.origin + ": a disk of diameter " + num(d[i]) + " does not fit in box.width = " + num(W));
+    if (2 * r > W || 2 * r > H)
+      throw InputError(sc.origin + ": a disk of diameter " + num(d[i]) + " does not fit in the " +
+                       num(W) + " x " + num(H) + " box");
     bool ok = false;
     for (std::uint64_t a = 0; a < max_attempts && !ok; ++a) {
-      const double px = rng.uniform(r, W - r), py = rng.uniform(r, W - r);
-      const int cx = cell(px), cy = cell(py);
+      const double px = rng.uniform(r, W - r), py = rng.uniform(r, H - r);
+      const int cx = cell_x(px), cy = cell_y(py);
       ok = true;
-      for (int gy = std::max(0, cy - 1); gy <= std::min(nc - 1, cy + 1) && ok; ++gy)
-        for (int gx = std::max(0, cx - 1); gx <= std::min(nc - 1, cx + 1) && ok; ++gx)
-          for (auto j : cells[static_cast<std::size_t>(gy) * nc + gx]) {
+      for (int gy = std::max(0, cy - 1); gy <= std::min(ncy - 1, cy + 1) && ok; ++gy)
+        for (int gx = std::max(0, cx - 1); gx <= std::min(ncx - 1, cx + 1) && ok; ++gx)
+          for (auto j : cells[static_cast<std::size_t>(gy) * ncx + gx]) {
             const double dx = px - x[j], dy = py - y[j], rs = r + 0.5 * d[j];
             if (dx * dx + dy * dy < rs * rs) { ok = false; break; }
           }
       if (ok) {
         x[i] = px;
         y[i] = py;
-        cells[static_cast<std::size_t>(cy) * nc + cx].push_back(i);
+        cells[static_cast<std::size_t>(cy) * ncx + cx].push_back(i);
       }
     }
     if (!ok)
@@ -104,14 +107,18 @@ void place_random(const Scene& sc, const std::vector<double>& d, std::vector<dou
 // Square lattice, sites shuffled; overlaps are allowed (a dense start for benchmarks).
 void place_lattice(const Scene& sc, std::size_t n, std::vector<double>& x, std::vector<double>& y,
                    Rng& rng) {
-  const std::size_t side = static_cast<std::size_t>(std::ceil(std::sqrt(static_cast<double>(n))));
-  const double a = sc.width / static_cast<double>(std::max<std::size_t>(side, 1));
-  std::vector<std::size_t> sites(side * side);
+  // nx columns by ny rows, as square as the box allows (a square box: side x side).
+  const double aspect = sc.width / sc.height;
+  const std::size_t nx = std::max<std::size_t>(
+      1, static_cast<std::size_t>(std::ceil(std::sqrt(static_cast<double>(n) * aspect))));
+  const std::size_t ny = sc.width == sc.height ? nx : std::max<std::size_t>(1, (n + nx - 1) / nx);
+  const double ax = sc.width / static_cast<double>(nx), ay = sc.height / static_cast<double>(ny);
+  std::vector<std::size_t> sites(nx * ny);
   std::iota(sites.begin(), sites.end(), std::size_t{0});
   for (std::size_t k = sites.size(); k > 1; --k) std::swap(sites[k - 1], sites[rng.below(k)]);
   for (std::size_t i = 0; i < n; ++i) {
-    x[i] = (static_cast<double>(sites[i] % side) + 0.5) * a;
-    y[i] = (static_cast<double>(sites[i] / side) + 0.5) * a;
+    x[i] = (static_cast<double>(sites[i] % nx) + 0.5) * ax;
+    y[i] = (static_cast<double>(sites[i] / nx) + 0.5) * ay;
   }
 }
 
@@ -176,17 +183,17 @@ void generate(const Scene& sc, System& s) {
 
 void load_file(const Scene& sc, System& s) {
   const auto rows = read_particle_csv(sc.file);
-  const double W = sc.width;
+  const double W = sc.width, H = sc.height;
   std::unordered_set<std::uint32_t> seen;
   for (const auto& r : rows) {
     const std::string at = sc.file + ":" + std::to_string(r.line) + ": particle id " + std::to_string(r.id);
     if (!seen.insert(r.id).second) throw InputError(at + ": duplicate id");
     const double h = 0.5 * r.diameter;
-    const bool centre_in = r.x >= 0 && r.x <= W && r.y >= 0 && r.y <= W;
-    const bool disk_in = r.x - h >= 0 && r.x + h <= W && r.y - h >= 0 && r.y + h <= W;
+    const bool centre_in = r.x >= 0 && r.x <= W && r.y >= 0 && r.y <= H;
+    const bool disk_in = r.x - h >= 0 && r.x + h <= W && r.y - h >= 0 && r.y + h <= H;
     if (!centre_in || (!disk_in && !sc.allow_overlap))
       throw InputError(at + " at (" + num(r.x) + ", " + num(r.y) + ") with diameter " +
-                       num(r.diameter) + " lies outside the box [0, " + num(W) + "]^2" +
+                       num(r.diameter) + " lies outside the box [0, " + num(W) + "] x [0, " + num(H) + "]" +
                        (centre_in ? " (it overlaps a wall; particles.allow_overlap = true accepts that)" : ""));
   }
   s.p.resize(rows.size());
@@ -202,7 +209,7 @@ void load_file(const Scene& sc, System& s) {
   }
   if (!sc.allow_overlap && !rows.empty()) {
     // Overlap check through the cell grid (O(n)).
-    Box box{0, W, 0, W};
+    Box box{0, W, 0, H};
     CellGrid g;
     double dmax = 0;
     for (const auto& r : rows) dmax = std::max(dmax, r.diameter);
@@ -275,7 +282,7 @@ std::vector<CsvParticle> read_particle_csv(const std::string& path) {
 void build_system(const Scene& sc, System& s) {
   if (sc.file.empty()) generate(sc, s);
   else load_file(sc, s);
-  s.box = Box{0.0, sc.width, 0.0, sc.width};
+  s.box = Box{0.0, sc.width, 0.0, sc.height};
   s.law = sc.law;
   s.integ.kind = sc.integrator;
   s.integ.order = sc.adams_order;

@@ -1,0 +1,390 @@
+#include "driver/protocol.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <map>
+#include <memory>
+
+namespace jamdem {
+
+void affine_jump(System& s, double sx, double sy) {
+  Box& b = s.box;
+  const double cx = 0.5 * (b.xlo + b.xhi), cy = 0.5 * (b.ylo + b.yhi);
+  b.xlo = cx - (cx - b.xlo) * sx;
+  b.xhi = cx + (b.xhi - cx) * sx;
+  b.ylo = cy - (cy - b.ylo) * sy;
+  b.yhi = cy + (b.yhi - cy) * sy;
+  Particles& p = s.p;
+  for (std::size_t i = 0; i < p.n; ++i) {
+    p.x[i] = cx + (p.x[i] - cx) * sx;
+    p.y[i] = cy + (p.y[i] - cy) * sy;
+  }
+  s.integ.restart();
+}
+
+double ls_slope(const std::vector<double>& x, const std::vector<double>& y) {
+  const std::size_t n = x.size();
+  if (n < 2) return std::numeric_limits<double>::quiet_NaN();
+  double mx = 0, my = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    mx += x[k];
+    my += y[k];
+  }
+  mx /= static_cast<double>(n);
+  my /= static_cast<double>(n);
+  double sxx = 0, sxy = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    sxx += (x[k] - mx) * (x[k] - mx);
+    sxy += (x[k] - mx) * (y[k] - my);
+  }
+  return sxx > 0 ? sxy / sxx : std::numeric_limits<double>::quiet_NaN();
+}
+
+PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p, double threshold,
+                    double fit_max) {
+  PhiC c;
+  // Threshold: the crossing of p = threshold, interpolated linearly between the last sample
+  // at or below it and the first above it; the error is half that phi interval.
+  for (std::size_t k = 0; k < phi.size(); ++k) {
+    if (!(p[k] > threshold)) continue;
+    if (k > 0) {
+      const double f = (threshold - p[k - 1]) / (p[k] - p[k - 1]);
+      c.threshold = phi[k - 1] + f * (phi[k] - phi[k - 1]);
+      c.threshold_error = 0.5 * (phi[k] - phi[k - 1]);
+    }
+    break;
+  }
+  // Fit p = a phi + b over threshold < p <= fit_max; phi_c = -b/a, its standard error from
+  // the fit's residual variance (needs three points or more).
+  std::vector<double> x, y;
+  for (std::size_t k = 0; k < phi.size(); ++k)
+    if (p[k] > threshold && p[k] <= fit_max) {
+      x.push_back(phi[k]);
+      y.push_back(p[k]);
+    }
+  c.fit_points = x.size();
+  const double a = ls_slope(x, y);
+  if (!std::isfinite(a) || !(a > 0)) return c;
+  const std::size_t n = x.size();
+  double mx = 0, my = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    mx += x[k];
+    my += y[k];
+  }
+  mx /= static_cast<double>(n);
+  my /= static_cast<double>(n);
+  const double b = my - a * mx;
+  c.slope = a;
+  c.fit = -b / a;
+  if (n >= 3) {
+    double ssr = 0, sxx = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double r = y[k] - (a * x[k] + b);
+      ssr += r * r;
+      sxx += (x[k] - mx) * (x[k] - mx);
+    }
+    const double s2 = ssr / static_cast<double>(n - 2);
+    // phi_c = mx - my / a: var = s2 / (n a^2) + (my^2 / a^4) s2 / sxx (mean and slope independent)
+    c.fit_error = std::sqrt(s2 / (static_cast<double>(n) * a * a) + (my * my) / (a * a * a * a) * s2 / sxx);
+  }
+  return c;
+}
+
+std::string fmt_seconds(double s) {
+  char b[32];
+  if (!std::isfinite(s) || s < 0) return "unknown";
+  if (s < 120) std::snprintf(b, sizeof b, "%.0f s", s);
+  else if (s < 7200) std::snprintf(b, sizeof b, "%.1f min", s / 60);
+  else std::snprintf(b, sizeof b, "%.1f h", s / 3600);
+  return b;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+class Runner {
+ public:
+  Runner(const Scene& sc, Backend& b, TimeSeries& ts, std::uint64_t every, bool progress)
+      : sc_(sc), pr_(sc.protocol), b_(b), ts_(ts), every_(every), progress_(progress),
+        t0_(Clock::now()), last_(t0_) {}
+
+  ProtocolResult run(System& s) {
+    ts_.add(s.step, s.time(), b_.observe(s));
+    switch (pr_.kind) {
+      case Scene::Kind::Compact:
+        if (pr_.phi_target > 0) compact_to_phi(s);
+        else compact_to_pressure(s);
+        break;
+      case Scene::Kind::PressureCurve: pressure_curve(s); break;
+      case Scene::Kind::Relax: {
+        res_.final = relax_measure(s, "relax", true);
+        res_.has_final = true;
+        break;
+      }
+      default: break;
+    }
+    if (sc_.biaxial.enabled) biaxial(s);
+    return std::move(res_);
+  }
+
+ private:
+  const Scene& sc_;
+  const Scene::Protocol& pr_;
+  Backend& b_;
+  TimeSeries& ts_;
+  std::uint64_t every_;
+  bool progress_;
+  Clock::time_point t0_, last_;
+  ProtocolResult res_;
+
+  double judged(const Measurement& m) const { return pr_.pressure_virial ? m.pressure_virial : m.pressure_wall; }
+
+  bool report_due() {
+    if (!progress_) return false;
+    const auto now = Clock::now();
+    if (now - last_ < std::chrono::seconds(5)) return false;
+    last_ = now;
+    return true;
+  }
+  double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
+
+  // One step; main: on the path the time series samples.
+  void step(System& s, bool main) {
+    b_.step(s);
+    if (main && s.step % every_ == 0) {
+      const Observables o = b_.observe(s);
+      if (!std::isfinite(o.kinetic_energy) || !std::isfinite(o.pressure_wall)) nonfinite(s);
+      ts_.add(s.step, s.time(), o);
+    }
+  }
+  [[noreturn]] void nonfinite(const System& s) const {
+    throw RunFailure("the state became non-finite (NaN or Inf) by step " + std::to_string(s.step) +
+                     "; run.dt = " + std::to_string(sc_.dt) + " may be too large for this scene");
+  }
+
+  // Steps until the kinetic energy (translational + rotational) is below ke_threshold, or
+  // max_relax_steps have run (reported as not reached, never as static).
+  RelaxResult relax(System& s, const char* what, bool main) {
+    RelaxResult r;
+    double ke = kinetic_energy(s);
+    const double ke_start = ke;
+    const auto t_start = Clock::now();
+    while (!(ke < pr_.ke_threshold) && r.steps < pr_.max_relax_steps) {
+      step(s, main);
+      ++r.steps;
+      ke = kinetic_energy(s);
+      if (!std::isfinite(ke)) nonfinite(s);
+      if (report_due()) {
+        // ETA from the mean decay rate of log KE so far, capped by the guard.
+        const double el = std::chrono::duration<double>(Clock::now() - t_start).count();
+        const double per_step = el / static_cast<double>(r.steps);
+        const double rate = (std::log(ke_start) - std::log(ke)) / static_cast<double>(r.steps);
+        double left = static_cast<double>(pr_.max_relax_steps - r.steps);
+        if (rate > 0) left = std::min(left, (std::log(ke) - std::log(pr_.ke_threshold)) / rate);
+        std::fprintf(stderr, "jamdem: %s: step %llu of at most %llu, KE %.3e (target %.1e), ETA %s (elapsed %s)\n",
+                     what, static_cast<unsigned long long>(r.steps),
+                     static_cast<unsigned long long>(pr_.max_relax_steps), ke, pr_.ke_threshold,
+                     fmt_seconds(left * per_step).c_str(), fmt_seconds(elapsed()).c_str());
+      }
+    }
+    r.reached = ke < pr_.ke_threshold;
+    r.kinetic_energy = ke;
+    ++res_.relaxations;
+    res_.relax_steps_total += r.steps;
+    if (!r.reached) {
+      ++res_.relax_guard_hits;
+      if (progress_)
+        std::fprintf(stderr, "jamdem: %s: max_relax_steps = %llu reached with KE %.3e >= %.1e: NOT a static state\n",
+                     what, static_cast<unsigned long long>(pr_.max_relax_steps), ke, pr_.ke_threshold);
+    }
+    return r;
+  }
+
+  Relaxed relax_measure(System& s, const char* what, bool main) {
+    Relaxed out;
+    out.relax = relax(s, what, main);
+    out.m = measure(s, sc_.measure);
+    out.pressure = judged(out.m);
+    return out;
+  }
+
+  // Compaction: steps, and every delta_tau a jump that shrinks both box sides by the factor
+  // (W - delta_w) / W (the width by delta_w); after each jump `after(s, jump, phi)` decides
+  // whether to go on. Jump k happens once the step count since the start reaches
+  // round(k delta_tau / dt).
+  template <class After>
+  void compact(System& s, double phi_goal, After&& after) {
+    const std::uint64_t start = s.step;
+    const double phi0 = measure_phi(s);
+    for (std::uint64_t k = 1;; ++k) {
+      const auto at = start + static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * pr_.delta_tau / sc_.dt));
+      while (s.step < at) step(s, true);
+      const double f = (s.box.width() - pr_.delta_w) / s.box.width();
+      affine_jump(s, f, f);
+      const double phi = measure_phi(s);
+      const Observables o = b_.observe(s);
+      if (!std::isfinite(o.pressure_wall)) nonfinite(s);
+      res_.compaction.push_back({k, s.step, s.time(), s.box.width(), s.box.height(), phi, o.pressure_wall});
+      if (report_due()) {
+        const double frac = phi_goal > phi0 ? (phi - phi0) / (phi_goal - phi0) : 0.0;
+        const double eta = frac > 0 ? elapsed() * (1 - frac) / frac : -1;
+        std::fprintf(stderr, "jamdem: compact: jump %llu, step %llu, phi %.4f (goal %.4f), dynamic wall p %.3e, ETA of the compaction %s\n",
+                     static_cast<unsigned long long>(k), static_cast<unsigned long long>(s.step), phi,
+                     phi_goal, o.pressure_wall, fmt_seconds(eta).c_str());
+      }
+      if (!after(s, k, phi, o.pressure_wall)) return;
+      if (phi >= pr_.phi_max)
+        throw RunFailure("compaction passed protocol.phi_max = " + std::to_string(pr_.phi_max) +
+                         " (interior phi " + std::to_string(phi) + ") before its target");
+    }
+  }
+
+  double measure_phi(const System& s) const {
+    return interior_phi(s, interior_window(s.box, sc_.measure.window * s.max_diameter));
+  }
+
+  void compact_to_phi(System& s) {
+    compact(s, pr_.phi_target, [&](System&, std::uint64_t, double phi, double) { return phi < pr_.phi_target; });
+    res_.final = relax_measure(s, "relax", true);
+    res_.has_final = true;
+  }
+
+  // Stop by the static pressure of relaxed forks (paper.md item 7): probe the path once the
+  // dynamic wall pressure reaches the target and then every probe_every jumps; the last
+  // keep_states jump states are stored, so once a probe reaches the target the first
+  // jump whose relaxed pressure does is found by bisection between the last probe below
+  // and that one. The main system becomes that relaxed fork.
+  void compact_to_pressure(System& s) {
+    std::deque<std::pair<std::uint64_t, System>> kept;
+    std::map<std::uint64_t, std::pair<Relaxed, std::shared_ptr<System>>> probed;
+    std::uint64_t next_probe = 0, below = 0, above = 0;
+    auto probe = [&](std::uint64_t k) -> const Relaxed& {
+      auto it = probed.find(k);
+      if (it != probed.end()) return it->second.first;
+      const System* src = nullptr;
+      for (const auto& [kk, st] : kept)
+        if (kk == k) src = &st;
+      auto fork = std::make_shared<System>(*src);
+      const double phi = measure_phi(*fork);
+      Relaxed r = relax_measure(*fork, "relax probe", false);
+      res_.probes.push_back({k, phi, r});
+      if (progress_)
+        std::fprintf(stderr, "jamdem: probe at jump %llu: phi %.4f, static p %.4e (target %.4e)%s\n",
+                     static_cast<unsigned long long>(k), r.m.phi, r.pressure, pr_.pressure_target,
+                     r.relax.reached ? "" : " [relaxation guard hit]");
+      return probed.emplace(k, std::make_pair(r, fork)).first->second.first;
+    };
+    compact(s, std::numeric_limits<double>::quiet_NaN(), [&](System& st, std::uint64_t k, double, double p_dyn) {
+      kept.emplace_back(k, st);
+      if (kept.size() > pr_.keep_states) kept.pop_front();
+      if (next_probe == 0 && p_dyn >= pr_.pressure_target) next_probe = k;
+      if (next_probe == 0 || k < next_probe) return true;
+      next_probe = k + pr_.probe_every;
+      if (probe(k).pressure < pr_.pressure_target) {
+        below = k;
+        return true;
+      }
+      above = k;
+      return false;
+    });
+    // Lower end of the bracket: the last probe below, else the oldest stored state.
+    const std::uint64_t oldest = kept.front().first;
+    if (below == 0 || below < oldest) {
+      if (probe(oldest).pressure < pr_.pressure_target) below = oldest;
+      else above = oldest;  // even the oldest stored state is above: the bracket is open
+    }
+    res_.pressure_bracketed = below != 0 && below >= oldest;
+    while (res_.pressure_bracketed && above - below > 1) {
+      const std::uint64_t mid = below + (above - below) / 2;
+      if (probe(mid).pressure < pr_.pressure_target) below = mid;
+      else above = mid;
+    }
+    const auto& chosen = probed.at(above);
+    res_.final = chosen.first;
+    res_.has_final = true;
+    s = *chosen.second;
+  }
+
+  void pressure_curve(System& s) {
+    std::size_t next = 0;
+    const auto& targets = pr_.phi_targets;
+    std::shared_ptr<System> last;
+    compact(s, targets.back(), [&](System& st, std::uint64_t k, double phi, double) {
+      while (next < targets.size() && phi >= targets[next]) {
+        auto fork = std::make_shared<System>(st);
+        CurvePoint c{targets[next], k, relax_measure(*fork, "relax fork", false)};
+        if (progress_)
+          std::fprintf(stderr, "jamdem: p(phi) point %zu/%zu: phi %.4f, static p %.4e, Z %.3f%s\n", next + 1,
+                       targets.size(), c.r.m.phi, c.r.pressure, c.r.m.z,
+                       c.r.relax.reached ? "" : " [relaxation guard hit]");
+        res_.curve.push_back(c);
+        last = fork;
+        ++next;
+      }
+      return next < targets.size();
+    });
+    std::vector<double> phi, p;
+    for (const auto& c : res_.curve) {
+      phi.push_back(c.r.m.phi);
+      p.push_back(c.r.pressure);
+    }
+    res_.phi_c = estimate_phi_c(phi, p, pr_.phi_c_threshold, pr_.phi_c_fit_max_pressure);
+    res_.final = res_.curve.back().r;
+    res_.has_final = true;
+    s = *last;
+  }
+
+  // Quasi-static biaxial test from the relaxed state: the top and bottom walls move in
+  // `increments` equal steps of the height to eps_yy = strain (the side walls held), each
+  // followed by relaxation; the slopes of sigma_xx and sigma_yy against eps_yy (least
+  // squares over the path, including the start) give nu = a_xx / a_yy, E = (1 - nu^2) a_yy.
+  void biaxial(System& s) {
+    const Scene::Biaxial& bx = sc_.biaxial;
+    const double h0 = s.box.height();
+    auto stress = [&](const Measurement& m, double& sxx, double& syy) {
+      if (bx.virial_stress) {
+        sxx = m.sigma_xx;
+        syy = m.sigma_yy;
+      } else {
+        sxx = 0.5 * (m.wall_pressure[0] + m.wall_pressure[1]);
+        syy = 0.5 * (m.wall_pressure[2] + m.wall_pressure[3]);
+      }
+    };
+    BiaxialPoint p0{0.0, 0, 0, res_.final};
+    stress(p0.r.m, p0.sigma_xx, p0.sigma_yy);
+    res_.biaxial.push_back(p0);
+    for (int k = 1; k <= bx.increments; ++k) {
+      const double h = h0 * (1.0 - bx.strain * k / bx.increments);
+      affine_jump(s, 1.0, h / s.box.height());
+      BiaxialPoint bp{1.0 - s.box.height() / h0, 0, 0, relax_measure(s, "biaxial", true)};
+      stress(bp.r.m, bp.sigma_xx, bp.sigma_yy);
+      if (progress_)
+        std::fprintf(stderr, "jamdem: biaxial %d/%d: eps_yy %.4g, sigma_xx %.4e, sigma_yy %.4e%s\n", k,
+                     bx.increments, bp.eps_yy, bp.sigma_xx, bp.sigma_yy,
+                     bp.r.relax.reached ? "" : " [relaxation guard hit]");
+      res_.biaxial.push_back(bp);
+    }
+    std::vector<double> e, sx, sy;
+    for (const auto& bp : res_.biaxial) {
+      e.push_back(bp.eps_yy);
+      sx.push_back(bp.sigma_xx);
+      sy.push_back(bp.sigma_yy);
+    }
+    const double axx = ls_slope(e, sx), ayy = ls_slope(e, sy);
+    res_.nu = axx / ayy;
+    res_.E = (1.0 - res_.nu * res_.nu) * ayy;
+  }
+};
+
+}  // namespace
+
+ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
+                            std::uint64_t every, bool progress) {
+  Runner r(scene, backend, ts, every, progress);
+  return r.run(sys);
+}
+
+}  // namespace jamdem

@@ -1,0 +1,110 @@
+#pragma once
+// The paper's protocol (docs/scenes.md, [protocol] and [biaxial]): compaction by jumps with
+// an affine remap, relaxation to rest, the static-pressure stop by bracketing and bisection
+// on stored states, p(phi) curves from forked copies, and the quasi-static biaxial test.
+// Everything here acts on a System through the Backend interface (step, observe) and the
+// deterministic measurements of kernels/measure.hpp, so every backend gives the same bits.
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "backends/backend.hpp"
+#include "driver/hdf5_out.hpp"
+#include "driver/scene.hpp"
+#include "kernels/measure.hpp"
+
+namespace jamdem {
+
+class RunFailure : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Moves the walls about the box centre by the factors (sx, sy) and gives every disk centre
+// the same affine map; velocities, spins and u^t are left as they are (paper.md, ambiguity
+// 4). The Adams history is restarted (IntegratorState::restart): the next step begins with
+// an evaluation at the new positions. The neighbour list needs no forced rebuild: the
+// remap moves centres, ensure_list measures that displacement against the positions of
+// the last build like any other, and rebuilds (with a cell grid sized for the new box)
+// once a disk has moved skin/2; every pair that can touch is still in the list.
+void affine_jump(System& s, double sx, double sy);
+
+struct RelaxResult {
+  std::uint64_t steps = 0;  // steps spent relaxing
+  bool reached = false;     // KE < ke_threshold; false: the max_relax_steps guard was hit
+  double kinetic_energy = 0;
+};
+
+// A measured, relaxed state.
+struct Relaxed {
+  Measurement m;
+  RelaxResult relax;
+  double pressure = 0;  // the pressure the protocol judges by (wall mean or virial)
+};
+
+struct CompactionSample {
+  std::uint64_t jump, step;
+  double time, width, height, phi, pressure_wall;  // dynamic wall pressure after the jump
+};
+
+struct Probe {  // a relaxed fork of the compaction path (pressure_target)
+  std::uint64_t jump;
+  double phi_before_relax;
+  Relaxed r;
+};
+
+struct CurvePoint {  // pressure_curve
+  double phi_target;
+  std::uint64_t jump;
+  Relaxed r;
+};
+
+struct PhiC {
+  double fit = std::numeric_limits<double>::quiet_NaN();  // linear low-pressure branch at p = 0
+  double fit_error = std::numeric_limits<double>::quiet_NaN();
+  std::size_t fit_points = 0;
+  double slope = std::numeric_limits<double>::quiet_NaN();
+  double threshold = std::numeric_limits<double>::quiet_NaN();  // first crossing of phi_c_threshold
+  double threshold_error = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct BiaxialPoint {
+  double eps_yy, sigma_xx, sigma_yy;  // stress of the chosen kind, compression positive
+  Relaxed r;
+};
+
+struct ProtocolResult {
+  bool has_final = false;  // final holds the measurement of the relaxed packing
+  Relaxed final;
+  std::vector<CompactionSample> compaction;
+  std::vector<Probe> probes;
+  bool pressure_bracketed = false;  // pressure_target: a probe below the target was found
+  std::vector<CurvePoint> curve;
+  PhiC phi_c;
+  std::vector<BiaxialPoint> biaxial;
+  double E = std::numeric_limits<double>::quiet_NaN();
+  double nu = std::numeric_limits<double>::quiet_NaN();
+  std::uint64_t relax_guard_hits = 0;  // relaxations that stopped at max_relax_steps
+  std::uint64_t relaxations = 0;
+  std::uint64_t relax_steps_total = 0;  // on the main path and in forks
+};
+
+// Runs the protocol of the scene on sys (which ends as the last state of the run: the
+// relaxed packing, or the last biaxial increment). Main-path steps are sampled into ts
+// every `every` steps. Throws RunFailure (non-finite state, phi_max passed).
+ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
+                            std::uint64_t every, bool progress);
+
+// phi_c from a p(phi) curve (paper.md item 8).
+PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p,
+                    double threshold, double fit_max);
+
+// "12 s", "3.5 min", "2.1 h"; "unknown" for a negative or non-finite time.
+std::string fmt_seconds(double s);
+
+// Least-squares slope of y against x (NaN with fewer than two distinct x).
+double ls_slope(const std::vector<double>& x, const std::vector<double>& y);
+
+}  // namespace jamdem
