@@ -7,6 +7,8 @@
 #include <map>
 #include <memory>
 
+#include "kernels/state_hash.hpp"
+
 namespace jamdem {
 
 void affine_jump(System& s, double sx, double sy) {
@@ -40,6 +42,24 @@ double ls_slope(const std::vector<double>& x, const std::vector<double>& y) {
     sxy += (x[k] - mx) * (y[k] - my);
   }
   return sxx > 0 ? sxy / sxx : std::numeric_limits<double>::quiet_NaN();
+}
+
+Moduli isotropic_moduli(const std::vector<double>& exx, const std::vector<double>& eyy,
+                        const std::vector<double>& dsxx, const std::vector<double>& dsyy) {
+  double a11 = 0, a12 = 0, b1 = 0, b2 = 0;
+  for (std::size_t k = 0; k < exx.size(); ++k) {
+    a11 += exx[k] * exx[k] + eyy[k] * eyy[k];
+    a12 += 2.0 * exx[k] * eyy[k];
+    b1 += exx[k] * dsxx[k] + eyy[k] * dsyy[k];
+    b2 += eyy[k] * dsxx[k] + exx[k] * dsyy[k];
+  }
+  const double det = a11 * a11 - a12 * a12;
+  Moduli m;
+  m.c11 = (a11 * b1 - a12 * b2) / det;
+  m.c12 = (a11 * b2 - a12 * b1) / det;
+  m.nu = m.c12 / m.c11;
+  m.E = (1.0 - m.nu * m.nu) * m.c11;
+  return m;
 }
 
 PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p, double threshold,
@@ -154,6 +174,7 @@ class Runner {
   // One step; main: on the path the time series samples.
   void step(System& s, bool main) {
     b_.step(s);
+    ++res_.steps_total;
     if (main && s.step % every_ == 0) {
       const Observables o = b_.observe(s);
       if (!std::isfinite(o.kinetic_energy) || !std::isfinite(o.pressure_wall)) nonfinite(s);
@@ -167,15 +188,19 @@ class Runner {
 
   // Steps until the kinetic energy (translational + rotational) is below ke_threshold, or
   // max_relax_steps have run (reported as not reached, never as static).
+  double relax_ke(const System& s) const {
+    return pr_.ke_without_free_spin ? kinetic_energy_without_free_spin(s) : kinetic_energy(s);
+  }
+
   RelaxResult relax(System& s, const char* what, bool main) {
     RelaxResult r;
-    double ke = kinetic_energy(s);
+    double ke = relax_ke(s);
     const double ke_start = ke;
     const auto t_start = Clock::now();
-    while (!(ke < pr_.ke_threshold) && r.steps < pr_.max_relax_steps) {
+    while ((r.steps < pr_.min_relax_steps || !(ke < pr_.ke_threshold)) && r.steps < pr_.max_relax_steps) {
       step(s, main);
       ++r.steps;
-      ke = kinetic_energy(s);
+      ke = relax_ke(s);
       if (!std::isfinite(ke)) nonfinite(s);
       if (report_due()) {
         // ETA from the mean decay rate of log KE so far, capped by the guard.
@@ -208,6 +233,7 @@ class Runner {
     out.relax = relax(s, what, main);
     out.m = measure(s, sc_.measure);
     out.pressure = judged(out.m);
+    out.hash = state_hash(s);
     return out;
   }
 
@@ -339,8 +365,7 @@ class Runner {
 
   // Quasi-static biaxial test from the relaxed state: the top and bottom walls move in
   // `increments` equal steps of the height to eps_yy = strain (the side walls held), each
-  // followed by relaxation; the slopes of sigma_xx and sigma_yy against eps_yy (least
-  // squares over the path, including the start) give nu = a_xx / a_yy, E = (1 - nu^2) a_yy.
+  // followed by relaxation; E and nu from isotropic_moduli over the path.
   void biaxial(System& s) {
     const Scene::Biaxial& bx = sc_.biaxial;
     const double h0 = s.box.height();
@@ -353,29 +378,54 @@ class Runner {
         syy = 0.5 * (m.wall_pressure[2] + m.wall_pressure[3]);
       }
     };
-    BiaxialPoint p0{0.0, 0, 0, res_.final};
+    // Interior strain: least-squares slopes of the displacement since the start against
+    // the position, over the disks (by id) whose centre starts in the interior window.
+    const Window w0 = res_.final.m.window;
+    std::vector<std::uint32_t> ids;
+    std::vector<double> x0, y0;
+    for (std::size_t i = 0; i < s.p.n; ++i)
+      if (w0.contains(s.p.x[i], s.p.y[i])) {
+        ids.push_back(s.p.id[i]);
+        x0.push_back(s.p.x[i]);
+        y0.push_back(s.p.y[i]);
+      }
+    auto interior_strain = [&](double& exx, double& eyy) {
+      std::vector<double> dx, dy;
+      std::map<std::uint32_t, std::size_t> where;
+      for (std::size_t i = 0; i < s.p.n; ++i) where[s.p.id[i]] = i;
+      for (std::size_t k = 0; k < ids.size(); ++k) {
+        const std::size_t i = where.at(ids[k]);
+        dx.push_back(s.p.x[i] - x0[k]);
+        dy.push_back(s.p.y[i] - y0[k]);
+      }
+      exx = -ls_slope(x0, dx);
+      eyy = -ls_slope(y0, dy);
+    };
+    BiaxialPoint p0{0.0, 0, 0, 0.0, 0.0, res_.final};
     stress(p0.r.m, p0.sigma_xx, p0.sigma_yy);
     res_.biaxial.push_back(p0);
     for (int k = 1; k <= bx.increments; ++k) {
       const double h = h0 * (1.0 - bx.strain * k / bx.increments);
       affine_jump(s, 1.0, h / s.box.height());
-      BiaxialPoint bp{1.0 - s.box.height() / h0, 0, 0, relax_measure(s, "biaxial", true)};
+      BiaxialPoint bp{1.0 - s.box.height() / h0, 0, 0, 0, 0, relax_measure(s, "biaxial", true)};
       stress(bp.r.m, bp.sigma_xx, bp.sigma_yy);
+      interior_strain(bp.eps_xx_interior, bp.eps_yy_interior);
       if (progress_)
-        std::fprintf(stderr, "jamdem: biaxial %d/%d: eps_yy %.4g, sigma_xx %.4e, sigma_yy %.4e%s\n", k,
-                     bx.increments, bp.eps_yy, bp.sigma_xx, bp.sigma_yy,
+        std::fprintf(stderr, "jamdem: biaxial %d/%d: eps_yy %.4g (interior %.4g, eps_xx %.3g), sigma_xx %.4e, sigma_yy %.4e%s\n",
+                     k, bx.increments, bp.eps_yy, bp.eps_yy_interior, bp.eps_xx_interior, bp.sigma_xx, bp.sigma_yy,
                      bp.r.relax.reached ? "" : " [relaxation guard hit]");
       res_.biaxial.push_back(bp);
     }
-    std::vector<double> e, sx, sy;
+    std::vector<double> exx, eyy, dsx, dsy;
     for (const auto& bp : res_.biaxial) {
-      e.push_back(bp.eps_yy);
-      sx.push_back(bp.sigma_xx);
-      sy.push_back(bp.sigma_yy);
+      exx.push_back(bx.interior_strain ? bp.eps_xx_interior : 0.0);
+      eyy.push_back(bx.interior_strain ? bp.eps_yy_interior : bp.eps_yy);
+      dsx.push_back(bp.sigma_xx - p0.sigma_xx);
+      dsy.push_back(bp.sigma_yy - p0.sigma_yy);
     }
-    const double axx = ls_slope(e, sx), ayy = ls_slope(e, sy);
-    res_.nu = axx / ayy;
-    res_.E = (1.0 - res_.nu * res_.nu) * ayy;
+    const Moduli mod = isotropic_moduli(exx, eyy, dsx, dsy);
+    res_.nu = mod.nu;
+    res_.E = mod.E;
   }
 };
 

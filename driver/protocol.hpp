@@ -42,6 +42,7 @@ struct Relaxed {
   Measurement m;
   RelaxResult relax;
   double pressure = 0;  // the pressure the protocol judges by (wall mean or virial)
+  std::uint64_t hash = 0;  // state_hash of the relaxed state
 };
 
 struct CompactionSample {
@@ -71,9 +72,23 @@ struct PhiC {
 };
 
 struct BiaxialPoint {
-  double eps_yy, sigma_xx, sigma_yy;  // stress of the chosen kind, compression positive
+  double eps_yy;                      // imposed: 1 - H / H0 (compression positive)
+  double sigma_xx, sigma_yy;          // stress of the chosen kind, compression positive
+  double eps_xx_interior, eps_yy_interior;  // fitted to the disks of the interior window
   Relaxed r;
 };
+
+// Isotropic 2D moduli from stress increments against strain increments (both from the
+// start of the test): least squares, through the origin, of
+//   d_sigma_xx = C11 e_xx + C12 e_yy,  d_sigma_yy = C12 e_xx + C11 e_yy
+// over all increments; nu = C12 / C11 and E = (1 - nu^2) C11. With e_xx = 0 (the box
+// strain, the side walls held) this is nu = d_sigma_xx / d_sigma_yy and
+// E = (1 - nu^2) d_sigma_yy / d_eps_yy of the paper.
+struct Moduli {
+  double c11, c12, E, nu;
+};
+Moduli isotropic_moduli(const std::vector<double>& exx, const std::vector<double>& eyy,
+                        const std::vector<double>& dsxx, const std::vector<double>& dsyy);
 
 struct ProtocolResult {
   bool has_final = false;  // final holds the measurement of the relaxed packing
@@ -89,6 +104,7 @@ struct ProtocolResult {
   std::uint64_t relax_guard_hits = 0;  // relaxations that stopped at max_relax_steps
   std::uint64_t relaxations = 0;
   std::uint64_t relax_steps_total = 0;  // on the main path and in forks
+  std::uint64_t steps_total = 0;        // every step run, main path and forks
 };
 
 // Runs the protocol of the scene on sys (which ends as the last state of the run: the

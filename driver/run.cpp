@@ -162,9 +162,11 @@ int run_command(const RunOptions& opt) {
     return 3;
   }
 
+  // Main-path steps (a protocol's state step count) and every step run (forks included).
   const std::uint64_t steps_run = is_run ? scene.steps : sys.step;
+  const std::uint64_t steps_all = is_run ? scene.steps : pres.steps_total;
   const double psps = wall_seconds > 0
-                          ? static_cast<double>(steps_run) * static_cast<double>(sys.p.n) / wall_seconds
+                          ? static_cast<double>(steps_all) * static_cast<double>(sys.p.n) / wall_seconds
                           : 0.0;
   const std::string hash = hash_hex(state_hash(sys));
   const Measurement& fm = pres.final.m;
@@ -179,7 +181,7 @@ int run_command(const RunOptions& opt) {
      << ",\"list_builds\":" << sys.nl.builds << ",\"backend\":\"" << backend->name()
      << "\",\"threads\":" << backend->threads();
   if (!is_run) {
-    js << ",\"protocol\":\"" << kind_name(scene.protocol.kind) << "\"";
+    js << ",\"protocol\":\"" << kind_name(scene.protocol.kind) << "\",\"steps_total\":" << steps_all;
     if (pres.has_final)
       js << ",\"phi\":" << json_num(fm.phi) << ",\"pressure\":" << json_num(pres.final.pressure)
          << ",\"pressure_wall_static\":" << json_num(fm.pressure_wall)
@@ -226,9 +228,10 @@ int run_command(const RunOptions& opt) {
     else
       std::printf("  integrator       velocity Verlet, dt %g\n", scene.dt);
     if (!is_run) print_protocol(scene, pres);
-    std::printf("  steps            %llu (time %.6g), %llu neighbour-list builds\n",
-                static_cast<unsigned long long>(steps_run), sys.time(),
-                static_cast<unsigned long long>(sys.nl.builds));
+    std::printf("  steps            %llu (time %.6g), %llu neighbour-list builds", static_cast<unsigned long long>(steps_run),
+                sys.time(), static_cast<unsigned long long>(sys.nl.builds));
+    if (!is_run) std::printf("; %llu steps with the forks", static_cast<unsigned long long>(steps_all));
+    std::printf("\n");
     std::printf("  kinetic energy   %.6e -> %.6e\n", ke0, obs.kinetic_energy);
     std::printf("  contacts         %zu (%zu with walls)\n", obs.n_contacts(), obs.n_wall_contacts);
     std::printf("  wall pressure    %.6e%s\n", obs.pressure_wall, is_run ? "" : " (final state)");

@@ -62,8 +62,8 @@ const std::map<std::string, std::set<std::string>>& schema() {
       {"protocol",
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
         "phi_targets", "ke_threshold", "max_relax_steps", "probe_every", "keep_states", "phi_max",
-        "phi_c_threshold", "phi_c_fit_max_pressure", "pressure"}},
-      {"biaxial", {"enabled", "strain", "increments", "stress"}},
+        "phi_c_threshold", "phi_c_fit_max_pressure", "pressure", "ke_criterion", "min_relax_steps"}},
+      {"biaxial", {"enabled", "strain", "increments", "stress", "strain_measure"}},
       {"measure", {"window", "rattler_min_contacts"}},
       {"output", {"hdf5", "png"}},
   };
@@ -249,13 +249,14 @@ void parse_protocol(const Reader& r, Scene& s) {
   // Keys each kind uses; any other [protocol] key is an error for that kind.
   static const std::map<Kind, std::set<std::string>> uses = {
       {Kind::Run, {"kind"}},
-      {Kind::Relax, {"kind", "ke_threshold", "max_relax_steps"}},
+      {Kind::Relax, {"kind", "ke_threshold", "ke_criterion", "max_relax_steps", "min_relax_steps"}},
       {Kind::Compact,
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
-        "ke_threshold", "max_relax_steps", "probe_every", "keep_states", "phi_max", "pressure"}},
+        "ke_threshold", "ke_criterion", "max_relax_steps", "min_relax_steps", "probe_every",
+        "keep_states", "phi_max", "pressure"}},
       {Kind::PressureCurve,
-       {"kind", "strain_rate", "delta_tau", "delta_w", "phi_targets", "ke_threshold",
-        "max_relax_steps", "phi_max", "phi_c_threshold", "phi_c_fit_max_pressure", "pressure"}},
+       {"kind", "strain_rate", "delta_tau", "delta_w", "phi_targets", "ke_threshold", "ke_criterion",
+        "max_relax_steps", "min_relax_steps", "phi_max", "phi_c_threshold", "phi_c_fit_max_pressure", "pressure"}},
   };
   for (const auto& key : schema().at("protocol"))
     if (const auto* v = r.get("protocol", key); v && !uses.at(pr.kind).count(key))
@@ -309,8 +310,15 @@ void parse_protocol(const Reader& r, Scene& s) {
   }
   if (r.choice("protocol", "pressure", {"wall", "virial"}, sv)) pr.pressure_virial = sv == "virial";
   r.real("protocol", "ke_threshold", kPositive, pr.ke_threshold);
+  if (r.choice("protocol", "ke_criterion", {"total", "no_free_spin"}, sv))
+    pr.ke_without_free_spin = sv == "no_free_spin";
   if (r.integer("protocol", "max_relax_steps", 1, std::numeric_limits<std::int64_t>::max(), iv))
     pr.max_relax_steps = static_cast<std::uint64_t>(iv);
+  if (r.integer("protocol", "min_relax_steps", 0, std::numeric_limits<std::int64_t>::max(), iv))
+    pr.min_relax_steps = static_cast<std::uint64_t>(iv);
+  if (pr.min_relax_steps > pr.max_relax_steps)
+    fail(*r.get("protocol", r.get("protocol", "min_relax_steps") ? "min_relax_steps" : "max_relax_steps"),
+         "protocol.min_relax_steps", "must not exceed protocol.max_relax_steps = " + std::to_string(pr.max_relax_steps));
   if (r.integer("protocol", "probe_every", 1, 1000000, iv)) pr.probe_every = static_cast<std::uint64_t>(iv);
   if (r.integer("protocol", "keep_states", 2, 100000, iv)) pr.keep_states = static_cast<std::uint64_t>(iv);
   if (pr.keep_states < pr.probe_every + 1)
@@ -328,6 +336,7 @@ void parse_protocol(const Reader& r, Scene& s) {
   r.real("biaxial", "strain", Range{0.0, 0.5, true, false}, bx.strain);
   if (r.integer("biaxial", "increments", 1, 100000, iv)) bx.increments = static_cast<int>(iv);
   if (r.choice("biaxial", "stress", {"virial", "wall"}, sv)) bx.virial_stress = sv == "virial";
+  if (r.choice("biaxial", "strain_measure", {"box", "interior"}, sv)) bx.interior_strain = sv == "interior";
   if (bx.enabled && pr.kind != Kind::Compact && pr.kind != Kind::Relax)
     fail(*r.get("biaxial", "enabled"), "biaxial.enabled",
          "the biaxial test follows protocol.kind = \"compact\" or \"relax\", not \"" + kind_name(pr.kind) + "\"");
@@ -529,10 +538,12 @@ std::string Scene::resolved_toml() const {
        << "\nphi_c_fit_max_pressure = " << pr.phi_c_fit_max_pressure << "\n";
   }
   if (pr.kind != Kind::Run)
-    os << "ke_threshold = " << pr.ke_threshold << "\nmax_relax_steps = " << pr.max_relax_steps << "\n";
+    os << "ke_threshold = " << pr.ke_threshold << "\nke_criterion = \""
+       << (pr.ke_without_free_spin ? "no_free_spin" : "total") << "\"\nmax_relax_steps = " << pr.max_relax_steps << "\nmin_relax_steps = " << pr.min_relax_steps << "\n";
   os << "\n[biaxial]\nenabled = " << (biaxial.enabled ? "true" : "false") << "\nstrain = "
      << biaxial.strain << "\nincrements = " << biaxial.increments << "\nstress = \""
-     << (biaxial.virial_stress ? "virial" : "wall") << "\"\n\n[measure]\nwindow = " << measure.window
+     << (biaxial.virial_stress ? "virial" : "wall") << "\"\nstrain_measure = \""
+     << (biaxial.interior_strain ? "interior" : "box") << "\"\n\n[measure]\nwindow = " << measure.window
      << "\nrattler_min_contacts = " << measure.rattler_min_contacts << "\n";
   return os.str();
 }

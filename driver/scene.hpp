@@ -61,13 +61,15 @@ struct Scene {
     double pressure_target = 0.0;           // compact: stop at this static pressure (0: unused)
     std::vector<double> phi_targets;        // pressure_curve
     double ke_threshold = 1e-14;
+    bool ke_without_free_spin = false;      // ke_criterion = "total" or "no_free_spin"
     std::uint64_t max_relax_steps = 200000;
+    std::uint64_t min_relax_steps = 100;    // KE is judged only after these (a jump leaves KE as it was)
     std::uint64_t probe_every = 4;          // pressure_target: jumps between relaxed probes
     std::uint64_t keep_states = 64;         // pressure_target: stored jump states to bisect on
     double phi_max = 0.95;                  // compaction gives up beyond this interior phi
     bool pressure_virial = false;           // pressure = "wall" (mean of the four) or "virial"
-    double phi_c_threshold = 1e-5;          // phi_c: first phi with static p above this
-    double phi_c_fit_max_pressure = 5e-3;   // phi_c: linear fit over threshold < p <= this
+    double phi_c_threshold = 1e-4;          // phi_c: first phi with static p above this
+    double phi_c_fit_max_pressure = 1e-2;   // phi_c: linear fit over threshold < p <= this
   } protocol;
 
   // [biaxial] (after compact or relax)
@@ -75,7 +77,8 @@ struct Scene {
     bool enabled = false;
     double strain = 0.01;
     int increments = 10;
-    bool virial_stress = true;  // stress = "virial" (interior window) or "wall"
+    bool virial_stress = true;     // stress = "virial" (interior window) or "wall"
+    bool interior_strain = false;  // strain_measure = "box" (imposed) or "interior" (fitted)
   } biaxial;
 
   // [measure]

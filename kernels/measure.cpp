@@ -76,6 +76,22 @@ double kinetic_energy(const System& s) {
   return tr + rot;
 }
 
+double kinetic_energy_without_free_spin(const System& s) {
+  const Particles& p = s.p;
+  std::vector<std::uint8_t> touching(p.n, 0);
+  for (std::size_t k = 0; k < s.nl.size(); ++k)
+    if (s.nl.active[k]) touching[s.nl.i[k]] = touching[s.nl.j[k]] = 1;
+  for (int w = 0; w < kNumWalls; ++w)
+    for (std::size_t i = 0; i < p.n; ++i) touching[i] |= s.wall.active[w][i];
+  const double tr = fixed_order_sum(p.n, [&](std::size_t i) {
+    return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]);
+  });
+  const double rot = fixed_order_sum(p.n, [&](std::size_t i) {
+    return touching[i] ? 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]) : 0.0;
+  });
+  return tr + rot;
+}
+
 double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
                        const std::vector<std::uint32_t>& b, std::size_t* n_angles) {
   const Particles& p = s.p;

@@ -65,6 +65,9 @@ Window interior_window(const Box& b, double margin);
 double interior_phi(const System& s, const Window& w);
 // Total kinetic energy (translational + rotational), fixed-order sums as in Observables.
 double kinetic_energy(const System& s);
+// The same without the rotational energy of disks that touch nothing (flags of the last
+// force evaluation): a free disk keeps its spin exactly, so that energy can never decay.
+double kinetic_energy_without_free_spin(const System& s);
 // psi_6 from an explicit contact list of slots (pairs a[k]-b[k]) and centres.
 double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
                        const std::vector<std::uint32_t>& b, std::size_t* n_angles = nullptr);
