@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Prints the state_hash of a scene for every backend and thread count, as a table.
 #   bench/determinism.sh [SCENE.toml] [--set section.key=value ...]
-# (no scene: the embedded default scene). Every row must show the same hash; the last line
+# (no scene: driver/scenes/gas.toml, 20,000 steps of a granular gas). Every row must show the same hash; the last line
 # says whether they agree (exit 1 if not). Needs build/bin/jamdem (.ci/setup).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=build/bin/jamdem
 args=("$@")
+if [ ${#args[@]} -eq 0 ] || [[ ${args[0]} == --* ]]; then args=(driver/scenes/gas.toml "${args[@]}"); fi
 configs=("scalar 1" "omp 1" "omp 2" "omp 3" "simd:avx2 1" "simd:avx512 1"
          "omp-simd:avx2 1" "omp-simd:avx2 2" "omp-simd:avx2 3"
          "omp-simd:avx512 1" "omp-simd:avx512 2" "omp-simd:avx512 3")

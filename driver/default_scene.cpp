@@ -2,16 +2,18 @@
 
 namespace jamdem {
 
-// A cooling granular gas of the paper's system: 1000 bidisperse frictional disks at
-// phi = 0.5 with speed 1, in the walled square box, 20,000 steps of the Adams method.
-const char* const kDefaultScene = R"(# jamdem default scene
+// The paper in miniature (docs/scenes.md): 1000 bidisperse frictional disks (mu = 0.4)
+// scattered at phi = 0.5, compacted by jumps at strain rate 1.42e-3 until the static wall
+// pressure of relaxed forks reaches 0.025, relaxed, then the biaxial test (eps_yy = 0.01 in
+// 5 increments). Relaxation stops at KE < 1e-14 or after 100,000 steps, which is reported
+// (a spinning rattler keeps its energy: see docs/scenes.md, [protocol]).
+const char* const kDefaultScene = R"(# jamdem default scene: the paper in miniature
 [particles]
 count = 1000
 phi = 0.5
 diameters = [1.0, 0.7142857142857143]
 fractions = [0.5, 0.5]
 seed = 1
-speed = 1.0
 
 [contact]
 kn = 1.0
@@ -24,7 +26,22 @@ slip = "literal"
 [run]
 dt = 0.022
 integrator = "adams"
-steps = 20000
+
+[protocol]
+kind = "compact"
+strain_rate = 1.42e-3
+pressure_target = 0.025
+ke_threshold = 1e-14
+max_relax_steps = 100000
+
+[biaxial]
+enabled = true
+strain = 0.01
+increments = 5
+
+[output]
+hdf5 = "jamdem_default.h5"
+png = "jamdem_default.png"
 )";
 
 }  // namespace jamdem

@@ -330,7 +330,7 @@ TEST(InputBinary, BadInputExitsTwoAndNamesTheKey) {
   EXPECT_EQ(r.rc, 2);
   expect_all(r.err, {"unknown.toml:3", "run.stepz", "unknown key"});
 
-  r = run_bin(d, "run --set run.dt=-0.5 --quiet");
+  r = run_bin(d, "run --set run.dt=-0.5 --quiet");  // the default scene
   EXPECT_EQ(r.rc, 2);
   expect_all(r.err, {"run.dt", "(0, inf)"});
 
@@ -390,7 +390,7 @@ TEST(InputBinary, InputErrorWithOutWritesNoFile) {
 TEST(InputBinary, BlownUpRunExitsThreeAndWritesNoFile) {
   const TempDir d("blowup");
   const auto r = run_bin(d,
-                         "run --set run.dt=50 --set particles.count=50 --set particles.speed=1.0 "
+                         "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=50 --set particles.count=50 --set particles.speed=1.0 "
                          "--set run.steps=200 --out result.h5 --quiet");
   EXPECT_EQ(r.rc, 3) << r.err;
   expect_all(r.err, {"non-finite", "dt = 50", "no output file"});
@@ -398,8 +398,8 @@ TEST(InputBinary, BlownUpRunExitsThreeAndWritesNoFile) {
   EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
   // the same scene with a sane dt completes and writes the file
   const auto ok = run_bin(d,
-                          "run --set particles.count=50 --set particles.speed=1.0 "
-                          "--set run.steps=20 --out result.h5 --quiet");
+                          "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set particles.count=50 "
+                          "--set particles.speed=1.0 --set run.steps=20 --out result.h5 --quiet");
   EXPECT_EQ(ok.rc, 0) << ok.err;
   EXPECT_TRUE(fs::exists(d.path() / "result.h5"));
   EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
@@ -407,7 +407,8 @@ TEST(InputBinary, BlownUpRunExitsThreeAndWritesNoFile) {
 
 TEST(InputBinary, UnwritableOutputExitsThree) {
   const TempDir d("unwritable");
-  const auto r = run_bin(d, "run --set particles.count=50 --set run.steps=5 --out no_such_dir/result.h5 --quiet");
+  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set particles.count=50 "
+                                 "--set run.steps=5 --out no_such_dir/result.h5 --quiet");
   EXPECT_EQ(r.rc, 3);
   expect_all(r.err, {"no_such_dir/result.h5"});
   EXPECT_FALSE(fs::exists(d.path() / "no_such_dir"));
