@@ -354,4 +354,96 @@ TEST(Cli, DefaultScenePrintsAParsableScene) {
   EXPECT_NO_THROW(jamdem::parse_scene(r.out, "default.toml", {}));
 }
 
+// ---- protocols through the binary ----
+
+// A small protocol scene: compaction to phi 0.78, relaxation, a two-step biaxial test.
+const char* kCompactScene =
+    "[particles]\ncount = 200\nseed = 4\n[protocol]\nkind = \"compact\"\nstrain_rate = 1e-2\n"
+    "phi_target = 0.78\nmax_relax_steps = 800\n[biaxial]\nenabled = true\nincrements = 2\n";
+
+TEST(CliProtocol, StoredSceneOfAProtocolRunReproducesTheRun) {
+  const TempDir d("resolved_protocol");
+  d.file("compact.toml", kCompactScene);
+  expect_stored_scene_reproduces(d, "compact.toml");
+}
+
+TEST(CliProtocol, CompactWritesMeasurementsBiaxialPathAndJson) {
+  const TempDir d("protocol_out");
+  d.file("compact.toml", kCompactScene);
+  const auto r = run_bin(d, "run compact.toml --out run.h5 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = parse_json(last_line(r.out));
+  for (const char* k : {"phi", "pressure_virial", "z", "z_no_rattlers", "psi6", "E", "nu", "static", "relax_steps"})
+    EXPECT_TRUE(j.count(k) || last_line(r.out).find(std::string("\"") + k + "\"") != std::string::npos) << k;
+  EXPECT_FALSE(j.count("phi_c"));  // only a pressure_curve measures it
+  // the guard (800 steps) stops every relaxation here, and the run says so
+  EXPECT_NE(last_line(r.out).find("\"static\":false"), std::string::npos);
+  EXPECT_NE(r.out.find("NOT static"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("max_relax_steps"), std::string::npos) << r.err;
+  const H5File f((d.path() / "run.h5").string());
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(f.string_attr("/", "protocol"), "compact");
+  EXPECT_NEAR(f.doubles("/measurements/phi").at(0), std::stod(j.at("phi")), 1e-9);
+  EXPECT_EQ(f.doubles("/measurements/wall_pressure").size(), 4u);
+  EXPECT_EQ(f.doubles("/measurements/stress_virial").size(), 4u);
+  const auto phi = f.doubles("/compaction/phi");
+  ASSERT_GT(phi.size(), 10u);
+  EXPECT_GE(phi.back(), 0.78);
+  EXPECT_LT(phi[phi.size() - 2], 0.78);  // stopped at the first jump past the target
+  const auto eps = f.doubles("/biaxial/eps_yy");
+  ASSERT_EQ(eps.size(), 3u);
+  EXPECT_EQ(eps[0], 0.0);
+  EXPECT_NEAR(eps[2], 0.01, 1e-12);
+  EXPECT_EQ(f.doubles("/biaxial/sigma_yy").size(), 3u);
+  EXPECT_EQ(f.doubles("/biaxial/z").size(), 3u);
+  EXPECT_FALSE(f.is_group("/pressure_curve"));
+}
+
+// The "done": a pressure_curve scene at mu = 0 gives phi_c near 0.84 with the curve
+// in HDF5 (driver/scenes/pressure_curve_mu0.toml: 1000 disks, strain rate 1.42e-3, 12
+// targets, relaxations of at most 20,000 steps). Measured: fit 0.842, threshold 0.840
+// (see the printed line); asked: both in [0.82, 0.86], the band of the paper's 0.842 and
+// the spread of single small samples.
+TEST(CliProtocol, FrictionlessPressureCurveGivesPhiCNear084) {
+  const TempDir d("phic");
+  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/pressure_curve_mu0.toml' --out pc.h5 --json --quiet");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = parse_json(last_line(r.out));
+  std::printf("[phi_c mu=0] fit %s +- %s, threshold %s +- %s\n", j.at("phi_c").c_str(), j.at("phi_c_error").c_str(),
+              j.at("phi_c_threshold").c_str(), j.at("phi_c_threshold_error").c_str());
+  ASSERT_NE(j.at("phi_c"), "null");
+  ASSERT_NE(j.at("phi_c_threshold"), "null");
+  EXPECT_NEAR(std::stod(j.at("phi_c")), 0.84, 0.02);
+  EXPECT_NEAR(std::stod(j.at("phi_c_threshold")), 0.84, 0.02);
+  const H5File f((d.path() / "pc.h5").string());
+  ASSERT_TRUE(f.ok());
+  const auto target = f.doubles("/pressure_curve/phi_target");
+  const auto phi = f.doubles("/pressure_curve/phi"), p = f.doubles("/pressure_curve/pressure");
+  ASSERT_EQ(target.size(), 12u);
+  ASSERT_EQ(phi.size(), 12u);
+  ASSERT_EQ(p.size(), 12u);
+  EXPECT_LT(p.front(), 1e-4);  // unjammed
+  EXPECT_GT(p.back(), 5e-3);   // jammed
+  for (std::size_t k = 1; k < p.size(); ++k) EXPECT_GT(target[k], target[k - 1]);
+}
+
+// The default job with a small system: every printed quantity is there, and the PNG is drawn.
+TEST(CliProtocol, DefaultJobPrintsTheValuesAndDrawsThePicture) {
+  if (std::system("/usr/bin/python3 -c 'import matplotlib, h5py' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "/usr/bin/python3 lacks matplotlib or h5py (.ci/setup installs them)";
+  const TempDir d("default_job");
+  const auto r = run_bin(d, "run --set particles.count=200 --set protocol.max_relax_steps=600 "
+                            "--set protocol.pressure_target=0.01 --set biaxial.increments=2 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  for (const char* k : {"packing", "phi", "Z", "psi_6", "biaxial", "E ", "nu", "wall time"})
+    EXPECT_NE(r.out.find(k), std::string::npos) << k << " missing from:\n" << r.out;
+  EXPECT_TRUE(fs::exists(d.path() / "jamdem_default.h5"));
+  ASSERT_TRUE(fs::exists(d.path() / "jamdem_default.png")) << r.err;
+  EXPECT_GT(fs::file_size(d.path() / "jamdem_default.png"), 10000u);
+  const H5File f((d.path() / "jamdem_default.h5").string());
+  EXPECT_TRUE(f.is_group("/probes"));
+  EXPECT_TRUE(f.is_group("/biaxial"));
+}
+
 }  // namespace
+

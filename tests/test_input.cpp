@@ -321,6 +321,60 @@ TEST(InputCsv, SceneKeysThatConflictWithAFile) {
   expect_all(err("[particles]\nfile = \"p.csv\"\n"), {"scene.toml", "box.width", "required"});
 }
 
+// ---- [protocol], [biaxial], [box] height ----
+
+TEST(InputProtocol, KeysAreCheckedPerKind) {
+  // a key of another kind
+  expect_all(scene_error("[protocol]\nkind = \"relax\"\nphi_target = 0.8\n"),
+             {"bad.toml:3", "protocol.phi_target", "not used with protocol.kind = \"relax\"", "max_relax_steps"});
+  expect_all(scene_error("[protocol]\nstrain_rate = 1e-3\n"), {"bad.toml:2", "protocol.strain_rate", "\"run\""});
+  // compact needs exactly one target, and one rate
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\n"), {"bad.toml", "protocol.phi_target", "exactly one"});
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\nphi_target = 0.8\npressure_target = 0.01\n"),
+             {"bad.toml:4", "protocol.pressure_target", "exactly one"});
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\nphi_target = 0.8\nstrain_rate = 1e-3\ndelta_tau = 2\n"),
+             {"bad.toml:5", "protocol.delta_tau", "not both"});
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\nphi_target = 0.8\nstrain_rate = 10\n"),
+             {"bad.toml:4", "protocol.strain_rate", "below one time step"});
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\nphi_target = 1.2\n"),
+             {"bad.toml:3", "protocol.phi_target", "(0, 1)"});
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\nphi_target = 0.97\n"),
+             {"bad.toml:3", "protocol.phi_target", "phi_max"});
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\nphi_target = 0.8\nmax_relax_steps = 0\n"),
+             {"bad.toml:4", "protocol.max_relax_steps", "[1, "});
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\npressure_target = 0.01\nprobe_every = 9\nkeep_states = 5\n"),
+             {"bad.toml:5", "protocol.keep_states", "probe_every + 1"});
+  expect_all(scene_error("[protocol]\nkind = \"compact\"\nphi_target = 0.8\nke_criterion = \"some\"\n"),
+             {"bad.toml:4", "protocol.ke_criterion", "no_free_spin", "total"});
+  // pressure_curve: an ascending list of targets
+  expect_all(scene_error("[protocol]\nkind = \"pressure_curve\"\n"), {"protocol.phi_targets", "required"});
+  expect_all(scene_error("[protocol]\nkind = \"pressure_curve\"\nphi_targets = [0.8, 0.79]\n"),
+             {"bad.toml:3", "protocol.phi_targets", "ascending"});
+  expect_all(scene_error("[protocol]\nkind = \"pressure_curve\"\nphi_targets = [0.8, \"x\"]\n"),
+             {"bad.toml:3", "protocol.phi_targets", "expected a number"});
+  // the biaxial test follows compact or relax
+  expect_all(scene_error("[protocol]\nkind = \"pressure_curve\"\nphi_targets = [0.8]\n[biaxial]\nenabled = true\n"),
+             {"bad.toml:5", "biaxial.enabled", "compact", "relax"});
+  expect_all(scene_error("[biaxial]\nincrements = 0\n"), {"bad.toml:2", "biaxial.increments", "[1, 100000]"});
+  expect_all(scene_error("[biaxial]\nstress = \"mean\"\n"), {"bad.toml:2", "biaxial.stress", "virial", "wall"});
+  // a rectangular box needs both sides
+  expect_all(scene_error("[box]\nheight = 10\n"), {"bad.toml:2", "box.height", "needs box.width"});
+}
+
+TEST(InputProtocol, RatesAndBoxResolve) {
+  Scene s = parse_scene("[protocol]\nkind = \"compact\"\nphi_target = 0.8\n", "ok.toml", {});
+  EXPECT_NEAR(s.width, 34.440, 5e-4);  // paper.md: W0 = 34.440 for N = 1000 at phi = 0.5
+  EXPECT_NEAR(s.protocol.delta_tau, 1.452e-3 / 1.42e-3, 1e-3);  // paper.md: delta_tau = 1.452e-3 / eps_dot
+  s = parse_scene("[protocol]\nkind = \"compact\"\nphi_target = 0.8\ndelta_tau = 2.0\n", "ok.toml", {});
+  EXPECT_DOUBLE_EQ(s.protocol.strain_rate, 0.05 / (s.width * 2.0));
+  s = parse_scene("[box]\nwidth = 30\nheight = 15\n[particles]\nphi = 0.4\n", "ok.toml", {});
+  EXPECT_EQ(s.height, 15.0);
+  System sys;
+  build_system(s, sys);
+  EXPECT_EQ(sys.box.yhi, 15.0);
+  for (std::size_t i = 0; i < sys.p.n; ++i) ASSERT_LE(sys.p.y[i] + 0.5 * sys.p.diameter[i], 15.0);
+}
+
 // ---- through the binary ----
 
 TEST(InputBinary, BadInputExitsTwoAndNamesTheKey) {
