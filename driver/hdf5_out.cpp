@@ -211,9 +211,11 @@ void write_protocol(hid_t f, const Scene& scene, const ProtocolResult& r) {
   }
   if (!r.biaxial.empty()) {
     const hid_t g = group(f, "biaxial");
-    std::vector<double> eps, sxx, syy;
+    std::vector<double> eps, sxx, syy, exx_in, eyy_in;
     std::vector<const Relaxed*> rs;
     for (const auto& b : r.biaxial) {
+      exx_in.push_back(b.eps_xx_interior);
+      eyy_in.push_back(b.eps_yy_interior);
       eps.push_back(b.eps_yy);
       sxx.push_back(b.sigma_xx);
       syy.push_back(b.sigma_yy);
@@ -222,10 +224,13 @@ void write_protocol(hid_t f, const Scene& scene, const ProtocolResult& r) {
     write_vec(g, "eps_yy", eps);
     write_vec(g, "sigma_xx", sxx);
     write_vec(g, "sigma_yy", syy);
+    write_vec(g, "eps_xx_interior", exx_in);
+    write_vec(g, "eps_yy_interior", eyy_in);
     write_relaxed(g, rs);
     write_scalar_attr<double>(g, "E", r.E);
     write_scalar_attr<double>(g, "nu", r.nu);
     write_string_attr(g, "stress", scene.biaxial.virial_stress ? "virial" : "wall");
+    write_string_attr(g, "strain_measure", scene.biaxial.interior_strain ? "interior" : "box");
     H5Gclose(g);
   }
 }
