@@ -172,33 +172,31 @@ void write_protocol(hid_t f, const Scene& scene, const ProtocolResult& r) {
     write_scalar_attr<double>(g, "delta_w", scene.protocol.delta_w);
     H5Gclose(g);
   }
-  if (!r.probes.empty()) {
-    const hid_t g = group(f, "probes");
+  // A group of relaxed states with the jump each was forked at: `jump` and the
+  // measurement arrays; returns the open group for the caller's own datasets.
+  auto forks = [&](const char* name, const auto& items) {
+    const hid_t g = group(f, name);
     std::vector<std::uint64_t> jump;
     std::vector<const Relaxed*> rs;
-    for (const auto& pr : r.probes) {
-      jump.push_back(pr.jump);
-      rs.push_back(&pr.r);
+    for (const auto& it : items) {
+      jump.push_back(it.jump);
+      rs.push_back(&it.r);
     }
     write_vec(g, "jump", jump);
     write_relaxed(g, rs);
+    return g;
+  };
+  if (!r.probes.empty()) {
+    const hid_t g = forks("probes", r.probes);
     write_scalar_attr<double>(g, "pressure_target", scene.protocol.pressure_target);
     write_scalar_attr<std::int64_t>(g, "bracketed", r.pressure_bracketed ? 1 : 0);
     H5Gclose(g);
   }
   if (!r.curve.empty()) {
-    const hid_t g = group(f, "pressure_curve");
+    const hid_t g = forks("pressure_curve", r.curve);
     std::vector<double> target;
-    std::vector<std::uint64_t> jump;
-    std::vector<const Relaxed*> rs;
-    for (const auto& c : r.curve) {
-      target.push_back(c.phi_target);
-      jump.push_back(c.jump);
-      rs.push_back(&c.r);
-    }
+    for (const auto& c : r.curve) target.push_back(c.phi_target);
     write_vec(g, "phi_target", target);
-    write_vec(g, "jump", jump);
-    write_relaxed(g, rs);
     write_scalar_attr<double>(g, "phi_c_fit", r.phi_c.fit);
     write_scalar_attr<double>(g, "phi_c_fit_error", r.phi_c.fit_error);
     write_scalar_attr<std::int64_t>(g, "phi_c_fit_points", static_cast<std::int64_t>(r.phi_c.fit_points));

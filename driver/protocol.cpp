@@ -26,23 +26,32 @@ void affine_jump(System& s, double sx, double sy) {
   s.integ.restart();
 }
 
-double ls_slope(const std::vector<double>& x, const std::vector<double>& y) {
-  const std::size_t n = x.size();
-  if (n < 2) return std::numeric_limits<double>::quiet_NaN();
-  double mx = 0, my = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    mx += x[k];
-    my += y[k];
+LineFit line_fit(const std::vector<double>& x, const std::vector<double>& y) {
+  LineFit f;
+  f.n = x.size();
+  if (f.n < 2) return f;
+  for (std::size_t k = 0; k < f.n; ++k) {
+    f.mean_x += x[k];
+    f.mean_y += y[k];
   }
-  mx /= static_cast<double>(n);
-  my /= static_cast<double>(n);
-  double sxx = 0, sxy = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    sxx += (x[k] - mx) * (x[k] - mx);
-    sxy += (x[k] - mx) * (y[k] - my);
+  f.mean_x /= static_cast<double>(f.n);
+  f.mean_y /= static_cast<double>(f.n);
+  double sxy = 0;
+  for (std::size_t k = 0; k < f.n; ++k) {
+    f.sxx += (x[k] - f.mean_x) * (x[k] - f.mean_x);
+    sxy += (x[k] - f.mean_x) * (y[k] - f.mean_y);
   }
-  return sxx > 0 ? sxy / sxx : std::numeric_limits<double>::quiet_NaN();
+  if (!(f.sxx > 0)) return f;
+  f.slope = sxy / f.sxx;
+  f.intercept = f.mean_y - f.slope * f.mean_x;
+  for (std::size_t k = 0; k < f.n; ++k) {
+    const double r = y[k] - (f.slope * x[k] + f.intercept);
+    f.ssr += r * r;
+  }
+  return f;
 }
+
+double ls_slope(const std::vector<double>& x, const std::vector<double>& y) { return line_fit(x, y).slope; }
 
 Moduli isotropic_moduli(const std::vector<double>& exx, const std::vector<double>& eyy,
                         const std::vector<double>& dsxx, const std::vector<double>& dsyy) {
@@ -85,29 +94,17 @@ PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p
       y.push_back(p[k]);
     }
   c.fit_points = x.size();
-  const double a = ls_slope(x, y);
+  const LineFit lf = line_fit(x, y);
+  const double a = lf.slope;
   if (!std::isfinite(a) || !(a > 0)) return c;
-  const std::size_t n = x.size();
-  double mx = 0, my = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    mx += x[k];
-    my += y[k];
-  }
-  mx /= static_cast<double>(n);
-  my /= static_cast<double>(n);
-  const double b = my - a * mx;
   c.slope = a;
-  c.fit = -b / a;
-  if (n >= 3) {
-    double ssr = 0, sxx = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-      const double r = y[k] - (a * x[k] + b);
-      ssr += r * r;
-      sxx += (x[k] - mx) * (x[k] - mx);
-    }
-    const double s2 = ssr / static_cast<double>(n - 2);
-    // phi_c = mx - my / a: var = s2 / (n a^2) + (my^2 / a^4) s2 / sxx (mean and slope independent)
-    c.fit_error = std::sqrt(s2 / (static_cast<double>(n) * a * a) + (my * my) / (a * a * a * a) * s2 / sxx);
+  c.fit = -lf.intercept / a;
+  if (lf.n >= 3) {
+    const double s2 = lf.ssr / static_cast<double>(lf.n - 2);
+    const double n = static_cast<double>(lf.n), my = lf.mean_y;
+    // phi_c = mean_x - mean_y / a: var = s2 / (n a^2) + (mean_y^2 / a^4) s2 / sxx (mean and
+    // slope are independent)
+    c.fit_error = std::sqrt(s2 / (n * a * a) + (my * my) / (a * a * a * a) * s2 / lf.sxx);
   }
   return c;
 }

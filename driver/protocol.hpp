@@ -120,7 +120,14 @@ PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p
 // "12 s", "3.5 min", "2.1 h"; "unknown" for a negative or non-finite time.
 std::string fmt_seconds(double s);
 
-// Least-squares slope of y against x (NaN with fewer than two distinct x).
+// Least-squares line y = slope x + intercept (NaN slope with fewer than two distinct x).
+struct LineFit {
+  std::size_t n = 0;
+  double slope = std::numeric_limits<double>::quiet_NaN();
+  double intercept = std::numeric_limits<double>::quiet_NaN();
+  double mean_x = 0, mean_y = 0, sxx = 0, ssr = 0;  // ssr: sum of squared residuals
+};
+LineFit line_fit(const std::vector<double>& x, const std::vector<double>& y);
 double ls_slope(const std::vector<double>& x, const std::vector<double>& y);
 
 }  // namespace jamdem
