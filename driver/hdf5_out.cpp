@@ -138,6 +138,7 @@ void write_relaxed(hid_t g, const std::vector<const Relaxed*>& rs) {
   write_vec(g, "step", ucol([](const Relaxed& r) { return r.m.step; }));
   write_vec(g, "relax_steps", ucol([](const Relaxed& r) { return r.relax.steps; }));
   write_vec(g, "static", ucol([](const Relaxed& r) -> std::uint64_t { return r.relax.reached ? 1 : 0; }));
+  write_vec(g, "pressure_drift", col([](const Relaxed& r) { return r.relax.pressure_drift; }));
 }
 
 void write_protocol(hid_t f, const Scene& scene, const ProtocolResult& r) {

@@ -194,9 +194,12 @@ class Runner {
     double ke = relax_ke(s);
     const double ke_start = ke;
     const auto t_start = Clock::now();
+    const std::uint64_t tenth_left = pr_.max_relax_steps - pr_.max_relax_steps / 10;
+    double p_tenth = std::numeric_limits<double>::quiet_NaN();
     while ((r.steps < pr_.min_relax_steps || !(ke < pr_.ke_threshold)) && r.steps < pr_.max_relax_steps) {
       step(s, main);
       ++r.steps;
+      if (r.steps == tenth_left && pr_.max_relax_steps >= 10) p_tenth = judged(measure(s, sc_.measure));
       ke = relax_ke(s);
       if (!std::isfinite(ke)) nonfinite(s);
       if (report_due()) {
@@ -214,13 +217,17 @@ class Runner {
     }
     r.reached = ke < pr_.ke_threshold;
     r.kinetic_energy = ke;
+    if (!r.reached && std::isfinite(p_tenth)) {
+      const double p_end = judged(measure(s, sc_.measure));
+      r.pressure_drift = (p_end - p_tenth) / p_end;
+    }
     ++res_.relaxations;
     res_.relax_steps_total += r.steps;
     if (!r.reached) {
       ++res_.relax_guard_hits;
       if (progress_)
-        std::fprintf(stderr, "jamdem: %s: max_relax_steps = %llu reached with KE %.3e >= %.1e: NOT a static state\n",
-                     what, static_cast<unsigned long long>(pr_.max_relax_steps), ke, pr_.ke_threshold);
+        std::fprintf(stderr, "jamdem: %s: max_relax_steps = %llu reached with KE %.3e >= %.1e: NOT a static state (pressure drift over the last tenth %.1e)\n",
+                     what, static_cast<unsigned long long>(pr_.max_relax_steps), ke, pr_.ke_threshold, r.pressure_drift);
     }
     return r;
   }

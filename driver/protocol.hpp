@@ -35,6 +35,10 @@ struct RelaxResult {
   std::uint64_t steps = 0;  // steps spent relaxing
   bool reached = false;     // KE < ke_threshold; false: the max_relax_steps guard was hit
   double kinetic_energy = 0;
+  // With the guard hit: the relative change of the judged pressure over the last tenth of
+  // the relaxation, (p_end - p_0.9) / p_end, a measure of how far from rest it still was
+  // (NaN when KE < ke_threshold was reached, or with fewer than 10 steps).
+  double pressure_drift = std::numeric_limits<double>::quiet_NaN();
 };
 
 // A measured, relaxed state.

@@ -36,8 +36,9 @@ void print_relaxed(const char* label, const Relaxed& r) {
     std::printf("  %-16s static: KE %.3e after %llu relaxation steps\n", "", r.relax.kinetic_energy,
                 static_cast<unsigned long long>(r.relax.steps));
   else
-    std::printf("  %-16s NOT static: the max_relax_steps guard stopped relaxation after %llu steps at KE %.3e\n",
-                "", static_cast<unsigned long long>(r.relax.steps), r.relax.kinetic_energy);
+    std::printf("  %-16s NOT static: the max_relax_steps guard stopped relaxation after %llu steps at KE %.3e\n"
+                "  %-16s (p changed by %.1e of itself over the last tenth of it)\n",
+                "", static_cast<unsigned long long>(r.relax.steps), r.relax.kinetic_energy, "", r.relax.pressure_drift);
 }
 
 void print_protocol(const Scene& sc, const ProtocolResult& r) {
@@ -189,7 +190,8 @@ int run_command(const RunOptions& opt) {
          << ",\"z_no_rattlers\":" << json_num(fm.z_no_rattlers)
          << ",\"rattler_fraction\":" << json_num(fm.rattler_fraction) << ",\"psi6\":" << json_num(fm.psi6)
          << ",\"static\":" << (pres.final.relax.reached ? "true" : "false")
-         << ",\"relax_steps\":" << pres.final.relax.steps;
+         << ",\"relax_steps\":" << pres.final.relax.steps
+         << ",\"pressure_drift\":" << json_num(pres.final.relax.pressure_drift);
     if (scene.protocol.kind == Scene::Kind::Compact && scene.protocol.pressure_target > 0)
       js << ",\"pressure_target\":" << json_num(scene.protocol.pressure_target)
          << ",\"pressure_bracketed\":" << (pres.pressure_bracketed ? "true" : "false");
