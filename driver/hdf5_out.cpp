@@ -196,8 +196,25 @@ void write_protocol(hid_t f, const Scene& scene, const ProtocolResult& r) {
   if (!r.curve.empty()) {
     const hid_t g = forks("pressure_curve", r.curve);
     std::vector<double> target;
-    for (const auto& c : r.curve) target.push_back(c.phi_target);
+    std::vector<std::uint64_t> sample;
+    for (const auto& c : r.curve) {
+      target.push_back(c.phi_target);
+      sample.push_back(c.sample);
+    }
     write_vec(g, "phi_target", target);
+    write_vec(g, "sample", sample);
+    std::vector<double> fit, fit_err, thr, thr_err;
+    for (const auto& q : r.phi_c_samples) {
+      fit.push_back(q.fit);
+      fit_err.push_back(q.fit_error);
+      thr.push_back(q.threshold);
+      thr_err.push_back(q.threshold_error);
+    }
+    write_vec(g, "phi_c_fit_per_sample", fit);
+    write_vec(g, "phi_c_fit_error_per_sample", fit_err);
+    write_vec(g, "phi_c_threshold_per_sample", thr);
+    write_vec(g, "phi_c_threshold_error_per_sample", thr_err);
+    write_scalar_attr<std::int64_t>(g, "samples", static_cast<std::int64_t>(r.phi_c_samples.size()));
     write_scalar_attr<double>(g, "phi_c_fit", r.phi_c.fit);
     write_scalar_attr<double>(g, "phi_c_fit_error", r.phi_c.fit_error);
     write_scalar_attr<std::int64_t>(g, "phi_c_fit_points", static_cast<std::int64_t>(r.phi_c.fit_points));

@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 
+#include "driver/setup.hpp"
 #include "kernels/state_hash.hpp"
 
 namespace jamdem {
@@ -109,6 +110,31 @@ PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p
   return c;
 }
 
+PhiC pool_phi_c(const std::vector<PhiC>& per) {
+  if (per.size() == 1) return per[0];
+  PhiC c;
+  // mean and sample standard deviation of the finite estimates
+  auto pool = [&](double PhiC::*field, double& mean, double& sd) {
+    std::vector<double> v;
+    for (const auto& q : per)
+      if (std::isfinite(q.*field)) v.push_back(q.*field);
+    if (v.empty()) return;
+    mean = 0;
+    for (double x : v) mean += x;
+    mean /= static_cast<double>(v.size());
+    if (v.size() < 2) return;
+    double ss = 0;
+    for (double x : v) ss += (x - mean) * (x - mean);
+    sd = std::sqrt(ss / static_cast<double>(v.size() - 1));
+  };
+  double unused = 0;
+  pool(&PhiC::fit, c.fit, c.fit_error);
+  pool(&PhiC::threshold, c.threshold, c.threshold_error);
+  pool(&PhiC::slope, c.slope, unused);
+  for (const auto& q : per) c.fit_points += q.fit_points;
+  return c;
+}
+
 std::string fmt_seconds(double s) {
   char b[32];
   if (!std::isfinite(s) || s < 0) return "unknown";
@@ -156,6 +182,7 @@ class Runner {
   bool progress_;
   Clock::time_point t0_, last_;
   ProtocolResult res_;
+  bool main_path_ = true;  // compaction steps feed the time series and /compaction
 
   double judged(const Measurement& m) const { return pr_.pressure_virial ? m.pressure_virial : m.pressure_wall; }
 
@@ -251,13 +278,13 @@ class Runner {
     const double phi0 = measure_phi(s);
     for (std::uint64_t k = 1;; ++k) {
       const auto at = start + static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * pr_.delta_tau / sc_.dt));
-      while (s.step < at) step(s, true);
+      while (s.step < at) step(s, main_path_);
       const double f = (s.box.width() - pr_.delta_w) / s.box.width();
       affine_jump(s, f, f);
       const double phi = measure_phi(s);
       const Observables o = b_.observe(s);
       if (!std::isfinite(o.pressure_wall)) nonfinite(s);
-      res_.compaction.push_back({k, s.step, s.time(), s.box.width(), s.box.height(), phi, o.pressure_wall});
+      if (main_path_) res_.compaction.push_back({k, s.step, s.time(), s.box.width(), s.box.height(), phi, o.pressure_wall});
       if (report_due()) {
         const double frac = phi_goal > phi0 ? (phi - phi0) / (phi_goal - phi0) : 0.0;
         const double eta = frac > 0 ? elapsed() * (1 - frac) / frac : -1;
@@ -338,30 +365,44 @@ class Runner {
     s = *chosen.second;
   }
 
+  // One compaction per sample (particles.seed, seed + 1, ...; the first on the run's own
+  // system, which alone feeds the time series and /compaction); at each target the state
+  // is forked, relaxed and measured while the compaction goes on.
   void pressure_curve(System& s) {
-    std::size_t next = 0;
     const auto& targets = pr_.phi_targets;
     std::shared_ptr<System> last;
-    compact(s, targets.back(), [&](System& st, std::uint64_t k, double phi, double) {
-      while (next < targets.size() && phi >= targets[next]) {
-        auto fork = std::make_shared<System>(st);
-        CurvePoint c{targets[next], k, relax_measure(*fork, "relax fork", false)};
-        if (progress_)
-          std::fprintf(stderr, "jamdem: p(phi) point %zu/%zu: phi %.4f, static p %.4e, Z %.3f%s\n", next + 1,
-                       targets.size(), c.r.m.phi, c.r.pressure, c.r.m.z,
-                       c.r.relax.reached ? "" : " [relaxation guard hit]");
-        res_.curve.push_back(c);
-        last = fork;
-        ++next;
+    for (std::uint64_t sample = 0; sample < pr_.samples; ++sample) {
+      if (sample > 0) {
+        Scene other = sc_;
+        other.seed = sc_.seed + sample;
+        build_system(other, s);
+        main_path_ = false;
       }
-      return next < targets.size();
-    });
-    std::vector<double> phi, p;
-    for (const auto& c : res_.curve) {
-      phi.push_back(c.r.m.phi);
-      p.push_back(c.r.pressure);
+      std::size_t next = 0;
+      const std::size_t first = res_.curve.size();
+      compact(s, targets.back(), [&](System& st, std::uint64_t k, double phi, double) {
+        while (next < targets.size() && phi >= targets[next]) {
+          auto fork = std::make_shared<System>(st);
+          CurvePoint c{targets[next], k, sample, relax_measure(*fork, "relax fork", false)};
+          if (progress_)
+            std::fprintf(stderr, "jamdem: p(phi) sample %llu/%llu point %zu/%zu: phi %.4f, static p %.4e, Z %.3f%s\n",
+                         static_cast<unsigned long long>(sample + 1), static_cast<unsigned long long>(pr_.samples),
+                         next + 1, targets.size(), c.r.m.phi, c.r.pressure, c.r.m.z,
+                         c.r.relax.reached ? "" : " [relaxation guard hit]");
+          res_.curve.push_back(c);
+          last = fork;
+          ++next;
+        }
+        return next < targets.size();
+      });
+      std::vector<double> phi, p;
+      for (std::size_t k = first; k < res_.curve.size(); ++k) {
+        phi.push_back(res_.curve[k].r.m.phi);
+        p.push_back(res_.curve[k].r.pressure);
+      }
+      res_.phi_c_samples.push_back(estimate_phi_c(phi, p, pr_.phi_c_threshold, pr_.phi_c_fit_max_pressure));
     }
-    res_.phi_c = estimate_phi_c(phi, p, pr_.phi_c_threshold, pr_.phi_c_fit_max_pressure);
+    res_.phi_c = pool_phi_c(res_.phi_c_samples);
     res_.final = res_.curve.back().r;
     res_.has_final = true;
     s = *last;

@@ -63,6 +63,7 @@ struct Probe {  // a relaxed fork of the compaction path (pressure_target)
 struct CurvePoint {  // pressure_curve
   double phi_target;
   std::uint64_t jump;
+  std::uint64_t sample;  // 0 .. protocol.samples - 1 (particles.seed + sample)
   Relaxed r;
 };
 
@@ -101,7 +102,8 @@ struct ProtocolResult {
   std::vector<Probe> probes;
   bool pressure_bracketed = false;  // pressure_target: a probe below the target was found
   std::vector<CurvePoint> curve;
-  PhiC phi_c;
+  std::vector<PhiC> phi_c_samples;  // per sample, each with its own fit and interval errors
+  PhiC phi_c;                       // one sample: its estimate; several: mean and sample SD
   std::vector<BiaxialPoint> biaxial;
   double E = std::numeric_limits<double>::quiet_NaN();
   double nu = std::numeric_limits<double>::quiet_NaN();
@@ -123,6 +125,10 @@ PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p
 
 // "12 s", "3.5 min", "2.1 h"; "unknown" for a negative or non-finite time.
 std::string fmt_seconds(double s);
+
+// Several samples: each estimate is the mean over samples of the finite ones, its error
+// their sample standard deviation (NaN with fewer than two); fit_points is the total.
+PhiC pool_phi_c(const std::vector<PhiC>& per);
 
 // Least-squares line y = slope x + intercept (NaN slope with fewer than two distinct x).
 struct LineFit {

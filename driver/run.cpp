@@ -54,10 +54,12 @@ void print_protocol(const Scene& sc, const ProtocolResult& r) {
   std::printf("\n");
   if (r.has_final) print_relaxed(pr.kind == Scene::Kind::PressureCurve ? "last point" : "packing", r.final);
   if (!r.curve.empty()) {
-    std::printf("  p(phi)           %zu points", r.curve.size());
-    std::printf("; phi_c %.4f +- %.4f (fit of %zu points p <= %g), %.4f +- %.4f (p > %g)\n", r.phi_c.fit,
-                r.phi_c.fit_error, r.phi_c.fit_points, pr.phi_c_fit_max_pressure, r.phi_c.threshold,
-                r.phi_c.threshold_error, pr.phi_c_threshold);
+    const std::size_t ns = r.phi_c_samples.size();
+    std::printf("  p(phi)           %zu points in %zu sample%s", r.curve.size(), ns, ns == 1 ? "" : "s");
+    std::printf("; phi_c %.4f +- %.4f (fit of %zu points %g < p <= %g), %.4f +- %.4f (threshold p = %g)%s\n",
+                r.phi_c.fit, r.phi_c.fit_error, r.phi_c.fit_points, pr.phi_c_threshold, pr.phi_c_fit_max_pressure,
+                r.phi_c.threshold, r.phi_c.threshold_error, pr.phi_c_threshold,
+                ns == 1 ? "; errors: fit residuals, half the phi interval" : "; errors: sample-to-sample SD");
   }
   if (!r.biaxial.empty())
     std::printf("  biaxial          eps_yy %g in %d increments (%s stress): E %.4f, nu %.4f\n", sc.biaxial.strain,
@@ -197,7 +199,7 @@ int run_command(const RunOptions& opt) {
          << ",\"pressure_bracketed\":" << (pres.pressure_bracketed ? "true" : "false");
     if (!pres.biaxial.empty()) js << ",\"E\":" << json_num(pres.E) << ",\"nu\":" << json_num(pres.nu);
     if (!pres.curve.empty())
-      js << ",\"phi_c\":" << json_num(pres.phi_c.fit) << ",\"phi_c_error\":" << json_num(pres.phi_c.fit_error)
+      js << ",\"samples\":" << pres.phi_c_samples.size() << ",\"phi_c\":" << json_num(pres.phi_c.fit) << ",\"phi_c_error\":" << json_num(pres.phi_c.fit_error)
          << ",\"phi_c_threshold\":" << json_num(pres.phi_c.threshold)
          << ",\"phi_c_threshold_error\":" << json_num(pres.phi_c.threshold_error);
     js << ",\"relaxations\":" << pres.relaxations << ",\"relax_guard_hits\":" << pres.relax_guard_hits

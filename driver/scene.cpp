@@ -62,7 +62,7 @@ const std::map<std::string, std::set<std::string>>& schema() {
       {"protocol",
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
         "phi_targets", "ke_threshold", "max_relax_steps", "probe_every", "keep_states", "phi_max",
-        "phi_c_threshold", "phi_c_fit_max_pressure", "pressure", "ke_criterion", "min_relax_steps"}},
+        "phi_c_threshold", "phi_c_fit_max_pressure", "pressure", "ke_criterion", "min_relax_steps", "samples"}},
       {"biaxial", {"enabled", "strain", "increments", "stress", "strain_measure"}},
       {"measure", {"window", "rattler_min_contacts"}},
       {"output", {"hdf5", "png"}},
@@ -256,7 +256,8 @@ void parse_protocol(const Reader& r, Scene& s) {
         "keep_states", "phi_max", "pressure"}},
       {Kind::PressureCurve,
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_targets", "ke_threshold", "ke_criterion",
-        "max_relax_steps", "min_relax_steps", "phi_max", "phi_c_threshold", "phi_c_fit_max_pressure", "pressure"}},
+        "max_relax_steps", "min_relax_steps", "phi_max", "phi_c_threshold", "phi_c_fit_max_pressure", "pressure",
+        "samples"}},
   };
   for (const auto& key : schema().at("protocol"))
     if (const auto* v = r.get("protocol", key); v && !uses.at(pr.kind).count(key))
@@ -309,6 +310,12 @@ void parse_protocol(const Reader& r, Scene& s) {
            "the last target must be below protocol.phi_max = " + fmt_num(pr.phi_max));
   }
   if (r.choice("protocol", "pressure", {"wall", "virial"}, sv)) pr.pressure_virial = sv == "virial";
+  if (r.integer("protocol", "samples", 1, 100000, iv)) {
+    pr.samples = static_cast<std::uint64_t>(iv);
+    if (pr.samples > 1 && !s.file.empty())
+      fail(*r.get("protocol", "samples"), "protocol.samples",
+           "several samples need generated particles (particles.seed + k), not particles.file");
+  }
   r.real("protocol", "ke_threshold", kPositive, pr.ke_threshold);
   if (r.choice("protocol", "ke_criterion", {"total", "no_free_spin"}, sv))
     pr.ke_without_free_spin = sv == "no_free_spin";
@@ -534,7 +541,7 @@ std::string Scene::resolved_toml() const {
   if (pr.kind == Kind::PressureCurve) {
     os << "phi_targets = ";
     list(pr.phi_targets);
-    os << "\nphi_c_threshold = " << pr.phi_c_threshold
+    os << "\nsamples = " << pr.samples << "\nphi_c_threshold = " << pr.phi_c_threshold
        << "\nphi_c_fit_max_pressure = " << pr.phi_c_fit_max_pressure << "\n";
   }
   if (pr.kind != Kind::Run)

@@ -60,6 +60,7 @@ struct Scene {
     double phi_target = 0.0;                // compact: stop at this interior phi (0: unused)
     double pressure_target = 0.0;           // compact: stop at this static pressure (0: unused)
     std::vector<double> phi_targets;        // pressure_curve
+    std::uint64_t samples = 1;              // pressure_curve: compactions, seeds seed, seed + 1, ...
     double ke_threshold = 1e-14;
     bool ke_without_free_spin = false;      // ke_criterion = "total" or "no_free_spin"
     std::uint64_t max_relax_steps = 200000;

@@ -352,6 +352,12 @@ TEST(InputProtocol, KeysAreCheckedPerKind) {
              {"bad.toml:3", "protocol.phi_targets", "ascending"});
   expect_all(scene_error("[protocol]\nkind = \"pressure_curve\"\nphi_targets = [0.8, \"x\"]\n"),
              {"bad.toml:3", "protocol.phi_targets", "expected a number"});
+  expect_all(input_error([] {
+               parse_scene("[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\n[protocol]\nkind = \"pressure_curve\"\n"
+                           "phi_targets = [0.8]\nsamples = 2\n",
+                           "bad.toml", {});
+             }),
+             {"bad.toml:8", "protocol.samples", "particles.file"});
   // the biaxial test follows compact or relax
   expect_all(scene_error("[protocol]\nkind = \"pressure_curve\"\nphi_targets = [0.8]\n[biaxial]\nenabled = true\n"),
              {"bad.toml:5", "biaxial.enabled", "compact", "relax"});

@@ -238,4 +238,22 @@ TEST(Protocol, PhiCEstimatesOnAKnownCurve) {
   EXPECT_NEAR(c.threshold_error, 0.005, 1e-12);
 }
 
+// Several samples: mean and sample standard deviation of the finite per-sample estimates.
+TEST(Protocol, PhiCPooledOverSamplesIsMeanAndSpread) {
+  std::vector<PhiC> per(3);
+  per[0].fit = 0.83;
+  per[1].fit = 0.84;
+  per[2].fit = 0.85;
+  per[0].threshold = 0.835;
+  per[2].threshold = 0.845;  // sample 1 has no threshold crossing (NaN): left out
+  for (auto& q : per) q.fit_points = 4;
+  const PhiC c = pool_phi_c(per);
+  EXPECT_NEAR(c.fit, 0.84, 1e-14);
+  EXPECT_NEAR(c.fit_error, 0.01, 1e-14);
+  EXPECT_NEAR(c.threshold, 0.84, 1e-14);
+  EXPECT_NEAR(c.threshold_error, std::sqrt(2 * 0.005 * 0.005), 1e-14);
+  EXPECT_EQ(c.fit_points, 12u);
+  EXPECT_EQ(pool_phi_c({per[1]}).fit, 0.84);  // one sample: its own estimate and errors
+}
+
 }  // namespace
