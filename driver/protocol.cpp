@@ -324,6 +324,7 @@ class Runner {
       const System* src = nullptr;
       for (const auto& [kk, st] : kept)
         if (kk == k) src = &st;
+      if (!src) throw std::logic_error("pressure_target: jump " + std::to_string(k) + " is no longer stored");
       auto fork = std::make_shared<System>(*src);
       const double phi = measure_phi(*fork);
       Relaxed r = relax_measure(*fork, "relax probe", false);

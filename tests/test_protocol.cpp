@@ -140,6 +140,40 @@ max_relax_steps = 3000
     }
 }
 
+// paper.md item 7: the stop at a static pressure is the first stored jump whose relaxed
+// fork reaches the target; the jump before it, relaxed, stays below (the bisection closes
+// the bracket to one jump), and the run's state is that fork.
+TEST(Protocol, PressureTargetStopsAtTheFirstJumpWhoseRelaxedPressureReachesIt) {
+  const Ran r = run_scene(R"(
+[particles]
+count = 300
+seed = 5
+[protocol]
+kind = "compact"
+strain_rate = 1e-2
+pressure_target = 0.01
+probe_every = 4
+max_relax_steps = 2000
+)");
+  const double target = 0.01;
+  ASSERT_TRUE(r.res.pressure_bracketed);
+  ASSERT_GE(r.res.probes.size(), 2u);
+  const Probe* chosen = nullptr;
+  for (const auto& p : r.res.probes)
+    if (p.r.hash == state_hash(r.sys)) chosen = &p;
+  ASSERT_NE(chosen, nullptr) << "the run's state is not one of the relaxed probes";
+  EXPECT_GE(chosen->r.pressure, target);
+  EXPECT_EQ(r.res.final.pressure, chosen->r.pressure);
+  bool below_next_to_it = false;
+  for (const auto& p : r.res.probes) {
+    if (p.jump < chosen->jump) EXPECT_LT(p.r.pressure, target) << "jump " << p.jump;  // monotone here
+    if (p.jump + 1 == chosen->jump) below_next_to_it = p.r.pressure < target;
+  }
+  EXPECT_TRUE(below_next_to_it);
+  std::printf("[pressure stop] %zu probes, stop at jump %llu: p %.4e (target %.2e)\n", r.res.probes.size(),
+              static_cast<unsigned long long>(chosen->jump), chosen->r.pressure, target);
+}
+
 // paper.md item 6: on a relaxed packing the mean wall pressure and the interior virial
 // pressure agree. 1000 frictional disks compacted at 1e-2 to phi 0.86 (p about 0.02).
 // Measured: they differ by about 4% (the virial higher); asked: within 8%.
