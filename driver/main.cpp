@@ -13,7 +13,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   jamdem::RunOptions ro;
-  auto* run = app.add_subcommand("run", "Run a scene (the embedded default scene when none is given)");
+  auto* run = app.add_subcommand(
+      "run", "Run a scene (none given: the embedded default, the paper's protocol in miniature; see `jamdem default-scene`)");
   run->add_option("scene", ro.scene_path, "Scene file (TOML); see docs/scenes.md");
   run->add_option("--set", ro.overrides, "Override a scene key: --set section.key=value (repeatable)")
       ->type_name("KEY=VALUE");
