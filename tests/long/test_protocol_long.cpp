@@ -2,7 +2,9 @@
 // longer relaxations than the default suite's single-sample check (tests/test_cli.cpp):
 // 1000 disks, strain rate 1.42e-3, 14 targets, at most 50,000 relaxation steps per fork.
 // phi_c is asked to lie within 0.02 of the paper's 0.842 by both estimates, and the
-// sample-to-sample spread to be below 0.01. Run time about 2-4 minutes on one core.
+// sample-to-sample spread to be below 0.01. Measured (scalar, seeds 1-3): fit 0.8422,
+// 0.8421, 0.8419 -> 0.8421 +- 0.0002; threshold (p = 1e-4) 0.8402, 0.8413, 0.8383 ->
+// 0.8399 +- 0.0015; every relaxation stopped by the 50,000-step guard. About 90 s of CPU.
 #include <gtest/gtest.h>
 
 #include <cstdio>
