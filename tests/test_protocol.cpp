@@ -34,7 +34,8 @@ Ran run_scene(const std::string& toml, const std::vector<std::string>& overrides
   return r;
 }
 
-// A small frictional compaction: 300 disks, a fast rate, short relaxations.
+// A small frictional compaction: 300 disks, a fast rate, short relaxations; the target
+// (and the kind) come as overrides.
 const char* kSmall = R"(
 [particles]
 count = 300
@@ -42,7 +43,6 @@ seed = 5
 [protocol]
 kind = "compact"
 strain_rate = 1e-2
-phi_target = 0.80
 max_relax_steps = 3000
 )";
 
@@ -72,7 +72,7 @@ TEST(Protocol, AffineJumpScalesWallsAndCentresKeepsVelocitiesAndHistory) {
 // overlaps (brute force) has its force in the list; rebuilds come from the displacement
 // criterion alone.
 TEST(Protocol, NeighbourListStaysCompleteThroughJumps) {
-  Scene sc = parse_scene(kSmall, "t.toml", {});
+  Scene sc = parse_scene(kSmall, "t.toml", {"protocol.phi_target=0.8"});
   System s;
   build_system(sc, s);
   auto b = make_backend("scalar", 1);
@@ -101,17 +101,7 @@ TEST(Protocol, NeighbourListStaysCompleteThroughJumps) {
 // paper.md item 9: a fork of the one compaction path, relaxed, has the same bits as a
 // separate run stopped at that target; on every backend and thread count.
 TEST(Protocol, ForkEqualsSeparateRunStoppedAtTheTarget) {
-  const std::string curve_toml = R"(
-[particles]
-count = 300
-seed = 5
-[protocol]
-kind = "pressure_curve"
-strain_rate = 1e-2
-phi_targets = [0.72, 0.78]
-max_relax_steps = 3000
-)";
-  const Ran c = run_scene(curve_toml);
+  const Ran c = run_scene(kSmall, {"protocol.kind=\"pressure_curve\"", "protocol.phi_targets=[0.72, 0.78]"});
   ASSERT_EQ(c.res.curve.size(), 2u);
   const Ran sep = run_scene(kSmall, {"protocol.phi_target=0.72"});
   EXPECT_EQ(hash_hex(c.res.curve[0].r.hash), hash_hex(state_hash(sep.sys)));
@@ -144,17 +134,8 @@ max_relax_steps = 3000
 // fork reaches the target; the jump before it, relaxed, stays below (the bisection closes
 // the bracket to one jump), and the run's state is that fork.
 TEST(Protocol, PressureTargetStopsAtTheFirstJumpWhoseRelaxedPressureReachesIt) {
-  const Ran r = run_scene(R"(
-[particles]
-count = 300
-seed = 5
-[protocol]
-kind = "compact"
-strain_rate = 1e-2
-pressure_target = 0.01
-probe_every = 4
-max_relax_steps = 2000
-)");
+  const Ran r = run_scene(kSmall, {"protocol.pressure_target=0.01", "protocol.probe_every=4",
+                                   "protocol.max_relax_steps=2000"});
   const double target = 0.01;
   ASSERT_TRUE(r.res.pressure_bracketed);
   ASSERT_GE(r.res.probes.size(), 2u);
