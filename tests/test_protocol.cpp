@@ -156,8 +156,9 @@ TEST(Protocol, PressureTargetStopsAtTheFirstJumpWhoseRelaxedPressureReachesIt) {
 }
 
 // paper.md item 6: on a relaxed packing the mean wall pressure and the interior virial
-// pressure agree. 1000 frictional disks compacted at 1e-2 to phi 0.86 (p about 0.02).
-// Measured: they differ by about 4% (the virial higher); asked: within 8%.
+// pressure agree. 1000 frictional disks compacted at 1e-2 to phi 0.86 (p about 0.023).
+// Measured: the virial is 1.9% higher (3.9% on the default job's packing; LAMMPS on the
+// same scene, paper.md: about 4%); asked: within 8%.
 TEST(Protocol, WallPressureEqualsInteriorVirialOnARelaxedPacking) {
   const Ran r = run_scene(R"(
 [particles]
