@@ -109,6 +109,9 @@ std::vector<BackendInfo> list_backends() {
   const std::string simd = cpu_simd_note();
   const bool simd_runs = kHaveSimd && (cpu_has_avx2() || cpu_has_avx512());
   return {
+      {"auto", true, true,
+       std::string("the fastest this CPU runs: ") + (simd_runs ? "simd (1 thread) or omp-simd" : "scalar (1 thread) or omp") +
+           "; the same bits as any other"},
       {"scalar", true, true, "reference: one thread, plain loops (the oracle)"},
       {"simd", kHaveSimd, simd_runs, "one thread, xsimd lanes: " + simd},
       {"omp", true, true, "OpenMP threads over the scalar kernels"},
@@ -126,6 +129,11 @@ std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads)
       throw std::invalid_argument("backend '" + name + "' runs on one thread; for --threads " +
                                   std::to_string(threads) + " use " + alt);
   };
+  if (name == "auto" && isa.empty()) {
+    const bool simd_runs = kHaveSimd && (cpu_has_avx2() || cpu_has_avx512());
+    if (threads == 1) return make_backend(simd_runs ? "simd" : "scalar", 1);
+    return make_backend(simd_runs ? "omp-simd" : "omp", threads);
+  }
   if (name == "scalar" && isa.empty()) {
     one_thread("omp");
     return make_scalar_backend();

@@ -7,7 +7,7 @@ namespace jamdem {
 struct RunOptions {
   std::string scene_path;  // empty: the embedded default scene
   std::vector<std::string> overrides;
-  std::string backend = "scalar";
+  std::string backend = "auto";  // the fastest this CPU runs; every backend gives the same bits
   int threads = 1;
   std::string out;  // HDF5 path, empty: output.hdf5 of the scene (empty: none)
   std::string png;  // PNG of the final packing, empty: output.png of the scene (empty: none)

@@ -164,7 +164,12 @@ TEST(Cli, JsonStateHashIsRepeatable) {
   EXPECT_EQ(ja.at("state_hash"), jb.at("state_hash"));
   EXPECT_EQ(ja.at("steps"), "300");
   EXPECT_EQ(ja.at("n_particles"), "80");
-  EXPECT_EQ(ja.at("backend"), "scalar");
+  // the default backend is the fastest this CPU runs, named as what it resolved to
+  EXPECT_TRUE(ja.at("backend") == "scalar" || ja.at("backend").rfind("simd:", 0) == 0) << ja.at("backend");
+  const auto sc = run_bin(d, "run gas.toml --json --quiet --backend scalar");
+  ASSERT_EQ(sc.rc, 0) << sc.err;
+  EXPECT_EQ(parse_json(last_line(sc.out)).at("backend"), "scalar");
+  EXPECT_EQ(parse_json(last_line(sc.out)).at("state_hash"), ja.at("state_hash"));
   // --quiet --json prints the JSON alone, with the same hash
   const auto q = run_bin(d, "run gas.toml --json --quiet");
   ASSERT_EQ(q.rc, 0) << q.err;
