@@ -38,6 +38,9 @@ Observables compute_observables(const System& s, int threads) {
   const Particles& p = s.p;
   const ContactParams& law = s.law;
   Observables o;
+  // With mu = 0 the tangential spring exerts no force (F^t is capped at 0), so its energy
+  // is not counted; the frictionless kernel variant keeps no u^t at all.
+  const bool tangential = !(law.mu == 0.0);
   o.ke_translational = chunked(p.n, threads, nullptr, [&](std::size_t i, std::size_t&) {
     return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]);
   });
@@ -51,7 +54,8 @@ Observables compute_observables(const System& s, int threads) {
     const auto g = pair_geometry(p.x[i] - p.x[j], p.y[i] - p.y[j], p.diameter[i], p.diameter[j]);
     if (!g.touching) return 0.0;
     ++c;
-    return 0.5 * law.kn * (g.delta * g.delta) + 0.5 * law.kt * (s.nl.ut[k] * s.nl.ut[k]);
+    const double u = tangential ? s.nl.ut[k] : 0.0;
+    return 0.5 * law.kn * (g.delta * g.delta) + (tangential ? 0.5 * law.kt * (u * u) : 0.0);
   });
   double pe_walls = 0.0;
   double mean = 0.0;
@@ -60,8 +64,8 @@ Observables compute_observables(const System& s, int threads) {
       const double delta = 0.5 * p.diameter[i] - s.box.wall_distance(w, p.x[i], p.y[i]);
       if (!(delta > 0.0)) return 0.0;
       ++c;
-      const double u = s.wall.ut[w][i];
-      return 0.5 * law.kn * (delta * delta) + 0.5 * law.kt * (u * u);
+      const double u = tangential ? s.wall.ut[w][i] : 0.0;
+      return 0.5 * law.kn * (delta * delta) + (tangential ? 0.5 * law.kt * (u * u) : 0.0);
     });
     const double force = chunked(p.n, threads, nullptr, [&](std::size_t i, std::size_t&) {
       const double di = p.diameter[i];
@@ -69,7 +73,8 @@ Observables compute_observables(const System& s, int threads) {
       if (!(delta > 0.0)) return 0.0;
       // dt = 0: the force implied by the stored u^t
       const auto r = contact_law(law, 0.0, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i],
-                                 p.vy[i], (di * p.omega[i]) * 0.5, 0.5 * di, 0.0, s.wall.ut[w][i]);
+                                 p.vy[i], (di * p.omega[i]) * 0.5, 0.5 * di, 0.0,
+                                 tangential ? s.wall.ut[w][i] : 0.0);
       return -r.fn;
     });
     const double len = s.box.wall_length(w);

@@ -80,26 +80,30 @@ class ParallelBackend final : public Backend {
   }
 
   void build_list(System& s) override {
-    // 1. history -> hash (concurrent inserts; sized first so it cannot fill)
-    std::size_t live = 0;
-    for (auto a : s.nl.active) live += a;
-    s.history.reserve(live);
-    std::atomic<bool> full{false};
+    // 1. history -> hash (concurrent inserts; sized first so it cannot fill); the
+    // frictionless variant keeps no tangential history
+    const bool friction = s.variant.friction;
     constexpr std::size_t kBatch = 512;
-    for_blocks(s.nl.size(), [&](std::size_t b, std::size_t e) {
-      std::uint64_t keys[kBatch];
-      double ut[kBatch];
-      for (std::size_t k0 = b; k0 < e; k0 += kBatch) {
-        std::size_t m = 0;
-        for (std::size_t k = k0; k < std::min(e, k0 + kBatch); ++k)
-          if (s.nl.active[k]) {
-            keys[m] = pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]);
-            ut[m++] = s.nl.ut[k];
-          }
-        if (s.history.insert_batch(keys, ut, m) != 0) full = true;
-      }
-    });
-    if (full) collect_history(s);  // not expected; the serial path grows the table as needed
+    if (friction) {
+      std::size_t live = 0;
+      for (auto a : s.nl.active) live += a;
+      s.history.reserve(live);
+      std::atomic<bool> full{false};
+      for_blocks(s.nl.size(), [&](std::size_t b, std::size_t e) {
+        std::uint64_t keys[kBatch];
+        double ut[kBatch];
+        for (std::size_t k0 = b; k0 < e; k0 += kBatch) {
+          std::size_t m = 0;
+          for (std::size_t k = k0; k < std::min(e, k0 + kBatch); ++k)
+            if (s.nl.active[k]) {
+              keys[m] = pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]);
+              ut[m++] = s.nl.ut[k];
+            }
+          if (s.history.insert_batch(keys, ut, m) != 0) full = true;
+        }
+      });
+      if (full) collect_history(s);  // not expected; the serial path grows the table as needed
+    }
 
     // 2. reorder storage by cell
     if (s.reorder_every > 0 && s.nl.builds % static_cast<std::uint64_t>(s.reorder_every) == 0) {
@@ -151,9 +155,10 @@ class ParallelBackend final : public Backend {
 
     // 4. hash -> history beside the new list
     const std::size_t np = s.nl.size();
-    s.nl.ut.resize(np);
     s.nl.active.resize(np);
-    for_blocks(np, [&](std::size_t b, std::size_t e) {
+    if (friction) s.nl.ut.resize(np);
+    if (!friction) std::fill(s.nl.active.begin(), s.nl.active.end(), 0);
+    if (friction) for_blocks(np, [&](std::size_t b, std::size_t e) {
       std::uint64_t keys[kBatch];
       for (std::size_t k0 = b; k0 < e; k0 += kBatch) {
         const std::size_t m = std::min(e, k0 + kBatch) - k0;

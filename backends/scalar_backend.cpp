@@ -27,12 +27,17 @@ class ScalarBackend final : public Backend {
 
   void forces(System& s, bool advance) override {
     kernels::zero_forces(s, 0, s.p.n);
-    if (advance) {
-      kernels::pair_forces_scatter<true>(s, 0, s.nl.size());
-      kernels::wall_forces<true>(s, 0, s.p.n);
+    // the kernel variant's friction flag picks the instantiation (kernels/variant.hpp)
+    auto run = [&]<bool Advance, bool Fr>() {
+      kernels::pair_forces_scatter<Advance, Fr>(s, 0, s.nl.size());
+      kernels::wall_forces<Advance, Fr>(s, 0, s.p.n);
+    };
+    if (s.variant.friction) {
+      if (advance) run.template operator()<true, true>();
+      else run.template operator()<false, true>();
     } else {
-      kernels::pair_forces_scatter<false>(s, 0, s.nl.size());
-      kernels::wall_forces<false>(s, 0, s.p.n);
+      if (advance) run.template operator()<true, false>();
+      else run.template operator()<false, false>();
     }
   }
 

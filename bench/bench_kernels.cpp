@@ -473,12 +473,53 @@ void register_reference() {
 
 }  // namespace
 
+// ---- kernel variants (kernels/variant.hpp) ----
+// The dense state with mu = 0, stepped by one backend with the general kernels or with the
+// variant build_system would choose; for "frictionless" the disks keep the spins of the
+// relaxed state, so rotation stays in and only friction is left out.
+void BM_variant(benchmark::State& st, std::string backend, int threads, std::string mode) {
+  const auto n = static_cast<std::size_t>(st.range(0));
+  System s;
+  copy_state(prepared(n), s);
+  s.law.mu = 0.0;
+  // the relaxed state spins (it was made with mu = 0.4): stop the spins for the
+  // non-rotating variant, keep them otherwise
+  if (mode != "frictionless")
+    for (std::size_t i = 0; i < s.p.n; ++i) s.p.omega[i] = 0.0;
+  apply_variant(s, choose_variant(s, mode == "general"));
+  if (s.variant.name() != mode) {
+    st.SkipWithError(("variant " + s.variant.name() + " instead of " + mode).c_str());
+    return;
+  }
+  auto b = make_backend(backend, threads);
+  b->step(s);  // untimed: the first step after the change of law
+  for (auto _ : st) b->step(s);
+  report(st, s, static_cast<std::int64_t>(n));
+}
+
+void register_variants() {
+  for (const auto& [name, threads] : std::vector<std::pair<std::string, int>>{
+           {"scalar", 1}, {"simd:avx512", 1}, {"omp-simd:avx512", 2}, {"simd:avx2", 1}}) {
+    try {
+      (void)make_backend(name, threads);
+    } catch (const std::exception&) {
+      continue;
+    }
+    for (const char* mode : {"general", "frictionless", "frictionless-norotation"}) {
+      const std::string label = "variant/" + name + "/t" + std::to_string(threads) + "/mu0_" + mode;
+      auto* bm = benchmark::RegisterBenchmark(label.c_str(), BM_variant, name, threads, std::string(mode));
+      bm->ArgName("N")->UseRealTime()->Unit(benchmark::kMicrosecond)->Arg(1000)->Arg(100000);
+      bm->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
+    }
+  }
+}
+
 int main(int argc, char** argv) {
   const unsigned hw = std::thread::hardware_concurrency();
   // Every compiled backend at 1 thread and at all hardware threads where it takes them, and
   // both instruction sets of the SIMD backends; what this CPU or build cannot run is skipped.
   for (const auto& info : list_backends()) {
-    if (!info.compiled) continue;
+    if (!info.compiled || info.name == "auto") continue;  // auto is one of the others
     std::vector<std::string> names{info.name};
     if (info.name == "simd" || info.name == "omp-simd") names = {info.name + ":avx512", info.name + ":avx2"};
     for (const auto& name : names) {
@@ -497,6 +538,7 @@ int main(int argc, char** argv) {
     }
   }
   register_reference();
+  register_variants();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

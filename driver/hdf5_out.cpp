@@ -292,21 +292,21 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
     std::vector<double> fn, ft, ut;
     LawResult<double> r;  // dt = 0: the forces implied by the stored u^t
     for (std::size_t k = 0; k < s.nl.size(); ++k) {
-      if (!kernels::eval_pair<false>(s, k, 0.0, r)) continue;
+      if (!kernels::observe_pair(s, k, r)) continue;
       ci.push_back(p.id[s.nl.i[k]]);
       cj.push_back(p.id[s.nl.j[k]]);
       fn.push_back(r.fn);
       ft.push_back(r.ft);
-      ut.push_back(s.nl.ut[k]);
+      ut.push_back(s.variant.friction ? s.nl.ut[k] : 0.0);
     }
     for (std::size_t i = 0; i < p.n; ++i)
       for (int w = 0; w < kNumWalls; ++w) {
-        if (!kernels::eval_wall<false>(s, i, w, 0.0, r)) continue;
+        if (!kernels::observe_wall(s, i, w, r)) continue;
         ci.push_back(p.id[i]);
         cj.push_back(-1 - w);
         fn.push_back(r.fn);
         ft.push_back(r.ft);
-        ut.push_back(s.wall.ut[w][i]);
+        ut.push_back(s.variant.friction ? s.wall.ut[w][i] : 0.0);
       }
     const hid_t g = group(f, "contacts");
     write_vec(g, "i", ci);

@@ -96,8 +96,10 @@ int run_command(const RunOptions& opt) {
   System sys;
   std::unique_ptr<Backend> backend;
   try {
-    scene = opt.scene_path.empty() ? parse_scene(kDefaultScene, "<default scene>", opt.overrides)
-                                   : load_scene_file(opt.scene_path, opt.overrides);
+    std::vector<std::string> overrides = opt.overrides;
+    if (!opt.kernel.empty()) overrides.push_back("run.kernel=\"" + opt.kernel + "\"");
+    scene = opt.scene_path.empty() ? parse_scene(kDefaultScene, "<default scene>", overrides)
+                                   : load_scene_file(opt.scene_path, overrides);
     backend = make_backend(opt.backend, opt.threads);
     build_system(scene, sys);
   } catch (const InputError& e) {
@@ -182,7 +184,7 @@ int run_command(const RunOptions& opt) {
      << ",\"n_contacts\":" << obs.n_contacts() << ",\"n_wall_contacts\":" << obs.n_wall_contacts
      << ",\"pressure_wall\":" << json_num(obs.pressure_wall) << ",\"time\":" << json_num(sys.time())
      << ",\"list_builds\":" << sys.nl.builds << ",\"backend\":\"" << backend->name()
-     << "\",\"threads\":" << backend->threads();
+     << "\",\"threads\":" << backend->threads() << ",\"kernel\":\"" << sys.variant.name() << "\"";
   if (!is_run) {
     js << ",\"protocol\":\"" << kind_name(scene.protocol.kind) << "\",\"steps_total\":" << steps_all;
     if (pres.has_final)
@@ -239,9 +241,9 @@ int run_command(const RunOptions& opt) {
     std::printf("  kinetic energy   %.6e -> %.6e\n", ke0, obs.kinetic_energy);
     std::printf("  contacts         %zu (%zu with walls)\n", obs.n_contacts(), obs.n_wall_contacts);
     std::printf("  wall pressure    %.6e%s\n", obs.pressure_wall, is_run ? "" : " (final state)");
-    std::printf("  wall time        %.3f s, %.3g particle-steps/s (backend %s, %d thread%s)\n",
+    std::printf("  wall time        %.3f s, %.3g particle-steps/s (backend %s, %d thread%s, kernel %s)\n",
                 wall_seconds, psps, backend->name().c_str(), backend->threads(),
-                backend->threads() == 1 ? "" : "s");
+                backend->threads() == 1 ? "" : "s", sys.variant.name().c_str());
     std::printf("  state hash       %s\n", hash.c_str());
     if (!out.empty()) std::printf("  output           %s\n", out.c_str());
     if (!png.empty()) std::printf("  picture          %s\n", png_note.empty() ? png.c_str() : png_note.c_str());

@@ -9,6 +9,7 @@ struct RunOptions {
   std::vector<std::string> overrides;
   std::string backend = "auto";  // the fastest this CPU runs; every backend gives the same bits
   int threads = 1;
+  std::string kernel;  // empty: the scene's run.kernel; "auto" or "general" overrides it
   std::string out;  // HDF5 path, empty: output.hdf5 of the scene (empty: none)
   std::string png;  // PNG of the final packing, empty: output.png of the scene (empty: none)
   bool json = false;

@@ -58,7 +58,7 @@ const std::map<std::string, std::set<std::string>>& schema() {
         "placement", "allow_overlap"}},
       {"contact", {"kn", "kt", "eta_n", "eta_t", "mu", "slip", "normal_clamp", "torque_arm"}},
       {"run",
-       {"dt", "integrator", "adams_order", "steps", "skin", "reorder_every", "output_every"}},
+       {"dt", "integrator", "adams_order", "steps", "skin", "reorder_every", "output_every", "kernel"}},
       {"protocol",
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
         "phi_targets", "ke_threshold", "max_relax_steps", "probe_every", "keep_states", "phi_max",
@@ -474,6 +474,7 @@ Scene parse_scene(const std::string& text, const std::string& name,
   if (r.integer("run", "reorder_every", 0, 1000000, iv)) s.reorder_every = static_cast<int>(iv);
   if (r.integer("run", "output_every", 0, std::numeric_limits<std::int64_t>::max(), iv))
     s.output_every = static_cast<std::uint64_t>(iv);
+  if (r.choice("run", "kernel", {"auto", "general"}, sv)) s.kernel = sv;
 
   parse_protocol(r, s);
   return s;
@@ -521,7 +522,8 @@ std::string Scene::resolved_toml() const {
      << "\"\n\n[run]\ndt = " << dt << "\nintegrator = \""
      << (integrator == IntegratorKind::Adams ? "adams" : "verlet") << "\"\nadams_order = "
      << adams_order << "\nsteps = " << steps << "\nskin = " << skin
-     << "\nreorder_every = " << reorder_every << "\noutput_every = " << sample_interval() << "\n";
+     << "\nreorder_every = " << reorder_every << "\noutput_every = " << sample_interval()
+     << "\nkernel = \"" << kernel << "\"\n";
   const Protocol& pr = protocol;
   os << "\n[protocol]\nkind = \"" << kind_name(pr.kind) << "\"\n";
   if (pr.kind == Kind::Compact || pr.kind == Kind::PressureCurve) {

@@ -48,6 +48,7 @@ struct Scene {
   double skin = 0.3;
   int reorder_every = 1;
   std::uint64_t output_every = 0;  // 0: steps / 100 (at least 1)
+  std::string kernel = "auto";     // auto: the leanest kernel variant; general: all parts
 
   // [protocol] (docs/scenes.md): what the run does with the system.
   enum class Kind { Run, Compact, PressureCurve, Relax };

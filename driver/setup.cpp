@@ -291,6 +291,7 @@ void build_system(const Scene& sc, System& s) {
   s.reorder_every = sc.reorder_every;
   s.step = 0;
   s.prepare();
+  apply_variant(s, choose_variant(s, sc.kernel == "general"));
 }
 
 }  // namespace jamdem

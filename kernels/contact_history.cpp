@@ -17,6 +17,10 @@ ContactHistory::ContactHistory(const ContactHistory& other) { *this = other; }
 
 ContactHistory& ContactHistory::operator=(const ContactHistory& other) {
   if (this == &other) return *this;
+  if (other.capacity_ == 0) {
+    release();
+    return *this;
+  }
   allocate(other.capacity_);
   for (const auto& [k, v] : other.entries()) insert(k, v);
   return *this;
@@ -41,6 +45,14 @@ void ContactHistory::clear() {
     slots_[s].key.store(kEmpty, std::memory_order_relaxed);
     slots_[s].value.store(kPending, std::memory_order_relaxed);
   }
+  size_.store(0);
+  used_.store(0);
+  tombstones_.store(0);
+}
+
+void ContactHistory::release() {
+  slots_.reset();
+  capacity_ = 0;
   size_.store(0);
   used_.store(0);
   tombstones_.store(0);

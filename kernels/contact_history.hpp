@@ -61,6 +61,7 @@ class ContactHistory {
 
   // Not thread-safe: between parallel phases only.
   void clear();
+  void release();  // frees the table (capacity 0: finds fail, an insert grows it again)
   void reserve(std::size_t entries);  // clears, capacity >= entries / load limit
   void grow();                        // doubles capacity, keeps live entries
 

@@ -141,7 +141,7 @@ Measurement measure(const System& s, const MeasureOptions& opt) {
   LawResult<double> r;
   const Window& w = m.window;
   for (std::size_t k = 0; k < s.nl.size(); ++k) {
-    if (!kernels::eval_pair<false>(s, k, 0.0, r)) continue;
+    if (!kernels::observe_pair(s, k, r)) continue;
     const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
     ca.push_back(i);
     cb.push_back(j);
@@ -179,7 +179,7 @@ Measurement measure(const System& s, const MeasureOptions& opt) {
   for (int wl = 0; wl < kNumWalls; ++wl) {
     double force = 0;
     for (std::size_t i = 0; i < p.n; ++i) {
-      if (!kernels::eval_wall<false>(s, i, wl, 0.0, r)) continue;
+      if (!kernels::observe_wall(s, i, wl, r)) continue;
       force += -r.fn;
       ++contacts[i];
       ++m.n_wall_contacts;

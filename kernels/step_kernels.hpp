@@ -24,7 +24,9 @@ using SystemRef = std::conditional_t<Advance, System&, const System&>;
 
 // Evaluates pair k of the list with time step dt (observers pass 0: the force implied by
 // the stored u^t). With Advance, stores u^t and the contact flag.
-template <bool Advance>
+// Fr: the friction part of the kernel variant (kernels/variant.hpp); without it u^t is not
+// kept and the law has no tangential part.
+template <bool Advance, bool Fr = true>
 inline bool eval_pair(SystemRef<Advance> s, std::size_t k, double dt, LawResult<double>& out) {
   const Particles& p = s.p;
   const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
@@ -32,96 +34,118 @@ inline bool eval_pair(SystemRef<Advance> s, std::size_t k, double dt, LawResult<
   const auto g = pair_geometry(p.x[i] - p.x[j], p.y[i] - p.y[j], di, dj);
   if (!g.touching) {
     if constexpr (Advance) {
-      s.nl.ut[k] = 0.0;  // the contact ended (or never began): its history is removed
+      if constexpr (Fr) s.nl.ut[k] = 0.0;  // the contact ended (or never began): its history is removed
       s.nl.active[k] = 0;
     }
     return false;
   }
-  const double spin = (di * p.omega[i] + dj * p.omega[j]) * 0.5;
-  out = contact_law(s.law, dt, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j],
-                    p.vy[i] - p.vy[j], spin, 0.5 * di, 0.5 * dj, s.nl.ut[k]);
+  if constexpr (Fr) {
+    const double spin = (di * p.omega[i] + dj * p.omega[j]) * 0.5;
+    out = contact_law(s.law, dt, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j],
+                      spin, 0.5 * di, 0.5 * dj, s.nl.ut[k]);
+  } else {
+    out = contact_law<double, false>(s.law, 0.0, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j],
+                                     p.vy[i] - p.vy[j], 0.0, 0.0, 0.0, 0.0);
+  }
   if constexpr (Advance) {
-    s.nl.ut[k] = out.u;
+    if constexpr (Fr) s.nl.ut[k] = out.u;
     s.nl.active[k] = 1;
   }
   return true;
 }
 
-template <bool Advance>
+template <bool Advance, bool Fr = true>
 inline void pair_forces_scatter(System& s, std::size_t k0, std::size_t k1) {
   Particles& p = s.p;
   LawResult<double> r;
   for (std::size_t k = k0; k < k1; ++k) {
     // Without Advance (the start-up evaluation) the force is that of the stored u^t.
-    if (!eval_pair<Advance>(s, k, Advance ? s.integ.dt : 0.0, r)) continue;
+    if (!eval_pair<Advance, Fr>(s, k, Advance ? s.integ.dt : 0.0, r)) continue;
     const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
     p.fx[i] += r.fx;
     p.fy[i] += r.fy;
-    p.tq[i] += r.ti;
+    if constexpr (Fr) p.tq[i] += r.ti;
     p.fx[j] -= r.fx;
     p.fy[j] -= r.fy;
-    p.tq[j] += r.tj;
+    if constexpr (Fr) p.tq[j] += r.tj;
   }
 }
 
 // Disk-wall contact of slot i with wall w.
-template <bool Advance>
+template <bool Advance, bool Fr = true>
 inline bool eval_wall(SystemRef<Advance> s, std::size_t i, int w, double dt, LawResult<double>& out) {
   const Particles& p = s.p;
   const double di = p.diameter[i];
   const double delta = 0.5 * di - s.box.wall_distance(w, p.x[i], p.y[i]);
   if (!(delta > 0.0)) {
     if constexpr (Advance) {
-      s.wall.ut[w][i] = 0.0;
+      if constexpr (Fr) s.wall.ut[w][i] = 0.0;
       s.wall.active[w][i] = 0;
     }
     return false;
   }
-  const double spin = (di * p.omega[i]) * 0.5;
-  out = contact_law(s.law, dt, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i], p.vy[i],
-                    spin, 0.5 * di, 0.0, s.wall.ut[w][i]);
+  if constexpr (Fr) {
+    const double spin = (di * p.omega[i]) * 0.5;
+    out = contact_law(s.law, dt, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i], p.vy[i],
+                      spin, 0.5 * di, 0.0, s.wall.ut[w][i]);
+  } else {
+    out = contact_law<double, false>(s.law, 0.0, kWallNormalX[w], kWallNormalY[w], delta,
+                                     p.vx[i], p.vy[i], 0.0, 0.0, 0.0, 0.0);
+  }
   if constexpr (Advance) {
-    s.wall.ut[w][i] = out.u;
+    if constexpr (Fr) s.wall.ut[w][i] = out.u;
     s.wall.active[w][i] = 1;
   }
   return true;
 }
 
-template <bool Advance>
+template <bool Advance, bool Fr = true>
 inline void wall_forces(System& s, std::size_t i0, std::size_t i1) {
   Particles& p = s.p;
   LawResult<double> r;
   for (std::size_t i = i0; i < i1; ++i) {
     for (int w = 0; w < kNumWalls; ++w) {
-      if (!eval_wall<Advance>(s, i, w, Advance ? s.integ.dt : 0.0, r)) continue;
+      if (!eval_wall<Advance, Fr>(s, i, w, Advance ? s.integ.dt : 0.0, r)) continue;
       p.fx[i] += r.fx;
       p.fy[i] += r.fy;
-      p.tq[i] += r.ti;
+      if constexpr (Fr) p.tq[i] += r.ti;
     }
   }
+}
+
+// Observer evaluations (dt = 0, nothing stored) in the system's kernel variant.
+inline bool observe_pair(const System& s, std::size_t k, LawResult<double>& out) {
+  return s.variant.friction ? eval_pair<false, true>(s, k, 0.0, out)
+                            : eval_pair<false, false>(s, k, 0.0, out);
+}
+inline bool observe_wall(const System& s, std::size_t i, int w, LawResult<double>& out) {
+  return s.variant.friction ? eval_wall<false, true>(s, i, w, 0.0, out)
+                            : eval_wall<false, false>(s, i, w, 0.0, out);
 }
 
 // ---- velocity Verlet ----
 inline void verlet_kick_drift(System& s, std::size_t i0, std::size_t i1) {
   Particles& p = s.p;
   const double dt = s.integ.dt, h = 0.5 * s.integ.dt;
+  const bool rot = s.variant.rotation;
   for (std::size_t i = i0; i < i1; ++i) {
     p.vx[i] = p.vx[i] + h * (p.fx[i] * p.inv_mass[i]);
     p.vy[i] = p.vy[i] + h * (p.fy[i] * p.inv_mass[i]);
-    p.omega[i] = p.omega[i] + h * (p.tq[i] * p.inv_inertia[i]);
+    if (rot) p.omega[i] = p.omega[i] + h * (p.tq[i] * p.inv_inertia[i]);
     p.x[i] = p.x[i] + dt * p.vx[i];
     p.y[i] = p.y[i] + dt * p.vy[i];
-    p.theta[i] = p.theta[i] + dt * p.omega[i];
+    if (rot) p.theta[i] = p.theta[i] + dt * p.omega[i];
   }
 }
 
 inline void verlet_kick(System& s, std::size_t i0, std::size_t i1) {
   Particles& p = s.p;
   const double h = 0.5 * s.integ.dt;
+  const bool rot = s.variant.rotation;
   for (std::size_t i = i0; i < i1; ++i) {
     p.vx[i] = p.vx[i] + h * (p.fx[i] * p.inv_mass[i]);
     p.vy[i] = p.vy[i] + h * (p.fy[i] * p.inv_mass[i]);
-    p.omega[i] = p.omega[i] + h * (p.tq[i] * p.inv_inertia[i]);
+    if (rot) p.omega[i] = p.omega[i] + h * (p.tq[i] * p.inv_inertia[i]);
   }
 }
 
@@ -147,12 +171,18 @@ inline double* state_array(Particles& p, int q) {
   }
 }
 
+// Without rotation (kernels/variant.hpp) theta and omega are left as they are.
+inline bool integrated(const System& s, int q) {
+  return s.variant.rotation || (q != kTheta && q != kOmega);
+}
+
 // Stores the derivative at the current state into ring slot `slot`.
 inline void adams_store(System& s, std::size_t i0, std::size_t i1, int slot) {
   for (std::size_t i = i0; i < i1; ++i) {
     double f[kNumQuantities];
     derivative(s.p, i, f);
-    for (int q = 0; q < kNumQuantities; ++q) s.integ.hist[q][slot][i] = f[q];
+    for (int q = 0; q < kNumQuantities; ++q)
+      if (integrated(s, q)) s.integ.hist[q][slot][i] = f[q];
   }
 }
 
@@ -174,6 +204,7 @@ inline void adams_predict_range(System& s, std::size_t i0, std::size_t i1, int m
   IntegratorState& in = s.integ;
   with_order(m, [&]<int M>() {
     for (int q = 0; q < kNumQuantities; ++q) {
+      if (!integrated(s, q)) continue;
       double* y = state_array(s.p, q);
       double* y0 = in.y0[q].data();
       const double* h[M];
@@ -197,6 +228,7 @@ inline void adams_correct_range(System& s, std::size_t i0, std::size_t i1, int m
   Particles& p = s.p;
   with_order(m, [&]<int M>() {
     for (int q = 0; q < kNumQuantities; ++q) {
+      if (!integrated(s, q)) continue;
       double* y = state_array(p, q);
       const double* y0 = in.y0[q].data();
       const double* h[M];

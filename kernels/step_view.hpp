@@ -24,6 +24,8 @@ struct StepView {
   std::uint8_t* wall_active[kNumWalls];
   double xlo, xhi, ylo, yhi;
   ContactParams law;
+  bool friction = true;  // KernelVariant (kernels/variant.hpp): without friction the u^t
+  bool rotation = true;  // pointers are null; without rotation omega and theta are not integrated
   double dt;
   int order, head;
   double* y0[6];

@@ -44,7 +44,35 @@ void System::prepare() {
   nl.builds = 0;
 }
 
+KernelVariant choose_variant(const System& s, bool force_general) {
+  KernelVariant v;
+  if (force_general) return v;
+  v.friction = !(s.law.mu == 0.0);
+  if (!v.friction) {
+    bool spin_free = true;
+    for (std::size_t i = 0; i < s.p.n && spin_free; ++i)
+      spin_free = s.p.omega[i] == 0.0 && !std::signbit(s.p.omega[i]) &&
+                  !(s.p.theta[i] == 0.0 && std::signbit(s.p.theta[i]));
+    v.rotation = !spin_free;
+  }
+  return v;
+}
+
+void apply_variant(System& s, KernelVariant v) {
+  s.variant = v;
+  if (v.friction) {
+    if (s.wall.ut[0].size() < padded_size(s.p.n))
+      for (auto& a : s.wall.ut) a.assign(padded_size(s.p.n), 0.0);
+    return;
+  }
+  // Nothing of the tangential history is kept: no u^t beside the list or the walls, no hash.
+  for (auto& a : s.wall.ut) AlignedVector<double>().swap(a);
+  AlignedVector<double>().swap(s.nl.ut);
+  s.history.release();
+}
+
 void collect_history(System& s) {
+  if (!s.variant.friction) return;  // no tangential history in this variant
   std::size_t live = 0;
   for (auto a : s.nl.active) live += a;
   s.history.reserve(live);
@@ -58,7 +86,7 @@ void collect_history(System& s) {
 void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm,
                           AlignedVector<double>& scratch, std::vector<std::uint8_t>& bscratch) {
   for (int k = 0; k < kNumWalls; ++k) {
-    permute_array(w.ut[k], perm, scratch);
+    if (!w.ut[k].empty()) permute_array(w.ut[k], perm, scratch);  // empty: no friction
     permute_array(w.active[k], perm, bscratch);
   }
 }
@@ -83,9 +111,9 @@ void build_pairs(System& s) {
 
 void restore_history(System& s) {
   const std::size_t np = s.nl.size();
-  s.nl.ut.assign(np, 0.0);
   s.nl.active.assign(np, 0);
-  for (std::size_t k = 0; k < np; ++k) {
+  if (s.variant.friction) s.nl.ut.assign(np, 0.0);
+  for (std::size_t k = 0; k < np && s.variant.friction; ++k) {
     double u;
     if (s.history.find(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), u)) {
       s.nl.ut[k] = u;
@@ -144,6 +172,8 @@ StepView make_view(System& s) {
   v.ylo = s.box.ylo;
   v.yhi = s.box.yhi;
   v.law = s.law;
+  v.friction = s.variant.friction;
+  v.rotation = s.variant.rotation;
   v.dt = s.integ.dt;
   v.order = s.integ.order;
   v.head = s.integ.head;

@@ -12,6 +12,7 @@
 #include "kernels/integrators.hpp"
 #include "kernels/neighbor_list.hpp"
 #include "kernels/particles.hpp"
+#include "kernels/variant.hpp"
 
 namespace jamdem {
 
@@ -53,6 +54,7 @@ struct System {
   WallHistory wall;
   CellGrid grid;
   ContactHistory history;
+  KernelVariant variant;  // general unless choose_variant() says otherwise
   int reorder_every = 1;  // reorder storage by cell at every k-th list build (0: never)
   double max_diameter = 0.0;
   std::uint64_t step = 0;
@@ -62,6 +64,12 @@ struct System {
   void prepare();
   double list_cutoff() const { return max_diameter + nl.skin; }
 };
+
+// The leanest variant that gives the same bits as the general kernels for this system
+// (kernels/variant.hpp); general when force_general. Frees what the variant does not use
+// (tangential history: list and wall u^t, the hash).
+KernelVariant choose_variant(const System& s, bool force_general);
+void apply_variant(System& s, KernelVariant v);
 
 // Reference kernels for the list build, used by the scalar backend:
 void collect_history(System& s);               // active pair u^t -> hash

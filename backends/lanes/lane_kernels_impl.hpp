@@ -114,6 +114,7 @@ struct Impl {
   };
 
   // Pass 1 over [k0, k1) (at most kChunk pairs); returns the number staged.
+  template <bool Fr>
   static std::size_t stage_touching(const StepView& v, bool advance, std::size_t k0,
                                     std::size_t k1, Stage& st) {
     std::size_t ns = 0;
@@ -143,6 +144,7 @@ struct Impl {
       const unsigned tb = L::bits(touch);
       if (advance) {
         store_bits(v.active + k, tb, cnt);
+        if constexpr (Fr) {
         // the contact ended (or never began): its history is removed; touching pairs are
         // written in pass 2.
         if (!tail) {
@@ -151,6 +153,7 @@ struct Impl {
         } else {
           for (std::size_t l = 0; l < cnt; ++l)
             if (!((tb >> l) & 1u)) v.ut[k + l] = 0.0;
+        }
         }
       }
       if (tb == 0) continue;
@@ -169,6 +172,7 @@ struct Impl {
 
   // Pass 2: the law for the ns staged pairs; results (force on i, torques, new u^t) into
   // the stage.
+  template <bool Fr>
   static void law_staged(const StepView& v, bool advance, std::size_t ns, Stage& st) {
     for (std::size_t q = ns; q % W != 0; ++q) {  // pad the last vector with a harmless pair
       st.k[q] = st.i[q] = st.j[q] = 0;
@@ -183,19 +187,27 @@ struct Impl {
       const T rsum = T(0.5) * di + T(0.5) * dj;
       const auto g = pair_normal(dx, dy, L::load(st.r2 + q), rsum);
       const Fetch fi = Fetch::make(ii, st.i[q], slots_padded(v));
-      const auto kk = L::load_index64(st.k + q);
-      const Fetch fk = Fetch::make(kk, st.k[q], v.npairs);
       const Fetch2 fj = Fetch2::make(jj, slots_padded(v));
-      const T spin = (di * fi(v.omega, ii) + dj * fj(v.omega, jj)) * T(0.5);
-      const auto r = contact_law(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
-                                 fi(v.vx, ii) - fj(v.vx, jj),
-                                 fi(v.vy, ii) - fj(v.vy, jj), spin, T(0.5) * di,
-                                 T(0.5) * dj, fk(v.ut, kk));
-      L::store(st.fx + q, r.fx);
-      L::store(st.fy + q, r.fy);
-      L::store(st.ti + q, r.ti);
-      L::store(st.tj + q, r.tj);
-      L::store(st.u + q, r.u);
+      if constexpr (Fr) {
+        const auto kk = L::load_index64(st.k + q);
+        const Fetch fk = Fetch::make(kk, st.k[q], v.npairs);
+        const T spin = (di * fi(v.omega, ii) + dj * fj(v.omega, jj)) * T(0.5);
+        const auto r = contact_law(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
+                                   fi(v.vx, ii) - fj(v.vx, jj), fi(v.vy, ii) - fj(v.vy, jj),
+                                   spin, T(0.5) * di, T(0.5) * dj, fk(v.ut, kk));
+        L::store(st.fx + q, r.fx);
+        L::store(st.fy + q, r.fy);
+        L::store(st.ti + q, r.ti);
+        L::store(st.tj + q, r.tj);
+        L::store(st.u + q, r.u);
+      } else {
+        const T zero(0.0);
+        const auto r = contact_law<T, false>(v.law, 0.0, g.nx, g.ny, g.delta,
+                                             fi(v.vx, ii) - fj(v.vx, jj), fi(v.vy, ii) - fj(v.vy, jj),
+                                             zero, zero, zero, zero);
+        L::store(st.fx + q, r.fx);
+        L::store(st.fy + q, r.fy);
+      }
     }
   }
 
@@ -219,11 +231,35 @@ struct Impl {
   // a - b and a + (-b) are the same IEEE operation.
   static void pair_forces(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
                           const std::uint8_t* boundary, SideBuffer* side) {
+    if (v.friction) pair_forces_t<true>(v, advance, k0, k1, boundary, side);
+    else pair_forces_t<false>(v, advance, k0, k1, boundary, side);
+  }
+
+  template <bool Fr>
+  static void pair_forces_t(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
+                            const std::uint8_t* boundary, SideBuffer* side) {
     Stage st;
     for (std::size_t c = k0; c < k1; c += kChunk) {
-      const std::size_t ns = stage_touching(v, advance, c, std::min(c + kChunk, k1), st);
-      law_staged(v, advance, ns, st);
-      if (!boundary) {
+      const std::size_t ns = stage_touching<Fr>(v, advance, c, std::min(c + kChunk, k1), st);
+      law_staged<Fr>(v, advance, ns, st);
+      if (!Fr) {  // no torques (they are +-0), no u^t
+        for (std::size_t q = 0; q < ns; ++q) {
+          const std::size_t i = static_cast<std::size_t>(st.i[q]);
+          const std::size_t j = static_cast<std::size_t>(st.j[q]);
+          if (!boundary || !boundary[i]) {
+            v.fx[i] += st.fx[q];
+            v.fy[i] += st.fy[q];
+          } else {
+            add_to(v, boundary, side, i, st.fx[q], st.fy[q], 0.0);
+          }
+          if (!boundary || !boundary[j]) {
+            v.fx[j] -= st.fx[q];
+            v.fy[j] -= st.fy[q];
+          } else {
+            add_to(v, boundary, side, j, -st.fx[q], -st.fy[q], 0.0);
+          }
+        }
+      } else if (!boundary) {
         for (std::size_t q = 0; q < ns; ++q) {
           const std::size_t i = static_cast<std::size_t>(st.i[q]);
           const std::size_t j = static_cast<std::size_t>(st.j[q]);
@@ -246,6 +282,12 @@ struct Impl {
   }
 
   static void walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
+    if (v.friction) walls_t<true>(v, advance, i0, i1);
+    else walls_t<false>(v, advance, i0, i1);
+  }
+
+  template <bool Fr>
+  static void walls_t(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
     using ops::select;
     for (std::size_t i = i0; i < i1; i += W) {
       const std::size_t cnt = std::min<std::size_t>(W, i1 - i);
@@ -264,14 +306,19 @@ struct Impl {
             std::uint64_t flags = 0;
             __builtin_memcpy(&flags, v.wall_active[wall] + i, cnt);
             if (flags == 0) continue;  // inactive entries hold u^t = 0 already
-            for (std::size_t l = 0; l < cnt; ++l) v.wall_ut[wall][i + l] = 0.0;
+            if constexpr (Fr)
+              for (std::size_t l = 0; l < cnt; ++l) v.wall_ut[wall][i + l] = 0.0;
             store_bits(v.wall_active[wall] + i, 0u, cnt);
           }
         continue;
       }
-      const T vx = L::load(v.vx + i), vy = L::load(v.vy + i), w = L::load(v.omega + i);
-      T fx = L::load(v.fx + i), fy = L::load(v.fy + i), tq = L::load(v.tq + i);
-      const T spin = (d * w) * T(0.5);
+      const T vx = L::load(v.vx + i), vy = L::load(v.vy + i);
+      T fx = L::load(v.fx + i), fy = L::load(v.fy + i);
+      T tq(0.0), spin(0.0);
+      if constexpr (Fr) {
+        tq = L::load(v.tq + i);
+        spin = (d * L::load(v.omega + i)) * T(0.5);
+      }
       for (int wall = 0; wall < kNumWalls; ++wall) {
         T dist;
         switch (wall) {
@@ -282,19 +329,21 @@ struct Impl {
         }
         const T delta = half_d - dist;
         const Mask touch = L::both(delta > T(0.0), ok);
-        const auto r = contact_law(v.law, advance ? v.dt : 0.0, T(kWallNormalX[wall]), T(kWallNormalY[wall]), delta,
-                                   vx, vy, spin, half_d, T(0.0), L::load(v.wall_ut[wall] + i));
+        const T u_old = Fr ? L::load(v.wall_ut[wall] + i) : T(0.0);
+        const auto r = contact_law<T, Fr>(v.law, advance ? v.dt : 0.0, T(kWallNormalX[wall]),
+                                          T(kWallNormalY[wall]), delta, vx, vy, spin, half_d,
+                                          T(0.0), u_old);
         fx = select(touch, fx + r.fx, fx);
         fy = select(touch, fy + r.fy, fy);
-        tq = select(touch, tq + r.ti, tq);
+        if constexpr (Fr) tq = select(touch, tq + r.ti, tq);
         if (advance) {
-          L::store(v.wall_ut[wall] + i, select(touch, r.u, T(0.0)));
+          if constexpr (Fr) L::store(v.wall_ut[wall] + i, select(touch, r.u, T(0.0)));
           store_bits(v.wall_active[wall] + i, L::bits(touch), cnt);
         }
       }
       L::store(v.fx + i, fx);
       L::store(v.fy + i, fy);
-      L::store(v.tq + i, tq);
+      if constexpr (Fr) L::store(v.tq + i, tq);
     }
   }
 
@@ -330,13 +379,15 @@ struct Impl {
     for (std::size_t i = i0; i < i1; i += W) {
       const T vx = L::load(v.vx + i) + h * (L::load(v.fx + i) * L::load(v.inv_mass + i));
       const T vy = L::load(v.vy + i) + h * (L::load(v.fy + i) * L::load(v.inv_mass + i));
-      const T w = L::load(v.omega + i) + h * (L::load(v.tq + i) * L::load(v.inv_inertia + i));
       L::store(v.vx + i, vx);
       L::store(v.vy + i, vy);
-      L::store(v.omega + i, w);
       L::store(v.x + i, L::load(v.x + i) + dt * vx);
       L::store(v.y + i, L::load(v.y + i) + dt * vy);
-      L::store(v.theta + i, L::load(v.theta + i) + dt * w);
+      if (v.rotation) {
+        const T w = L::load(v.omega + i) + h * (L::load(v.tq + i) * L::load(v.inv_inertia + i));
+        L::store(v.omega + i, w);
+        L::store(v.theta + i, L::load(v.theta + i) + dt * w);
+      }
     }
   }
 
@@ -345,9 +396,13 @@ struct Impl {
     for (std::size_t i = i0; i < i1; i += W) {
       L::store(v.vx + i, L::load(v.vx + i) + h * (L::load(v.fx + i) * L::load(v.inv_mass + i)));
       L::store(v.vy + i, L::load(v.vy + i) + h * (L::load(v.fy + i) * L::load(v.inv_mass + i)));
-      L::store(v.omega + i, L::load(v.omega + i) + h * (L::load(v.tq + i) * L::load(v.inv_inertia + i)));
+      if (v.rotation)
+        L::store(v.omega + i, L::load(v.omega + i) + h * (L::load(v.tq + i) * L::load(v.inv_inertia + i)));
     }
   }
+
+  // Without rotation, theta and omega (quantities 2 and 5) are left as they are.
+  static bool integrated(const StepView& v, int q) { return v.rotation || (q != 2 && q != 5); }
 
   // f = (vx, vy, omega, fx/m, fy/m, tq/I) at slot i, as in kernels::derivative.
   static void derivative(const StepView& v, std::size_t i, T f[6]) {
@@ -370,13 +425,15 @@ struct Impl {
     for (std::size_t i = i0; i < i1; i += W) {
       T f[6];
       derivative(v, i, f);
-      for (int q = 0; q < 6; ++q) L::store(v.hist[q][slot] + i, f[q]);
+      for (int q = 0; q < 6; ++q)
+        if (integrated(v, q)) L::store(v.hist[q][slot] + i, f[q]);
     }
   }
 
   template <int M>
   static void adams_predict_m(const StepView& v, std::size_t i0, std::size_t i1) {
     for (int q = 0; q < 6; ++q) {
+      if (!integrated(v, q)) continue;
       double* y = state(v, q);
       double* y0 = v.y0[q];
       const double* h[M];
@@ -396,6 +453,7 @@ struct Impl {
   template <int M>
   static void adams_correct_m(const StepView& v, std::size_t i0, std::size_t i1, int new_slot) {
     for (int q = 0; q < 6; ++q) {
+      if (!integrated(v, q)) continue;
       double* y = state(v, q);
       const double* y0 = v.y0[q];
       const double* h[M];
