@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "backends/backend.hpp"
+#include "driver/cli_stability.hpp"
 #include "driver/run.hpp"
 #include "driver/scene.hpp"
 
@@ -23,6 +24,8 @@ int main(int argc, char** argv) {
   run->add_option("--out", ro.out, "Write the run to this HDF5 file (docs/hdf5.md)");
   run->add_flag("--json", ro.json, "Print a JSON summary as the last line of stdout");
   run->add_flag("--quiet", ro.quiet, "No summary and no progress (with --json: JSON only)");
+
+  jamdem::add_stability_cli(app, *run, ro);  // issue 6: run --force and guards, check, accuracy
 
   auto* backends = app.add_subcommand("backends", "List the backends and whether this build has them");
   bool show_scene = false;

@@ -9,6 +9,7 @@
 
 #include "backends/backend.hpp"
 #include "driver/hdf5_out.hpp"
+#include "driver/run_guard.hpp"
 #include "driver/setup.hpp"
 #include "kernels/state_hash.hpp"
 
@@ -56,6 +57,8 @@ int run_command(const RunOptions& opt) {
     std::cerr << "jamdem: error: " << e.what() << "\n";
     return 2;
   }
+  // issue 6 hook: refuse a dt above the stability limit unless --force (driver/run_guard.hpp)
+  if (const int rc = refuse_unstable_dt(scene, sys, opt.force)) return rc;
 
   const std::uint64_t every = scene.sample_interval();
   TimeSeries ts;
@@ -66,9 +69,16 @@ int run_command(const RunOptions& opt) {
   const auto t0 = Clock::now();
   auto last_report = t0;
   double wall_seconds = 0.0;
+  // issue 6 hook: runtime guards on the initial state (list built: same bits) and every
+  // --guard-every steps; the last good sample is kept for the aborted output (run_guard.hpp)
+  RunGuard guard(opt.guards, every, scene.steps);
   try {
+    backend->rebuild(sys);
+    if (auto f = guard.check(sys)) return guard.abort(f->kind, f->message, sys.step, opt, scene, ts);
+    guard.keep(sys);
     for (std::uint64_t k = 0; k < scene.steps; ++k) {
       backend->step(sys);
+      if (auto f = guard.check(sys)) return guard.abort(f->kind, f->message, sys.step, opt, scene, ts);
       if (sys.step % every == 0 || k + 1 == scene.steps) {
         obs = backend->observe(sys);
         if (!std::isfinite(obs.kinetic_energy) || !std::isfinite(obs.pressure_wall))
@@ -76,6 +86,7 @@ int run_command(const RunOptions& opt) {
                            std::to_string(sys.step) + "; dt = " + json_num(scene.dt) +
                            " may be too large for this scene");
         ts.add(sys.step, sys.time(), obs);
+        guard.keep(sys);
         const auto now = Clock::now();
         if (show_progress && now - last_report > std::chrono::seconds(5)) {
           const double el = std::chrono::duration<double>(now - t0).count();
@@ -92,12 +103,7 @@ int run_command(const RunOptions& opt) {
     }
     wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   } catch (const std::exception& e) {
-    std::cerr << "jamdem: error: run aborted at step " << sys.step << ": " << e.what();
-    if (!opt.out.empty())
-      std::cerr << "; no output file was written to " << opt.out
-                << (std::filesystem::exists(opt.out) ? " (the file there is from an earlier run)" : "");
-    std::cerr << "\n";
-    return 3;
+    return guard.abort("exception", e.what(), sys.step, opt, scene, ts);  // issue 6 hook
   }
 
   const double psps = wall_seconds > 0

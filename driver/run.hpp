@@ -2,6 +2,8 @@
 #include <string>
 #include <vector>
 
+#include "kernels/guards.hpp"
+
 namespace jamdem {
 
 struct RunOptions {
@@ -12,6 +14,8 @@ struct RunOptions {
   std::string out;  // HDF5 path, empty: none
   bool json = false;
   bool quiet = false;
+  bool force = false;   // run even when dt is above the stability limit (jamdem check)
+  GuardLimits guards;   // runtime guards (kernels/guards.hpp)
 };
 
 // `jamdem run`: returns the process exit status (0 ok, 2 bad input, 3 run failed).

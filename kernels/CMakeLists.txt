@@ -3,7 +3,9 @@ add_library(jamdem_kernels
   cell_grid.cpp
   contact_history.cpp
   neighbor_list.cpp
+  guards.cpp
   particles.cpp
+  stability.cpp
   state_hash.cpp
   system.cpp)
 target_include_directories(jamdem_kernels PUBLIC ${PROJECT_SOURCE_DIR})

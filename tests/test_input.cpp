@@ -1,6 +1,6 @@
 // Bad input: every class ends in an InputError (API) or exit status 2 (binary) with a
 // message that names the file, the line, the key (or CSV column) and what is allowed. A run
-// that fails leaves no output file behind.
+// that fails on bad input leaves no output file behind.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -387,14 +387,22 @@ TEST(InputBinary, InputErrorWithOutWritesNoFile) {
   EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
 }
 
-TEST(InputBinary, BlownUpRunExitsThreeAndWritesNoFile) {
+// A dt far above the stability limit is refused before the run (exit 2, no file); with
+// --force the run blows up, a guard stops it (exit 3) and the last good state is written
+// marked aborted (tests/test_check.cpp reads its attributes).
+TEST(InputBinary, BlownUpRunIsRefusedOrAbortedWithTheLastGoodState) {
   const TempDir d("blowup");
-  const auto r = run_bin(d,
-                         "run --set run.dt=50 --set particles.count=50 --set particles.speed=1.0 "
-                         "--set run.steps=200 --out result.h5 --quiet");
-  EXPECT_EQ(r.rc, 3) << r.err;
-  expect_all(r.err, {"non-finite", "dt = 50", "no output file"});
+  const std::string scene =
+      "run --set run.dt=0.3 --set particles.count=50 --set particles.speed=0.2 "
+      "--set run.steps=200 --out result.h5 --quiet";
+  const auto refused = run_bin(d, scene);
+  EXPECT_EQ(refused.rc, 2) << refused.err;
+  expect_all(refused.err, {"run.dt", "0.3", "stability limit", "--force"});
   EXPECT_FALSE(fs::exists(d.path() / "result.h5"));
+  const auto r = run_bin(d, scene + " --force");
+  EXPECT_EQ(r.rc, 3) << r.err;
+  expect_all(r.err, {"run aborted", "guard", "aborted"});
+  EXPECT_TRUE(fs::exists(d.path() / "result.h5"));
   EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
   // the same scene with a sane dt completes and writes the file
   const auto ok = run_bin(d,

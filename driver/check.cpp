@@ -1,0 +1,205 @@
+#include "driver/check.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <limits>
+#include <numbers>
+
+#include "backends/backend.hpp"
+#include "driver/setup.hpp"
+
+namespace jamdem {
+
+namespace {
+
+std::string g(double x, int prec = 4) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.*g", prec, x);
+  return b;
+}
+
+double disk_mass(double d, double rho) { return std::numbers::pi * d * d / 4.0 * rho; }
+
+// Largest overlap per unit approach speed of the linear spring-dashpot started at
+// delta = 0, delta' = 1: delta'' = -w0^2 delta - 2 g delta'.
+double max_overlap_per_speed(double w0, double gam) {
+  const double d2 = w0 * w0 - gam * gam;
+  const double s = std::sqrt(std::fabs(d2));
+  if (s < 1e-9 * w0) return 1.0 / (gam * std::numbers::e);  // critical damping
+  if (d2 > 0) {
+    const double t = std::atan2(s, gam) / s;
+    return std::exp(-gam * t) * std::sin(s * t) / s;
+  }
+  const double t = std::log((gam + s) / (gam - s)) / (2 * s);
+  return (std::exp((-gam + s) * t) - std::exp((-gam - s) * t)) / (2 * s);
+}
+
+PairPhysics pair_physics(const ContactParams& law, double di, double dj, double rho) {
+  PairPhysics p;
+  p.di = di;
+  p.dj = dj;
+  const double mi = disk_mass(di, rho);
+  p.meff = dj > 0 ? mi * disk_mass(dj, rho) / (mi + disk_mass(dj, rho)) : mi;
+  p.normal = {law.kn / p.meff, law.eta_n / p.meff, false};
+  // Tangential: d v^t/dt = -F^t (1/m_i + 1/m_j + (d_i/2)^2/I_i + (d_j/2)^2/I_j) = -3 F^t / meff
+  // for disks (I = m d^2/8); u^t is the spring, advanced by the force kernel.
+  p.tangential = {3.0 * law.kt / p.meff, 3.0 * law.eta_t / p.meff, true};
+  p.has_tangential = law.mu > 0 && (law.kt > 0 || law.eta_t > 0);
+  const double gam = 0.5 * p.normal.c_over_m, w0 = p.normal.omega0();
+  p.overdamped = gam >= w0;
+  if (p.overdamped) {
+    p.restitution = 0.0;
+    p.contact_time = std::numeric_limits<double>::infinity();
+  } else {
+    const double w = std::sqrt(w0 * w0 - gam * gam);
+    p.restitution = std::exp(-std::numbers::pi * gam / w);
+    p.contact_time = std::numbers::pi / w;
+  }
+  p.tunnel_speed = 0.5 * (di + dj) / max_overlap_per_speed(w0, gam);
+  return p;
+}
+
+const char* kind_word(const SceneStability& st) {
+  return st.scene.method.kind == IntegratorKind::Verlet ? "velocity Verlet" : "Adams PEC";
+}
+
+}  // namespace
+
+std::string PairPhysics::name() const {
+  return g(di) + "-" + (dj > 0 ? g(dj) : std::string("wall"));
+}
+
+std::vector<double> distinct_diameters(const System& s) {
+  std::vector<double> d(s.p.diameter.begin(), s.p.diameter.begin() + static_cast<long>(s.p.n));
+  std::sort(d.begin(), d.end());
+  d.erase(std::unique(d.begin(), d.end()), d.end());
+  if (d.size() > 8) d.erase(d.begin() + 4, d.end() - 4);
+  return d;
+}
+
+SceneStability analyse_stability(const ContactParams& law, const std::vector<double>& diameters,
+                                 double density, IntegratorKind kind, int order) {
+  SceneStability st;
+  for (std::size_t a = 0; a < diameters.size(); ++a) {
+    for (std::size_t b = a; b < diameters.size(); ++b)
+      st.pairs.push_back(pair_physics(law, diameters[b], diameters[a], density));
+  }
+  for (double d : diameters) st.pairs.push_back(pair_physics(law, d, 0.0, density));
+  std::vector<Method> methods{{IntegratorKind::Verlet, 1}};
+  for (int m = 1; m <= kMaxAdamsOrder; ++m) methods.push_back({IntegratorKind::Adams, m});
+  for (const Method& me : methods) {
+    ModeLimit lim{me, std::numeric_limits<double>::infinity(), "none (no contacts)"};
+    for (const auto& p : st.pairs) {
+      const double dn = critical_dt(me, p.normal);
+      if (dn < lim.dt_crit) lim = {me, dn, "normal " + p.name()};
+      if (p.has_tangential) {
+        const double dtt = critical_dt(me, p.tangential);
+        if (dtt < lim.dt_crit) lim = {me, dtt, "tangential " + p.name()};
+      }
+    }
+    st.limits.push_back(lim);
+    if (me.kind == kind && (kind == IntegratorKind::Verlet || me.order == order)) st.scene = lim;
+  }
+  return st;
+}
+
+std::optional<std::string> dt_refusal(const Scene& scene, const SceneStability& st) {
+  const ModeLimit& l = st.scene;
+  if (!(l.dt_crit < std::numeric_limits<double>::infinity())) return std::nullopt;
+  if (l.dt_crit == 0.0)
+    return scene.origin + ": " + l.method.name() + " (" + kind_word(st) +
+           ") has no stable time step for the " + l.mode +
+           " contact mode of this scene (it amplifies that undamped oscillation at every dt); "
+           "use run.integrator = \"verlet\" or another run.adams_order (jamdem check lists "
+           "them), or --force";
+  if (scene.dt <= l.dt_crit) return std::nullopt;
+  return scene.origin + ": key 'run.dt': " + g(scene.dt, 6) + " is above the stability limit " +
+         g(l.dt_crit, 6) + " of " + l.method.name() + " (" + kind_word(st) +
+         ") for this scene (stiffest mode: " + l.mode +
+         " contact); use run.dt <= " + g(l.dt_crit, 6) +
+         " (jamdem check SCENE prints every limit), or --force to run anyway";
+}
+
+int check_command(const CheckOptions& opt) {
+  Scene scene;
+  System sys;
+  std::unique_ptr<Backend> backend;
+  try {
+    scene = opt.scene_path.empty() ? parse_scene(kDefaultScene, "<default scene>", opt.overrides)
+                                   : load_scene_file(opt.scene_path, opt.overrides);
+    if (!(opt.throughput > 0)) backend = make_backend(opt.backend, opt.threads);
+    build_system(scene, sys);
+  } catch (const std::exception& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return 2;
+  }
+  const auto diam = distinct_diameters(sys);
+  const SceneStability st = analyse_stability(scene.law, diam, scene.density, scene.integrator,
+                                              scene.adams_order);
+  std::printf("jamdem check: %s\n", scene.origin.c_str());
+  std::printf("  particles %zu, diameters", sys.p.n);
+  for (double d : diam) std::printf(" %s", g(d, 6).c_str());
+  std::printf(", density %g; kn %g kt %g eta_n %g eta_t %g mu %g\n", scene.density, scene.law.kn,
+              scene.law.kt, scene.law.eta_n, scene.law.eta_t, scene.law.mu);
+  std::printf("\n  contact        meff      zeta_n  restitution  contact time      steps/contact"
+              "  zeta_t  tunnel speed\n");
+  for (const auto& p : st.pairs) {
+    const std::string tc = p.overdamped ? "inf (no rebound)" : g(p.contact_time, 6);
+    const std::string spc = p.overdamped ? "inf" : g(p.contact_time / scene.dt, 4);
+    std::printf("  %-14s %-9s %-7s %-12s %-17s %-14s %-7s %s\n", p.name().c_str(),
+                g(p.meff, 4).c_str(), g(p.normal.damping_ratio(), 3).c_str(),
+                g(p.restitution, 4).c_str(), tc.c_str(), spc.c_str(),
+                p.has_tangential ? g(p.tangential.damping_ratio(), 3).c_str() : "-",
+                g(p.tunnel_speed, 4).c_str());
+  }
+  std::printf("  (zeta: damping ratio, > 1 overdamped; zeta_t: the tangential mode with rotation,"
+              " meff/3, while sticking;\n   tunnel speed: head-on approach speed at which the"
+              " centres meet (pairs) or the centre reaches the wall)\n");
+  std::printf("\n  critical time step (linear stability of the stiffest contact mode; docs/stability.md)\n");
+  std::printf("  integrator  dt_crit      dt/dt_crit  stiffest mode\n");
+  for (const auto& l : st.limits) {
+    const bool mine = l.method.kind == st.scene.method.kind && l.method.order == st.scene.method.order;
+    std::printf("  %-11s %-12s %-11s %s%s\n", l.method.name().c_str(), g(l.dt_crit, 6).c_str(),
+                l.dt_crit > 0 ? g(scene.dt / l.dt_crit, 3).c_str() : "inf", l.mode.c_str(),
+                mine ? "   <- this scene" : "");
+  }
+  // Projected cost.
+  double rate = opt.throughput;
+  std::string how = "stated";
+  if (!(rate > 0) && sys.p.n > 0 && scene.steps > 0) {
+    System probe = sys;
+    const std::uint64_t warm = std::min<std::uint64_t>(20, scene.steps);
+    try {
+      for (std::uint64_t k = 0; k < warm; ++k) backend->step(probe);
+      const auto t0 = std::chrono::steady_clock::now();
+      std::uint64_t k = 0;
+      double el = 0;
+      while (k < scene.steps && el < 0.5) {
+        backend->step(probe);
+        ++k;
+        el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      }
+      rate = el > 0 ? static_cast<double>(k) * static_cast<double>(sys.p.n) / el : 0;
+      how = "measured on " + std::to_string(k) + " steps of this scene, backend " + backend->name();
+    } catch (const std::exception& e) {
+      how = std::string("not measured: ") + e.what();
+    }
+  }
+  const double ps = static_cast<double>(scene.steps) * static_cast<double>(sys.p.n);
+  std::printf("\n  projected   %llu steps x %zu particles = %.3g particle-steps", 
+              static_cast<unsigned long long>(scene.steps), sys.p.n, ps);
+  if (rate > 0) std::printf(", %.3g s at %.3g particle-steps/s (%s)\n", ps / rate, rate, how.c_str());
+  else std::printf("\n");
+  if (const auto msg = dt_refusal(scene, st)) {
+    std::fprintf(stderr, "jamdem: %s: %s\n", opt.force ? "warning" : "error", msg->c_str());
+    return opt.force ? 0 : 2;
+  }
+  std::printf("  verdict     dt %g is %.3g of the limit of %s: stable\n", scene.dt,
+              scene.dt / st.scene.dt_crit, st.scene.method.name().c_str());
+  return 0;
+}
+
+}  // namespace jamdem

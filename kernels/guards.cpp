@@ -1,0 +1,201 @@
+#include "kernels/guards.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+
+namespace jamdem {
+
+namespace {
+
+std::string g(double x) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.6g", x);
+  return b;
+}
+
+constexpr std::uint32_t kNoId = std::numeric_limits<std::uint32_t>::max();
+
+bool any_failure(const System& s, const GuardLimits& lim);
+
+}  // namespace
+
+std::size_t history_bytes(const ContactHistory& h) { return h.capacity() * 2 * sizeof(std::uint64_t); }
+
+std::size_t history_limit(const GuardLimits& lim) {
+  if (lim.max_history_bytes > 0) return lim.max_history_bytes;
+  static const std::size_t half_memory = [] {
+    const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+    if (pages <= 0 || page <= 0) return std::size_t{1} << 34;
+    return static_cast<std::size_t>(pages) * static_cast<std::size_t>(page) / 2;
+  }();
+  return half_memory;
+}
+
+std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim) {
+  if (!lim.enabled) return std::nullopt;
+  // Fast path: one pass per guard without building anything; the detailed (id-ordered)
+  // report only when something failed.
+  if (!any_failure(s, lim)) return std::nullopt;
+  const Particles& p = s.p;
+  const std::string at = "step " + std::to_string(s.step) + " (time " + g(s.time()) + ")";
+  GuardFailure f;
+  f.step = s.step;
+
+  // non-finite
+  {
+    const AlignedVector<double>* arrays[] = {&p.x, &p.y, &p.theta, &p.vx, &p.vy, &p.omega,
+                                             &p.fx, &p.fy, &p.tq};
+    static const char* const names[] = {"x", "y", "theta", "vx", "vy", "omega", "fx", "fy", "torque"};
+    std::uint32_t best = kNoId;
+    int best_q = 0;
+    double best_v = 0;
+    for (int q = 0; q < 9; ++q) {
+      const double* a = arrays[q]->data();
+      for (std::size_t i = 0; i < p.n; ++i)
+        if (!std::isfinite(a[i]) && (p.id[i] < best || (p.id[i] == best && q < best_q))) {
+          best = p.id[i];
+          best_q = q;
+          best_v = a[i];
+        }
+    }
+    if (best != kNoId) {
+      f.kind = "non-finite";
+      f.id = best;
+      f.quantity = names[best_q];
+      f.message = at + ": particle id " + std::to_string(best) + " has " + f.quantity + " = " +
+                  g(best_v) + " (non-finite); dt = " + g(s.integ.dt) +
+                  " may be above the stability limit (jamdem check SCENE)";
+      return f;
+    }
+  }
+
+  // box
+  if (p.n > 0 && (s.box.width() < s.max_diameter || s.box.height() < s.max_diameter)) {
+    f.kind = "box";
+    f.message = at + ": the box is " + g(s.box.width()) + " x " + g(s.box.height()) +
+                ", smaller than the largest diameter " + g(s.max_diameter) +
+                " (walls compressed below a diameter)";
+    return f;
+  }
+
+  // overlap
+  {
+    const double fr = lim.max_overlap_fraction;
+    std::uint32_t best = kNoId;
+    std::string what;
+    for (std::size_t k = 0; k < s.nl.size(); ++k) {
+      const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
+      const double ri = 0.5 * p.diameter[i], rj = 0.5 * p.diameter[j];
+      const double rmin = ri < rj ? ri : rj;
+      const double reach = ri + rj - fr * rmin;  // overlap > fr * rmin  <=>  r < reach
+      const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
+      const double r2 = dx * dx + dy * dy;
+      if (!(reach > 0.0 && r2 < reach * reach)) continue;
+      const std::uint32_t lo = p.id[i] < p.id[j] ? p.id[i] : p.id[j];
+      if (lo >= best) continue;
+      best = lo;
+      what = "particles id " + std::to_string(p.id[i]) + " and " + std::to_string(p.id[j]) +
+             " overlap by " + g(ri + rj - std::sqrt(r2)) + ", more than " + g(fr) +
+             " x the smaller radius " + g(rmin);
+    }
+    for (std::size_t i = 0; i < p.n; ++i) {
+      const double r = 0.5 * p.diameter[i];
+      for (int w = 0; w < kNumWalls; ++w) {
+        const double delta = r - s.box.wall_distance(w, p.x[i], p.y[i]);
+        if (!(delta > fr * r) || p.id[i] >= best) continue;
+        static const char* const walls[] = {"left", "right", "bottom", "top"};
+        best = p.id[i];
+        what = "particle id " + std::to_string(p.id[i]) + " overlaps the " + walls[w] +
+               " wall by " + g(delta) + ", more than " + g(fr) + " x its radius " + g(r);
+      }
+    }
+    if (best != kNoId) {
+      f.kind = "overlap";
+      f.id = best;
+      f.message = at + ": " + what + " (limit --max-overlap " + g(fr) + ")";
+      return f;
+    }
+  }
+
+  // displacement per step
+  {
+    const double lim_d = lim.max_step_fraction * s.nl.skin;
+    const double dt = s.integ.dt;
+    std::uint32_t best = kNoId;
+    double best_d = 0;
+    for (std::size_t i = 0; i < p.n; ++i) {
+      const double v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i];
+      if (v2 * dt * dt > lim_d * lim_d && p.id[i] < best) {
+        best = p.id[i];
+        best_d = std::sqrt(v2) * dt;
+      }
+    }
+    if (best != kNoId) {
+      f.kind = "step";
+      f.id = best;
+      f.message = at + ": particle id " + std::to_string(best) + " moves " + g(best_d) +
+                  " per step, more than " + g(lim.max_step_fraction) + " x the skin " +
+                  g(s.nl.skin) + " (= " + g(lim_d) + "): contacts can be missed";
+      return f;
+    }
+  }
+
+  // history capacity
+  {
+    const std::size_t bytes = history_bytes(s.history), cap = history_limit(lim);
+    if (bytes > cap) {
+      f.kind = "history";
+      f.message = at + ": the contact-history hash holds " + std::to_string(s.history.size()) +
+                  " entries in " + std::to_string(bytes) + " bytes, above the limit of " +
+                  std::to_string(cap) + " bytes (--max-history-mib)";
+      return f;
+    }
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+constexpr std::uint64_t kExponent = 0x7ff0000000000000ull;
+
+bool any_failure(const System& s, const GuardLimits& lim) {
+  const Particles& p = s.p;
+  const std::size_t n = p.n;
+  // Non-finite: exponent bits all ones (integer operations, which the compiler vectorises).
+  std::uint64_t bad = 0;
+  for (const auto* a : {&p.x, &p.y, &p.theta, &p.vx, &p.vy, &p.omega, &p.fx, &p.fy, &p.tq}) {
+    const double* v = a->data();
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint64_t b;
+      std::memcpy(&b, v + i, sizeof b);
+      bad |= static_cast<std::uint64_t>((b & kExponent) == kExponent);
+    }
+  }
+  if (bad) return true;
+  if (n > 0 && (s.box.width() < s.max_diameter || s.box.height() < s.max_diameter)) return true;
+  const double fr = lim.max_overlap_fraction;
+  for (std::size_t k = 0; k < s.nl.size(); ++k) {
+    const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
+    const double ri = 0.5 * p.diameter[i], rj = 0.5 * p.diameter[j];
+    const double reach = ri + rj - fr * (ri < rj ? ri : rj);
+    const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
+    if (reach > 0.0 && dx * dx + dy * dy < reach * reach) return true;
+  }
+  const double lim_d = lim.max_step_fraction * s.nl.skin / s.integ.dt;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = 0.5 * p.diameter[i], inner = (1.0 - fr) * r;
+    if (p.x[i] - s.box.xlo < inner || s.box.xhi - p.x[i] < inner || p.y[i] - s.box.ylo < inner ||
+        s.box.yhi - p.y[i] < inner)
+      return true;
+    if (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] > lim_d * lim_d) return true;
+  }
+  return history_bytes(s.history) > history_limit(lim);
+}
+
+}  // namespace
+
+}  // namespace jamdem

@@ -1,0 +1,110 @@
+#include "kernels/stability.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <vector>
+
+namespace jamdem {
+
+double ModeModel::omega0() const { return k_over_m > 0.0 ? std::sqrt(k_over_m) : c_over_m; }
+double ModeModel::damping_ratio() const {
+  return k_over_m > 0.0 ? c_over_m / (2.0 * std::sqrt(k_over_m)) : std::numeric_limits<double>::infinity();
+}
+
+std::string Method::name() const {
+  return kind == IntegratorKind::Verlet ? std::string("verlet") : "adams-" + std::to_string(order);
+}
+
+namespace {
+
+// One step of the method on the linear mode; st is (S, v, then for Adams the stored
+// derivatives (dS, dv) newest first; for Verlet the stored acceleration a).
+std::vector<double> one_step(const Method& me, double dt, const ModeModel& mo,
+                             const std::vector<double>& st) {
+  const double k = mo.k_over_m, c = mo.c_over_m;
+  std::vector<double> out(st.size());
+  if (me.kind == IntegratorKind::Verlet) {
+    const double vh = st[1] + 0.5 * dt * st[2];
+    const double s1 = st[0] + dt * vh;  // drift, or u^t += dt v^t at the half-step velocity
+    const double a1 = -(k * s1 + c * vh);
+    out[0] = s1;
+    out[1] = vh + 0.5 * dt * a1;
+    out[2] = a1;
+    return out;
+  }
+  const int m = me.order;
+  auto hs = [&](int j) { return st[2 + 2 * j]; };      // stored dS/dt
+  auto hv = [&](int j) { return st[2 + 2 * j + 1]; };  // stored dv/dt
+  double ps = 0, pv = 0;
+  for (int j = 0; j < m; ++j) {
+    ps += kAB[m - 1][j] * hs(j);
+    pv += kAB[m - 1][j] * hv(j);
+  }
+  const double vp = st[1] + dt * pv;
+  double s1, a;
+  if (mo.spring_from_history) {
+    s1 = st[0] + dt * vp;  // the force kernel's u^t update at the predicted state
+    a = -(k * s1 + c * vp);
+  } else {
+    const double sp = st[0] + dt * ps;
+    a = -(k * sp + c * vp);
+    double cs = kAM[m - 1][0] * vp;
+    for (int j = 0; j < m; ++j) cs += kAM[m - 1][j + 1] * hs(j);
+    s1 = st[0] + dt * cs;
+  }
+  double cv = kAM[m - 1][0] * a;
+  for (int j = 0; j < m; ++j) cv += kAM[m - 1][j + 1] * hv(j);
+  out[0] = s1;
+  out[1] = st[1] + dt * cv;
+  out[2] = vp;  // the new newest derivative (f_p); older ones shift down
+  out[3] = a;
+  for (int j = 0; j + 1 < m; ++j) {
+    out[2 + 2 * (j + 1)] = hs(j);
+    out[2 + 2 * (j + 1) + 1] = hv(j);
+  }
+  return out;
+}
+
+}  // namespace
+
+double spectral_radius(const Method& me, double dt, const ModeModel& mo) {
+  const int n = me.kind == IntegratorKind::Verlet ? 3 : 2 + 2 * me.order;
+  Eigen::MatrixXd a(n, n);
+  for (int col = 0; col < n; ++col) {
+    std::vector<double> e(n, 0.0);
+    e[col] = 1.0;
+    const auto r = one_step(me, dt, mo, e);
+    for (int row = 0; row < n; ++row) a(row, col) = r[row];
+  }
+  Eigen::EigenSolver<Eigen::MatrixXd> es(a, false);
+  double rho = 0.0;
+  for (int k = 0; k < n; ++k) rho = std::max(rho, std::abs(es.eigenvalues()[k]));
+  return rho;
+}
+
+bool mode_stable(const Method& me, double dt, const ModeModel& mo) {
+  const double rho = spectral_radius(me, dt, mo);
+  if (!std::isfinite(rho)) return false;
+  if (rho <= 1.0) return true;
+  const double periods = 2.0 * std::numbers::pi / mo.omega0() / dt;  // steps per period
+  return std::log(rho) * periods <= std::log1p(1e-6);
+}
+
+double critical_dt(const Method& me, const ModeModel& mo) {
+  double dt = 1e-4 / mo.omega0();
+  if (!mode_stable(me, dt, mo)) return 0.0;
+  while (mode_stable(me, dt * 1.01, mo)) {
+    dt *= 1.01;
+    if (dt > 1e6 / mo.omega0()) return dt;  // never unstable (not met by these methods)
+  }
+  double lo = dt, hi = dt * 1.01;
+  while (hi - lo > 1e-9 * lo) {
+    const double mid = 0.5 * (lo + hi);
+    (mode_stable(me, mid, mo) ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+}  // namespace jamdem

@@ -1,0 +1,51 @@
+#pragma once
+// Linear stability of the integrators on one contact mode (docs/stability.md).
+//
+// A contact, linearised, is a damped oscillator in one coordinate s with
+//   s'' = -(k/m) S - (c/m) s',
+// where for the normal mode S = s (the overlap follows the positions) and for the
+// tangential mode S = u^t, the spring that the force kernel advances once per evaluation
+// by u^t <- u^t + dt v^t at the evaluation state (contact_law.hpp), not by the integrator.
+// Each integrator step is then a linear map of a small state vector, built exactly as the
+// engine computes it:
+//   Verlet        (s or u, v, a):                         kick, drift, force, kick
+//   Adams PEC m   (s or u, v, m stored derivatives of (s, v)): AB_m predict, evaluate, AM_{m+1} correct
+// Its spectral radius rho(dt) says whether errors grow. The critical time step is the
+// smallest dt at which the amplitude of the mode would grow by more than 1e-6 per natural
+// period T0 = 2 pi / omega0, i.e. rho^(T0/dt) > 1 + 1e-6. For a damped mode this is
+// (to a part in 1e6) the rho = 1 boundary; for an undamped mode it also catches methods
+// whose stability region misses the imaginary axis near 0 (Adams m = 1 and m = 4 amplify
+// an undamped oscillation at every dt, slowly at small dt).
+#include <string>
+
+#include "kernels/integrators.hpp"
+
+namespace jamdem {
+
+struct ModeModel {
+  double k_over_m = 1.0;          // stiffness over effective mass (omega_0^2)
+  double c_over_m = 0.0;          // damping coefficient over effective mass (2 zeta omega_0)
+  bool spring_from_history = false;  // tangential: the spring is u^t, advanced by dt v^t
+  double omega0() const;          // sqrt(k/m); for a pure dashpot (k = 0) the rate c/m
+
+  double damping_ratio() const;   // zeta = c / (2 sqrt(k m)); > 1: overdamped
+};
+
+struct Method {
+  IntegratorKind kind = IntegratorKind::Adams;
+  int order = 3;  // Adams: stored derivatives m (1..5)
+  std::string name() const;  // "verlet", "adams-3"
+};
+
+// Largest |eigenvalue| of the one-step map (Eigen's EigenSolver on <= 12 x 12).
+double spectral_radius(const Method& method, double dt, const ModeModel& mode);
+
+// True when rho(dt)^(T0/dt) <= 1 + 1e-6 (see above).
+bool mode_stable(const Method& method, double dt, const ModeModel& mode);
+
+// The smallest dt at which mode_stable fails, found by a geometric scan from
+// 1e-4 / omega_0 upward (factor 1.01) and bisection (relative accuracy 1e-9). 0 when even
+// the smallest dt scanned is unstable.
+double critical_dt(const Method& method, const ModeModel& mode);
+
+}  // namespace jamdem
