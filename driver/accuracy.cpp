@@ -65,10 +65,18 @@ bool advance(System& s, Backend& b, std::uint64_t steps) {
   return true;
 }
 
-// The critical dt of each method for the paper's law and sizes (kernels/stability.hpp).
+// The critical dt of each method for the paper's scene, as `jamdem check` computes and
+// `jamdem run` enforces it (isolated contacts and the dense-packing collective modes).
 double paper_limit(const Method& m) {
-  const SceneStability st = analyse_stability(ContactParams{}, {kSmall, kLarge}, 1.0, m.kind, m.order);
-  return st.scene.dt_crit;
+  static const SceneStability st = [] {
+    const Scene sc = parse_scene(kDefaultScene, "<default scene>", {});
+    System s;
+    build_system(sc, s);
+    return scene_stability(sc, s);
+  }();
+  for (const ModeLimit& l : st.limits)
+    if (l.method.kind == m.kind && l.method.order == m.order) return l.dt_crit;
+  return kNaN;
 }
 
 // dt grid: kPaperDt * 2^k for k in [k_lo, k_hi], plus 0.9 and 1.1 times the limit.
@@ -233,18 +241,18 @@ TimedRun run_for(const System& s0, const Method& m, double dt_target, double T, 
 // ---------------------------------------------------------------- (b) trajectory
 
 void study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostream& log) {
-  const System s0 = dense_packing(1000, 0.84, 1, 20.0, opt.backend);
+  const System s0 = dense_packing(1000, 0.84, 1, 5.0, opt.backend);
   const Method ref_method{IntegratorKind::Adams, 3};
-  // Horizon: how fast a round-off-sized perturbation grows. One disk moved by 1e-13; both
-  // copies run with the reference method at paper dt / 8; amplification = max |dr| / 1e-13.
-  const double t_max = opt.quick ? 40.0 : 80.0, sample = 1.0, amp_limit = 1e3;
+  // Horizon: how fast a round-off-sized perturbation grows. Every disk moved by 1e-13
+  // (alternately +x, -x); both copies run with the reference method at paper dt / 8;
+  // amplification = max |dr| / 1e-13.
+  const double t_max = opt.quick ? 40.0 : 80.0, sample = 40 * kPaperDt, amp_limit = 1e3;  // 320 steps of dt/8
   Table h;
   h.header = {"time", "amplification"};
   double horizon = 0;
   {
     System a = s0, c = s0;
-    for (std::size_t i = 0; i < c.p.n; ++i)
-      if (c.p.id[i] == 0) c.p.x[i] += 1e-13;
+    for (std::size_t i = 0; i < c.p.n; ++i) c.p.x[i] += c.p.id[i] % 2 ? 1e-13 : -1e-13;
     const double dt = kPaperDt / 8;
     set_method(a, ref_method, dt);
     set_method(c, ref_method, dt);
@@ -256,17 +264,18 @@ void study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostream
       advance(c, *b, per);
       const double amp = distance(positions(a), positions(c)).second / 1e-13;
       h.rows.push_back({num(a.time(), 4), num(amp, 4)});
-      if (below && amp <= amp_limit) horizon = std::round(a.time());
+      if (below && amp <= amp_limit) horizon = a.time();
       else below = false;
     }
   }
-  horizon = std::max(horizon, 1.0);
+  horizon = std::max(horizon, sample);
   log << "  trajectory horizon " << horizon << " (round-off amplification <= " << amp_limit << ")\n";
   md << "\n(b) Dense packing: 1000 disks of the paper's scene at phi = 0.84 (shuffled lattice, "
-        "relaxed 20 time units with Verlet at dt 0.011), then each method for the horizon T. "
-        "Horizon: a 1e-13 displacement of one disk, run with adams-3 at paper dt / 8, is "
+        "relaxed 5 time units with Verlet at dt 0.011: the overlaps of the lattice are still "
+        "driving disks apart, contacts open and close), then each method for the horizon T. "
+        "Horizon: a 1e-13 displacement of every disk, run with adams-3 at paper dt / 8, is "
         "amplified by chaos as in horizon.csv; T = "
-     << num(horizon) << " is the last whole time at which the amplification is <= " << num(amp_limit)
+     << num(horizon) << " is the last sample time (every 40 paper steps) at which the amplification is <= " << num(amp_limit)
      << ", so round-off (1e-15 relative, about 1e-14 in position) stays below 1e-11 at T, "
         "under every error reported here.\n";
   h.write(std::filesystem::path(opt.out) / "horizon.csv", md, "(b) horizon: growth of a 1e-13 perturbation");
@@ -369,22 +378,22 @@ void study_pressure(const AccuracyOptions& opt, std::ostream& md, std::ostream& 
 }  // namespace
 
 CollisionResult head_on(const ContactParams& law, const Method& method, double dt, double di,
-                        double dj, double phase, const std::string& backend) {
-  const double width = 20.0, mid = 0.5 * width, gap = (10.0 + phase) * dt;  // speed 1
+                        double dj, double phase, const std::string& backend, double speed) {
+  const double width = 20.0, mid = 0.5 * width, gap = (10.0 + phase) * dt * speed;
   System s;
   const bool wall = !(dj > 0);
   s.p.resize(wall ? 1 : 2);
   if (wall) {
     s.p.x[0] = mid;
     s.p.y[0] = 0.5 * di + gap;
-    s.p.vy[0] = -1.0;
+    s.p.vy[0] = -speed;
   } else {
     const double rsum = 0.5 * (di + dj);
     s.p.x[0] = mid - 0.5 * (rsum + gap);
     s.p.x[1] = mid + 0.5 * (rsum + gap);
     s.p.y[0] = s.p.y[1] = mid;
-    s.p.vx[0] = 0.5;
-    s.p.vx[1] = -0.5;
+    s.p.vx[0] = 0.5 * speed;
+    s.p.vx[1] = -0.5 * speed;
     s.p.id[1] = 1;
   }
   s.p.id[0] = 0;
@@ -407,7 +416,7 @@ CollisionResult head_on(const ContactParams& law, const Method& method, double d
   CollisionResult r;
   double prev = overlap(), t_start = -1, t_end = -1;
   int after = 0;
-  const auto max_steps = static_cast<std::uint64_t>(60.0 / dt);
+  const auto max_steps = static_cast<std::uint64_t>(60.0 / dt) + 100;
   for (std::uint64_t k = 1; k <= max_steps; ++k) {
     b->step(s);
     const double cur = overlap();
@@ -444,8 +453,10 @@ int accuracy_command(const AccuracyOptions& opt) {
         "error against wall time (backend "
      << opt.backend << ", one thread) per method and time step. Methods: verlet (velocity Verlet), "
         "adams-m (Adams-Bashforth-Moulton PEC with m stored derivatives, order m+1). "
-        "dt_over_limit is dt over the method's critical time step for the paper's scene "
-        "(jamdem check): 1.1 x limit is run on purpose, to show what happens above it.\n\nLimits:";
+        "dt_over_limit is dt over the method's critical time step for the paper's scene as "
+        "jamdem check computes and jamdem run enforces it (the stiffest of the isolated contacts "
+        "and of the collective modes of a dense packing): 1.1 x limit is run on purpose, to show "
+        "what happens above it.\n\nLimits:";
   for (const Method& m : all_methods()) md << " " << m.name() << " " << num(paper_limit(m), 4) << ";";
   md << "\n";
   std::ostream& log = std::cerr;

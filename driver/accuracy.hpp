@@ -24,7 +24,7 @@ struct AccuracyOptions {
 
 int accuracy_command(const AccuracyOptions& opt);
 
-// A head-on binary collision at relative speed 1 (di, dj diameters; dj = 0: a wall),
+// A head-on binary collision at relative speed `speed` (di, dj diameters; dj = 0: a wall),
 // the contact beginning at the fraction `phase` of a step. Measured from the run.
 struct CollisionResult {
   double restitution = 0;   // -v_after / v_before along the line of centres
@@ -33,6 +33,7 @@ struct CollisionResult {
   bool ended = false;       // the contact ended within the run
 };
 CollisionResult head_on(const ContactParams& law, const Method& method, double dt, double di,
-                        double dj, double phase, const std::string& backend = "scalar");
+                        double dj, double phase, const std::string& backend = "scalar",
+                        double speed = 1.0);
 
 }  // namespace jamdem

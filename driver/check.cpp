@@ -81,8 +81,10 @@ std::vector<double> distinct_diameters(const System& s) {
 }
 
 SceneStability analyse_stability(const ContactParams& law, const std::vector<double>& diameters,
-                                 double density, IntegratorKind kind, int order) {
+                                 double density, IntegratorKind kind, int order,
+                                 const NetworkStiffness* net, bool only_scene_method) {
   SceneStability st;
+  if (net) st.network = *net;
   for (std::size_t a = 0; a < diameters.size(); ++a) {
     for (std::size_t b = a; b < diameters.size(); ++b)
       st.pairs.push_back(pair_physics(law, diameters[b], diameters[a], density));
@@ -91,6 +93,8 @@ SceneStability analyse_stability(const ContactParams& law, const std::vector<dou
   std::vector<Method> methods{{IntegratorKind::Verlet, 1}};
   for (int m = 1; m <= kMaxAdamsOrder; ++m) methods.push_back({IntegratorKind::Adams, m});
   for (const Method& me : methods) {
+    const bool mine = me.kind == kind && (kind == IntegratorKind::Verlet || me.order == order);
+    if (only_scene_method && !mine) continue;
     ModeLimit lim{me, std::numeric_limits<double>::infinity(), "none (no contacts)"};
     for (const auto& p : st.pairs) {
       const double dn = critical_dt(me, p.normal);
@@ -100,10 +104,64 @@ SceneStability analyse_stability(const ContactParams& law, const std::vector<dou
         if (dtt < lim.dt_crit) lim = {me, dtt, "tangential " + p.name()};
       }
     }
+    if (net && net->lambda_n > 0) {
+      const double dn = critical_dt(me, {law.kn * net->lambda_n, law.eta_n * net->lambda_n, false});
+      if (dn < lim.dt_crit) lim = {me, dn, "normal, dense packing"};
+      const bool tang = law.mu > 0 && (law.kt > 0 || law.eta_t > 0) && net->lambda_t > 0;
+      const double dtt = tang ? critical_dt(me, {law.kt * net->lambda_t, law.eta_t * net->lambda_t, true}) : 0;
+      if (tang && dtt < lim.dt_crit) lim = {me, dtt, "tangential, dense packing"};
+    }
     st.limits.push_back(lim);
-    if (me.kind == kind && (kind == IntegratorKind::Verlet || me.order == order)) st.scene = lim;
+    if (mine) st.scene = lim;
   }
   return st;
+}
+
+NetworkStiffness dense_reference(const Scene& scene, const System& initial) {
+  const std::vector<double> diam = distinct_diameters(initial);
+  NetworkStiffness best;
+  if (diam.empty()) return best;
+  Scene r;
+  r.origin = "<dense reference packing>";
+  r.diameters = diam;
+  r.fractions.assign(diam.size(), 1.0 / static_cast<double>(diam.size()));
+  r.count = 256;
+  r.phi = 0.85;
+  double area = 0;
+  for (double d : diam) area += std::numbers::pi * d * d / 4.0 / static_cast<double>(diam.size());
+  r.width = std::sqrt(static_cast<double>(r.count) * area / r.phi);
+  r.placement = "lattice";
+  r.law = scene.law;
+  r.density = scene.density;
+  r.integrator = IntegratorKind::Verlet;
+  const SceneStability pair =
+      analyse_stability(scene.law, diam, scene.density, IntegratorKind::Verlet, 1, nullptr, true);
+  r.dt = 0.2 * std::min(pair.scene.dt_crit, 1.0);
+  r.skin = 0.3 * diam.back();
+  System s;
+  build_system(r, s);
+  auto b = make_backend("scalar", 1);
+  const auto steps = static_cast<std::uint64_t>(std::min(2000.0, std::ceil(5.0 / r.dt)));
+  for (std::uint64_t k = 0; k < steps; ++k) b->step(s);
+  best = network_stiffness(s);
+  if (initial.p.n > 0) {
+    System own = initial;
+    b->rebuild(own);
+    const NetworkStiffness mine = network_stiffness(own);
+    if (mine.lambda_n > best.lambda_n) {
+      best.lambda_n = mine.lambda_n;
+      best.contacts = mine.contacts;
+      best.mean_z = mine.mean_z;
+    }
+    best.lambda_t = std::max(best.lambda_t, mine.lambda_t);
+  }
+  return best;
+}
+
+SceneStability scene_stability(const Scene& scene, const System& initial, bool only_scene_method) {
+  const NetworkStiffness net = dense_reference(scene, initial);
+  return analyse_stability(scene.law, distinct_diameters(initial), scene.density, scene.integrator,
+                           scene.adams_order, &net, only_scene_method);
 }
 
 std::optional<std::string> dt_refusal(const Scene& scene, const SceneStability& st) {
@@ -137,8 +195,7 @@ int check_command(const CheckOptions& opt) {
     return 2;
   }
   const auto diam = distinct_diameters(sys);
-  const SceneStability st = analyse_stability(scene.law, diam, scene.density, scene.integrator,
-                                              scene.adams_order);
+  const SceneStability st = scene_stability(scene, sys);
   std::printf("jamdem check: %s\n", scene.origin.c_str());
   std::printf("  particles %zu, diameters", sys.p.n);
   for (double d : diam) std::printf(" %s", g(d, 6).c_str());
@@ -158,7 +215,19 @@ int check_command(const CheckOptions& opt) {
   std::printf("  (zeta: damping ratio, > 1 overdamped; zeta_t: the tangential mode with rotation,"
               " meff/3, while sticking;\n   tunnel speed: head-on approach speed at which the"
               " centres meet (pairs) or the centre reaches the wall)\n");
-  std::printf("\n  critical time step (linear stability of the stiffest contact mode; docs/stability.md)\n");
+  if (st.network.contacts > 0) {
+    double pair_n = 0, pair_t = 0;
+    for (const auto& p : st.pairs) {
+      pair_n = std::max(pair_n, p.normal.k_over_m / scene.law.kn);
+      pair_t = std::max(pair_t, 3.0 / p.meff);
+    }
+    std::printf("\n  dense packing (256 disks of these sizes at phi 0.85, relaxed; %zu contacts, z = %.2f):\n"
+                "  largest eigenvalue of M^-1 G: normal %.4g (%.2f x the stiffest pair), tangential"
+                " with rotation %.4g (%.2f x)\n",
+                st.network.contacts, st.network.mean_z, st.network.lambda_n,
+                st.network.lambda_n / pair_n, st.network.lambda_t, st.network.lambda_t / pair_t);
+  }
+  std::printf("\n  critical time step (linear stability of the stiffest mode; docs/stability.md)\n");
   std::printf("  integrator  dt_crit      dt/dt_crit  stiffest mode\n");
   for (const auto& l : st.limits) {
     const bool mine = l.method.kind == st.scene.method.kind && l.method.order == st.scene.method.order;

@@ -35,6 +35,7 @@ struct ModeLimit {
 
 struct SceneStability {
   std::vector<PairPhysics> pairs;
+  NetworkStiffness network;       // the dense packing used for the collective modes
   std::vector<ModeLimit> limits;  // verlet, adams-1 .. adams-5
   ModeLimit scene;                // the scene's integrator
 };
@@ -43,8 +44,21 @@ struct SceneStability {
 // the 4 largest, which hold the stiffest and the softest modes).
 std::vector<double> distinct_diameters(const System& s);
 
+// The limits over the isolated contact types and, with a network, over the collective
+// normal and tangential modes of that packing (kernels/stability.hpp).
 SceneStability analyse_stability(const ContactParams& law, const std::vector<double>& diameters,
-                                 double density, IntegratorKind kind, int order);
+                                 double density, IntegratorKind kind, int order,
+                                 const NetworkStiffness* network = nullptr,
+                                 bool only_scene_method = false);
+
+// The contact network of a dense packing of the scene's disks: 256 disks of its sizes (equal
+// numbers) and law on a shuffled lattice at phi = 0.85, relaxed for 5 time units (at most
+// 2000 steps) with Verlet at a fifth of its pair limit; and of the scene's own initial
+// state when it has contacts. The larger eigenvalues of the two.
+NetworkStiffness dense_reference(const Scene& scene, const System& initial);
+
+// Both together: what `jamdem check` prints and what `jamdem run` enforces.
+SceneStability scene_stability(const Scene& scene, const System& initial, bool only_scene_method = false);
 
 // The message `jamdem run` and `jamdem check` print when dt is above the scene's limit
 // (or when the integrator has no stable dt for it); nothing when dt is below it.

@@ -12,8 +12,7 @@
 namespace jamdem {
 
 int refuse_unstable_dt(const Scene& scene, const System& s, bool force) {
-  const SceneStability st = analyse_stability(scene.law, distinct_diameters(s), scene.density,
-                                              scene.integrator, scene.adams_order);
+  const SceneStability st = scene_stability(scene, s, true);
   const auto msg = dt_refusal(scene, st);
   if (!msg) return 0;
   std::cerr << "jamdem: " << (force ? "warning (--force): " : "error: ") << *msg << "\n";

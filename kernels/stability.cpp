@@ -95,16 +95,100 @@ bool mode_stable(const Method& me, double dt, const ModeModel& mo) {
 double critical_dt(const Method& me, const ModeModel& mo) {
   double dt = 1e-4 / mo.omega0();
   if (!mode_stable(me, dt, mo)) return 0.0;
-  while (mode_stable(me, dt * 1.01, mo)) {
-    dt *= 1.01;
+  while (mode_stable(me, dt * 1.05, mo)) {
+    dt *= 1.05;
     if (dt > 1e6 / mo.omega0()) return dt;  // never unstable (not met by these methods)
   }
-  double lo = dt, hi = dt * 1.01;
+  double lo = dt, hi = dt * 1.05;
   while (hi - lo > 1e-9 * lo) {
     const double mid = 0.5 * (lo + hi);
     (mode_stable(me, mid, mo) ? lo : hi) = mid;
   }
   return lo;
+}
+
+namespace {
+
+struct Constraint {
+  std::uint32_t i, j;      // j == i: a wall
+  double cx, cy, ci, cj;   // s = cx (u_i - u_j)_x + cy (u_i - u_j)_y + ci phi_i + cj phi_j
+};
+
+// Largest eigenvalue of M^-1 G, G = sum c c^T, by power iteration on M^-1/2 G M^-1/2.
+double largest(const std::vector<Constraint>& cs, const Particles& p) {
+  const std::size_t n = p.n, dof = 3 * n;
+  if (cs.empty()) return 0.0;
+  std::vector<double> w(dof), v(dof), g(dof), sq(dof);
+  for (std::size_t i = 0; i < n; ++i) {
+    sq[3 * i] = sq[3 * i + 1] = std::sqrt(p.inv_mass[i]);
+    sq[3 * i + 2] = std::sqrt(p.inv_inertia[i]);
+    const std::uint64_t h = (p.id[i] + 1) * 0x9E3779B97F4A7C15ull;
+    for (int k = 0; k < 3; ++k) w[3 * i + k] = ((h >> (8 * k)) & 0xff) / 255.0 - 0.5;
+  }
+  double lambda = 0;
+  for (int it = 0; it < 400; ++it) {
+    double norm = 0;
+    for (double x : w) norm += x * x;
+    norm = std::sqrt(norm);
+    if (!(norm > 0)) return lambda;
+    for (std::size_t k = 0; k < dof; ++k) v[k] = w[k] / norm * sq[k];
+    std::fill(g.begin(), g.end(), 0.0);
+    for (const Constraint& c : cs) {
+      const bool wall = c.i == c.j;
+      double s = c.cx * v[3 * c.i] + c.cy * v[3 * c.i + 1] + c.ci * v[3 * c.i + 2];
+      if (!wall) s += -c.cx * v[3 * c.j] - c.cy * v[3 * c.j + 1] + c.cj * v[3 * c.j + 2];
+      g[3 * c.i] += s * c.cx;
+      g[3 * c.i + 1] += s * c.cy;
+      g[3 * c.i + 2] += s * c.ci;
+      if (!wall) {
+        g[3 * c.j] -= s * c.cx;
+        g[3 * c.j + 1] -= s * c.cy;
+        g[3 * c.j + 2] += s * c.cj;
+      }
+    }
+    double rq = 0;
+    for (std::size_t k = 0; k < dof; ++k) {
+      w[k] = g[k] * sq[k];
+      rq += w[k] * (v[k] / sq[k]);  // (w/|w|)^T A (w/|w|): v/sq is the unit vector
+    }
+    lambda = rq;
+  }
+  return lambda;
+}
+
+}  // namespace
+
+NetworkStiffness network_stiffness(const System& s) {
+  const Particles& p = s.p;
+  std::vector<Constraint> cn, ct;
+  for (std::size_t k = 0; k < s.nl.size(); ++k) {
+    const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
+    const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
+    const double r = std::sqrt(dx * dx + dy * dy), rs = 0.5 * (p.diameter[i] + p.diameter[j]);
+    if (!(r < rs) || !(r > 0)) continue;
+    const double nx = dx / r, ny = dy / r;
+    cn.push_back({i, j, nx, ny, 0.0, 0.0});
+    ct.push_back({i, j, -ny, nx, -0.5 * p.diameter[i], -0.5 * p.diameter[j]});
+  }
+  for (std::size_t i = 0; i < p.n; ++i)
+    for (int w = 0; w < kNumWalls; ++w) {
+      if (!(s.box.wall_distance(w, p.x[i], p.y[i]) < 0.5 * p.diameter[i])) continue;
+      const auto u = static_cast<std::uint32_t>(i);
+      const double nx = kWallNormalX[w], ny = kWallNormalY[w];
+      cn.push_back({u, u, nx, ny, 0.0, 0.0});
+      ct.push_back({u, u, -ny, nx, -0.5 * p.diameter[i], 0.0});
+    }
+  NetworkStiffness out;
+  out.contacts = cn.size();
+  const std::size_t walls = cn.size() - ct.size() + ct.size() - [&] {
+    std::size_t pairs = 0;
+    for (const Constraint& c : cn) pairs += c.i != c.j;
+    return pairs;
+  }();
+  out.mean_z = p.n ? static_cast<double>(2 * (cn.size() - walls) + walls) / static_cast<double>(p.n) : 0.0;
+  out.lambda_n = largest(cn, p);
+  out.lambda_t = largest(ct, p);
+  return out;
 }
 
 }  // namespace jamdem

@@ -19,6 +19,7 @@
 #include <string>
 
 #include "kernels/integrators.hpp"
+#include "kernels/system.hpp"
 
 namespace jamdem {
 
@@ -44,8 +45,25 @@ double spectral_radius(const Method& method, double dt, const ModeModel& mode);
 bool mode_stable(const Method& method, double dt, const ModeModel& mode);
 
 // The smallest dt at which mode_stable fails, found by a geometric scan from
-// 1e-4 / omega_0 upward (factor 1.01) and bisection (relative accuracy 1e-9). 0 when even
+// 1e-4 / omega_0 upward (factor 1.05) and bisection (relative accuracy 1e-9). 0 when even
 // the smallest dt scanned is unstable.
 double critical_dt(const Method& method, const ModeModel& mode);
+
+// Collective modes of a packing. A disk with several contacts has modes stiffer than any
+// isolated pair: with M the masses and inertias and G_n, G_t the geometric stiffness
+// matrices of the contact network (unit stiffness; G_t with rotation, arm d/2), the
+// linearised dynamics is M x'' = -(k_n G_n + k_t G_t) x - (eta_n G_n + eta_t G_t) x'.
+// The normal and tangential parts are bounded separately by their largest eigenvalues
+// lambda_n, lambda_t of M^-1 G: the modes {k_n lambda_n, eta_n lambda_n} and
+// {k_t lambda_t, eta_t lambda_t} (for an isolated pair lambda_n = 1/meff, lambda_t = 3/meff).
+struct NetworkStiffness {
+  double lambda_n = 0, lambda_t = 0;  // largest eigenvalues of M^-1 G_n, M^-1 G_t
+  std::size_t contacts = 0;           // disk-disk and disk-wall contacts used
+  double mean_z = 0;                  // contacts per disk (a wall contact counts once)
+};
+
+// Over the overlapping pairs of the current neighbour list and the wall contacts (the list
+// must be built); power iteration (400 steps, Rayleigh quotient, deterministic start).
+NetworkStiffness network_stiffness(const System& s);
 
 }  // namespace jamdem

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "backends/backend.hpp"
 #include "driver/scene.hpp"
@@ -21,8 +22,9 @@ struct EnergyRun {
 };
 
 // max_dev: largest |E - E0| / E0 over samples every 100 steps; final_dev: (E - E0)/E0 at the
-// end. integrator: "adams" or "verlet"; dt as TOML text.
-inline EnergyRun energy_gas(const std::string& integrator, const std::string& dt, std::uint64_t steps) {
+// end. integrator: "adams" or "verlet"; dt as TOML text; extra: more --set overrides.
+inline EnergyRun energy_gas(const std::string& integrator, const std::string& dt, std::uint64_t steps,
+                            std::vector<std::string> extra = {}) {
   const std::string text = R"([particles]
 count = 1000
 phi = 0.5
@@ -35,8 +37,9 @@ eta_n = 0.0
 eta_t = 0.0
 mu = 0.0
 )";
-  const Scene scene = parse_scene(text, "energy-gas",
-                                  {"run.integrator=\"" + integrator + "\"", "run.dt=" + dt});
+  extra.push_back("run.integrator=\"" + integrator + "\"");
+  extra.push_back("run.dt=" + dt);
+  const Scene scene = parse_scene(text, "energy-gas", extra);
   System s;
   build_system(scene, s);
   auto backend = make_backend("scalar", 1);
