@@ -130,7 +130,7 @@ const PairCase kPairs[] = {{"1-1", kLarge, kLarge},
                            {"1-wall", kLarge, 0.0},
                            {"0.714-wall", kSmall, 0.0}};
 
-void study_collisions(const AccuracyOptions& opt, std::ostream& md, std::ostream& log) {
+Table study_collisions(const AccuracyOptions& opt, std::ostream& md, std::ostream& log) {
   const int phases = opt.quick ? 8 : 32;
   const ContactParams law{};
   Table t;
@@ -172,6 +172,7 @@ void study_collisions(const AccuracyOptions& opt, std::ostream& md, std::ostream
      << phases << " start phases per step each; e_err is |e - e_closed|/e_closed (worst and mean "
         "over types and phases), tc_err the relative error of the contact time.\n";
   t.write(std::filesystem::path(opt.out) / "collisions.csv", md, "(a) binary collisions");
+  return t;
 }
 
 // ---------------------------------------------------------------- dense packings
@@ -240,7 +241,7 @@ TimedRun run_for(const System& s0, const Method& m, double dt_target, double T, 
 
 // ---------------------------------------------------------------- (b) trajectory
 
-void study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostream& log) {
+Table study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostream& log) {
   const System s0 = dense_packing(1000, 0.84, 1, 5.0, opt.backend);
   const Method ref_method{IntegratorKind::Adams, 3};
   // Horizon: how fast a round-off-sized perturbation grows. Every disk moved by 1e-13
@@ -303,11 +304,12 @@ void study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostream
     }
   }
   t.write(std::filesystem::path(opt.out) / "trajectory.csv", md, "(b) dense-packing trajectory");
+  return t;
 }
 
 // ---------------------------------------------------------------- (c) relaxed pressure
 
-void study_pressure(const AccuracyOptions& opt, std::ostream& md, std::ostream& log) {
+Table study_pressure(const AccuracyOptions& opt, std::ostream& md, std::ostream& log) {
   const int seeds = opt.quick ? 4 : 8;
   const std::size_t n = opt.quick ? 256 : 400;
   const double phi = 0.85, T = opt.quick ? 100.0 : 200.0;
@@ -373,6 +375,60 @@ void study_pressure(const AccuracyOptions& opt, std::ostream& md, std::ostream& 
     }
   }
   t.write(std::filesystem::path(opt.out) / "pressure.csv", md, "(c) relaxed pressure at fixed phi");
+  return t;
+}
+
+// Per method, the largest dt (below 0.9 of the limit) at which a problem's error is within
+// its tolerance at that dt and at every smaller dt of the grid. columns: the error column
+// and the tolerance column (or a fixed tolerance).
+struct Criterion {
+  const Table* table;
+  std::string name, column, tol_column;
+  double tol;
+};
+double column_value(const Table& t, const std::vector<std::string>& row, const std::string& col) {
+  for (std::size_t k = 0; k < t.header.size(); ++k)
+    if (t.header[k] == col) return row[k] == "nan" ? kNaN : std::stod(row[k]);
+  return kNaN;
+}
+double largest_good_dt(const Criterion& c, const std::string& method) {
+  std::vector<std::pair<double, bool>> pts;
+  for (const auto& row : c.table->rows) {
+    if (row[0] != method || column_value(*c.table, row, "dt_over_limit") > 0.91) continue;
+    const double err = std::fabs(column_value(*c.table, row, c.column));
+    const double tol = c.tol_column.empty() ? c.tol : column_value(*c.table, row, c.tol_column);
+    pts.push_back({column_value(*c.table, row, "dt"), row.back() == "ok" && err <= tol});
+  }
+  std::sort(pts.begin(), pts.end());
+  double best = kNaN;
+  for (const auto& [dt, ok] : pts) {
+    if (!ok) break;
+    best = dt;
+  }
+  return best;
+}
+
+void recommend(const std::vector<Criterion>& cs, std::ostream& md) {
+  md << "\n## Recommended dt\n\nPer method, the largest dt of the grid (at most 0.9 of the limit) at "
+        "which every problem run is within its tolerance, at that dt and at every smaller one: ";
+  for (std::size_t k = 0; k < cs.size(); ++k)
+    md << (k ? "; " : "") << cs[k].name << ": " << cs[k].column << " <= "
+       << (cs[k].tol_column.empty() ? num(cs[k].tol) : cs[k].tol_column);
+  md << ".\n\n| method |";
+  for (const auto& c : cs) md << " " << c.name << " |";
+  md << " recommended dt | paper dt 0.022 within all? |\n|---|";
+  for (std::size_t k = 0; k < cs.size(); ++k) md << "---|";
+  md << "---|---|\n";
+  for (const Method& m : all_methods()) {
+    md << "| " << m.name() << " |";
+    double rec = std::numeric_limits<double>::infinity();
+    for (const auto& c : cs) {
+      const double d = largest_good_dt(c, m.name());
+      md << " " << num(d, 4) << " |";
+      rec = std::isnan(d) ? kNaN : std::min(rec, d);
+    }
+    md << " " << num(rec, 4) << " | " << (rec >= 0.0219 ? "yes" : "no") << " |\n";
+  }
 }
 
 }  // namespace
@@ -462,9 +518,21 @@ int accuracy_command(const AccuracyOptions& opt) {
   std::ostream& log = std::cerr;
   const bool all = opt.only.empty();
   try {
-    if (all || opt.only == "collisions") study_collisions(opt, md, log);
-    if (all || opt.only == "trajectory") study_trajectory(opt, md, log);
-    if (all || opt.only == "pressure") study_pressure(opt, md, log);
+    Table a, b, c;
+    std::vector<Criterion> cs;
+    if (all || opt.only == "collisions") {
+      a = study_collisions(opt, md, log);
+      cs.push_back({&a, "(a) collisions", "e_err_mean", "", 0.01});
+    }
+    if (all || opt.only == "trajectory") {
+      b = study_trajectory(opt, md, log);
+      cs.push_back({&b, "(b) trajectory", "err_rms", "", 1e-3});
+    }
+    if (all || opt.only == "pressure") {
+      c = study_pressure(opt, md, log);
+      cs.push_back({&c, "(c) pressure", "bias", "ref_se", 0});
+    }
+    recommend(cs, md);
   } catch (const std::exception& e) {
     std::cerr << "jamdem: error: accuracy study failed: " << e.what() << "\n";
     return 3;

@@ -1,0 +1,172 @@
+// The command line of issue 6: `jamdem check`, the dt refusal of `jamdem run`, the guards
+// and their aborted output, `jamdem accuracy` (docs/stability.md, docs/accuracy.md).
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bin_util.hpp"
+#include "driver/check.hpp"
+
+using namespace jamdem::test;
+
+namespace {
+
+void expect_has(const std::string& text, const std::vector<std::string>& parts) {
+  for (const auto& p : parts) EXPECT_NE(text.find(p), std::string::npos) << "missing '" << p << "' in:\n" << text;
+}
+
+// A variable-length string attribute of the file root, or "" when absent.
+std::string root_attr(const fs::path& file, const char* name) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t f = H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) return "";
+  std::string out;
+  const hid_t a = H5Aopen(f, name, H5P_DEFAULT);
+  if (a >= 0) {
+    const hid_t t = H5Tcopy(H5T_C_S1);
+    H5Tset_size(t, H5T_VARIABLE);
+    H5Tset_cset(t, H5T_CSET_UTF8);
+    char* p = nullptr;
+    if (H5Aread(a, t, &p) >= 0 && p) out = p;
+    if (p) H5free_memory(p);
+    H5Tclose(t);
+    H5Aclose(a);
+  }
+  H5Fclose(f);
+  return out;
+}
+
+std::string hash_of(const std::string& out) {
+  const auto k = out.find("\"state_hash\":\"");
+  return k == std::string::npos ? "" : out.substr(k + 14, 16);
+}
+
+}  // namespace
+
+TEST(Check, DefaultSceneReportsPhysicsAndLimits) {
+  const TempDir d("check");
+  const auto r = run_bin(d, "check --throughput 1e7");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  expect_has(r.out, {"restitution", "contact time", "steps/contact", "1-1", "0.401", "0.7143-wall",
+                     "dense packing", "verlet", "adams-1", "adams-5", "<- this scene",
+                     "particle-steps", "2 s at 1e+07", "stable"});
+  EXPECT_NE(r.out.find("tangential, dense packing   <- this scene"), std::string::npos) << r.out;
+}
+
+TEST(Check, RefusesDtAboveTheLimitUnlessForced) {
+  const TempDir d("refuse");
+  const auto c = run_bin(d, "check --throughput 1e7 --set run.adams_order=5");
+  EXPECT_EQ(c.rc, 2);
+  expect_has(c.err, {"run.dt", "0.022", "stability limit", "adams-5", "--force"});
+  EXPECT_EQ(run_bin(d, "check --throughput 1e7 --set run.adams_order=5 --force").rc, 0);
+  const auto r = run_bin(d, "run --set run.adams_order=5 --set run.steps=10 --out x.h5 --quiet");
+  EXPECT_EQ(r.rc, 2);
+  expect_has(r.err, {"stability limit", "adams-5"});
+  EXPECT_FALSE(fs::exists(d.path() / "x.h5"));
+  const auto f = run_bin(d, "run --set run.adams_order=5 --set run.steps=10 --quiet --force");
+  EXPECT_EQ(f.rc, 0) << f.err;
+  expect_has(f.err, {"warning", "stability limit"});
+  // a dt just below the adams-3 limit runs, just above is refused
+  EXPECT_EQ(run_bin(d, "run --set run.dt=0.0235 --set run.steps=10 --quiet").rc, 0);
+  EXPECT_EQ(run_bin(d, "run --set run.dt=0.0245 --set run.steps=10 --quiet").rc, 2);
+}
+
+TEST(Check, GuardsDoNotChangeTheBits) {
+  const TempDir d("guardbits");
+  const std::string scene = "run --set particles.count=200 --set run.steps=600 --json --quiet";
+  const auto a = run_bin(d, scene);
+  const auto b = run_bin(d, scene + " --no-guards");
+  const auto c = run_bin(d, scene + " --guard-every 1");
+  ASSERT_EQ(a.rc, 0) << a.err;
+  ASSERT_EQ(b.rc, 0) << b.err;
+  ASSERT_EQ(c.rc, 0) << c.err;
+  EXPECT_EQ(hash_of(a.out), hash_of(b.out));
+  EXPECT_EQ(hash_of(a.out), hash_of(c.out));
+  EXPECT_EQ(hash_of(a.out).size(), 16u);
+}
+
+// A guard stops the run: exit 3, a message naming step, particle and limit, and the last
+// good state in the output file marked aborted.
+TEST(Check, GuardWritesTheLastGoodStateMarkedAborted) {
+  const TempDir d("aborted");
+  const auto r = run_bin(d, "run --set particles.count=400 --set particles.phi=0.95 "
+                            "--set 'particles.placement=\"lattice\"' --set run.steps=100 "
+                            "--max-overlap 0.2 --out dense.h5 --quiet");
+  EXPECT_EQ(r.rc, 3);
+  expect_has(r.err, {"overlap guard", "step 0", "particles id", "more than 0.2 x the smaller radius"});
+  // at step 0 nothing passed: no file
+  EXPECT_FALSE(fs::exists(d.path() / "dense.h5"));
+  // a lone disk flying at a wall faster than the tunnelling speed, with the guard at 1 radius
+  d.file("fast.csv", "id,x,y,vx,vy,omega,diameter\n0,5,0.8,0,-0.9,0,1\n");
+  d.file("fast.toml", "[box]\nwidth = 10\n[particles]\nfile = \"fast.csv\"\n[run]\nsteps = 400\noutput_every = 5\n");
+  const auto w = run_bin(d, "run fast.toml --max-overlap 1 --out fast.h5 --quiet");
+  EXPECT_EQ(w.rc, 3) << w.err;
+  expect_has(w.err, {"overlap guard", "particle id 0 overlaps the bottom wall", "aborted"});
+  ASSERT_TRUE(fs::exists(d.path() / "fast.h5"));
+  EXPECT_EQ(root_attr(d.path() / "fast.h5", "status"), "aborted");
+  EXPECT_EQ(root_attr(d.path() / "fast.h5", "abort_kind"), "overlap");
+  expect_has(root_attr(d.path() / "fast.h5", "abort_reason"), {"bottom wall"});
+  // below the tunnelling speed (0.744 for d = 1 at a wall) the same run completes
+  d.file("slow.csv", "id,x,y,vx,vy,omega,diameter\n0,5,0.8,0,-0.7,0,1\n");
+  d.file("slow.toml", "[box]\nwidth = 10\n[particles]\nfile = \"slow.csv\"\n[run]\nsteps = 400\n");
+  const auto s = run_bin(d, "run slow.toml --max-overlap 1 --out slow.h5 --quiet");
+  EXPECT_EQ(s.rc, 0) << s.err;
+  EXPECT_EQ(root_attr(d.path() / "slow.h5", "status"), "complete");
+}
+
+TEST(Check, WallsBelowADiameterAndCoincidentCentresAreRefused) {
+  const TempDir d("boxguard");
+  d.file("narrow.csv", "id,x,y,vx,vy,omega,diameter\n0,0.45,0.45,0,0,0,1\n");
+  d.file("narrow.toml", "[box]\nwidth = 0.9\n[particles]\nfile = \"narrow.csv\"\nallow_overlap = true\n");
+  const auto r = run_bin(d, "run narrow.toml --quiet");
+  EXPECT_EQ(r.rc, 3);
+  expect_has(r.err, {"box guard", "below a diameter"});
+  d.file("same.csv", "id,x,y,vx,vy,omega,diameter\n4,5,5,0,0,0,1\n9,5,5,0,0,0,1\n");
+  d.file("same.toml", "[box]\nwidth = 10\n[particles]\nfile = \"same.csv\"\nallow_overlap = true\n");
+  const auto c = run_bin(d, "run same.toml --quiet");
+  EXPECT_EQ(c.rc, 3);
+  expect_has(c.err, {"overlap guard", "particles id 4 and 9"});
+}
+
+TEST(Check, NoParticlesAndOneParticle) {
+  const TempDir d("n01");
+  for (const char* n : {"0", "1"}) {
+    const auto c = run_bin(d, std::string("check --throughput 1e7 --set particles.count=") + n);
+    EXPECT_EQ(c.rc, 0) << c.err;
+    const auto r = run_bin(d, std::string("run --quiet --set run.steps=50 --set particles.count=") + n);
+    EXPECT_EQ(r.rc, 0) << r.err;
+  }
+}
+
+// The collisions problem of `jamdem accuracy --quick` (a few seconds): every method and
+// time step is in the table, and the error shrinks with dt.
+TEST(Accuracy, QuickCollisionsTableConverges) {
+  const TempDir d("accuracy");
+  const auto r = run_bin(d, "accuracy --quick --only collisions --no-plot --out acc");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  std::ifstream in(d.path() / "acc" / "collisions.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "method,dt,dt_label,dt_over_limit,e_err_max,e_err_mean,tc_err_max,seconds,status");
+  std::map<std::string, std::vector<std::pair<double, double>>> err;  // method -> (dt, e_err_mean)
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::vector<std::string> f;
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(x);
+    ASSERT_EQ(f.size(), 9u) << line;
+    if (f[8] == "ok" && std::stod(f[3]) < 1.0) err[f[0]].push_back({std::stod(f[1]), std::stod(f[5])});
+  }
+  ASSERT_EQ(err.size(), 6u);
+  for (const auto& [m, v] : err) {
+    ASSERT_GE(v.size(), 4u) << m;
+    EXPECT_LT(v.front().second, 0.25 * v.back().second) << m << ": smallest dt first";
+  }
+  EXPECT_TRUE(fs::exists(d.path() / "acc" / "accuracy.md"));
+}
