@@ -19,7 +19,7 @@ PROBLEMS = [
     ("collisions.csv", "e_err_max", "worst relative error of the restitution",
      "(a) binary collisions vs closed form"),
     ("trajectory.csv", "err_rms", "RMS position error at the horizon",
-     "(b) dense 1000-disk trajectory vs reference (paper dt / 32)"),
+     "(b) dense 1000-disk trajectory vs reference (32 x finer dt)"),
     ("pressure.csv", "bias", "|bias| of the relaxed wall pressure",
      "(c) relaxed pressure at fixed phi vs reference"),
 ]
@@ -59,7 +59,7 @@ def plot_problem(d, name, col, ylabel, title):
             pts.append((x, abs(y), float(r["dt"])))
         if not pts:
             continue
-        pts.sort()
+        pts.sort(key=lambda p: -p[2])  # along the curve: from the largest dt to the smallest
         line, = ax.plot([p[0] for p in pts], [max(p[1], 1e-16) for p in pts], "o-", label=m)
         # the largest dt of each curve, labelled
         big = max(pts, key=lambda p: p[2])

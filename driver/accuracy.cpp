@@ -219,23 +219,29 @@ std::pair<double, double> distance(const Positions& a, const Positions& b) {
   return {std::sqrt(s2 / static_cast<double>(a.x.size())), std::sqrt(mx)};
 }
 
-// Runs a copy of s0 with method m for time T at the largest dt <= dt_target that divides T.
+// Runs a copy of s0 with method m for time T at the largest dt <= dt_target that divides T;
+// with repeats > 1 the run is repeated and the shortest wall time kept (short runs on a
+// shared machine time noisily; the state is the same bits every time).
 struct TimedRun {
   System s;
   bool ok = false;
   double seconds = 0, dt = 0;
   std::uint64_t steps = 0;
 };
-TimedRun run_for(const System& s0, const Method& m, double dt_target, double T, const std::string& backend) {
+TimedRun run_for(const System& s0, const Method& m, double dt_target, double T, const std::string& backend,
+                 int repeats = 1) {
   TimedRun r;
-  r.s = s0;
   r.steps = static_cast<std::uint64_t>(std::ceil(T / dt_target - 1e-9));
   r.dt = T / static_cast<double>(r.steps);
-  set_method(r.s, m, r.dt);
+  r.seconds = std::numeric_limits<double>::infinity();
   auto b = make_backend(backend, 1);
-  const auto t0 = Clock::now();
-  r.ok = advance(r.s, *b, r.steps);
-  r.seconds = seconds_since(t0);
+  for (int k = 0; k < repeats; ++k) {
+    r.s = s0;
+    set_method(r.s, m, r.dt);
+    const auto t0 = Clock::now();
+    r.ok = advance(r.s, *b, r.steps);
+    r.seconds = std::min(r.seconds, seconds_since(t0));
+  }
   return r;
 }
 
@@ -247,7 +253,7 @@ Table study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostrea
   // Horizon: how fast a round-off-sized perturbation grows. Every disk moved by 1e-13
   // (alternately +x, -x); both copies run with the reference method at paper dt / 8;
   // amplification = max |dr| / 1e-13.
-  const double t_max = opt.quick ? 40.0 : 80.0, sample = 40 * kPaperDt, amp_limit = 1e3;  // 320 steps of dt/8
+  const double t_max = opt.quick ? 40.0 : 80.0, sample = 20 * kPaperDt, amp_limit = 10;  // 160 steps of dt/8
   Table h;
   h.header = {"time", "amplification"};
   double horizon = 0;
@@ -276,17 +282,21 @@ Table study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostrea
         "driving disks apart, contacts open and close), then each method for the horizon T. "
         "Horizon: a 1e-13 displacement of every disk, run with adams-3 at paper dt / 8, is "
         "amplified by chaos as in horizon.csv; T = "
-     << num(horizon) << " is the last sample time (every 40 paper steps) at which the amplification is <= " << num(amp_limit)
-     << ", so round-off (1e-15 relative, about 1e-14 in position) stays below 1e-11 at T, "
-        "under every error reported here.\n";
+     << num(horizon) << " is the last sample time (every 20 paper steps) at which the amplification is <= " << num(amp_limit)
+     << ": a difference made early in the run (round-off, or the truncation error of the first "
+        "steps and of contact onsets) has grown at most tenfold by T, so the error at T is the "
+        "integrator's and not chaos (at T = 40 the amplification is about 200 and every method "
+        "shows the same amplified error).\n";
   h.write(std::filesystem::path(opt.out) / "horizon.csv", md, "(b) horizon: growth of a 1e-13 perturbation");
 
-  const double dt_ref = kPaperDt / 32;
+  // The reference is 32 times finer than the finest dt of the grid below.
+  const int k_lo = opt.quick ? -3 : -4;
+  const double dt_ref = kPaperDt * std::ldexp(1.0, k_lo) / 32;
   const TimedRun ref = run_for(s0, ref_method, dt_ref, horizon, opt.backend);
   const TimedRun ref_v = run_for(s0, {IntegratorKind::Verlet, 1}, dt_ref, horizon, opt.backend);
   const Positions pr = positions(ref.s);
   const double floor_err = distance(pr, positions(ref_v.s)).first;
-  md << "\nReference: adams-3 at dt = paper dt / 32 = " << num(dt_ref) << " (" << ref.steps
+  md << "\nReference: adams-3 at dt = " << num(dt_ref) << ", 32 times finer than the finest dt below (" << ref.steps
      << " steps); it differs from Verlet at the same dt by an RMS " << num(floor_err, 3)
      << ": errors below that are not resolved. err_rms / err_max: RMS and largest position "
         "error over the disks at T, in units of the large diameter.\n";
@@ -294,8 +304,8 @@ Table study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostrea
   t.header = {"method", "dt", "dt_label", "dt_over_limit", "steps", "err_rms", "err_max", "seconds", "status"};
   for (const Method& m : all_methods()) {
     const double limit = paper_limit(m);
-    for (const DtPoint& p : dt_grid(opt.quick ? -3 : -4, 1, limit)) {
-      const TimedRun r = run_for(s0, m, p.dt, horizon, opt.backend);
+    for (const DtPoint& p : dt_grid(k_lo, 1, limit)) {
+      const TimedRun r = run_for(s0, m, p.dt, horizon, opt.backend, 3);
       const auto [rms, mx] = r.ok ? distance(positions(r.s), pr) : std::pair{kNaN, kNaN};
       t.rows.push_back({m.name(), num(r.dt), p.label, num(r.dt / limit, 3), std::to_string(r.steps),
                         num(rms, 3), num(mx, 3), num(r.seconds, 3), r.ok ? "ok" : "blew up"});
@@ -526,7 +536,7 @@ int accuracy_command(const AccuracyOptions& opt) {
     }
     if (all || opt.only == "trajectory") {
       b = study_trajectory(opt, md, log);
-      cs.push_back({&b, "(b) trajectory", "err_rms", "", 1e-3});
+      cs.push_back({&b, "(b) trajectory", "err_rms", "", 1e-4});
     }
     if (all || opt.only == "pressure") {
       c = study_pressure(opt, md, log);

@@ -186,8 +186,7 @@ int check_command(const CheckOptions& opt) {
   System sys;
   std::unique_ptr<Backend> backend;
   try {
-    scene = opt.scene_path.empty() ? parse_scene(kDefaultScene, "<default scene>", opt.overrides)
-                                   : load_scene_file(opt.scene_path, opt.overrides);
+    scene = load_scene_or_default(opt.scene_path, opt.overrides);
     if (!(opt.throughput > 0)) backend = make_backend(opt.backend, opt.threads);
     build_system(scene, sys);
   } catch (const std::exception& e) {

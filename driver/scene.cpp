@@ -343,6 +343,11 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   return parse_scene(ss.str(), path, overrides, dir.empty() ? "." : dir);
 }
 
+Scene load_scene_or_default(const std::string& path, const std::vector<std::string>& overrides) {
+  return path.empty() ? parse_scene(kDefaultScene, "<default scene>", overrides)
+                      : load_scene_file(path, overrides);
+}
+
 std::uint64_t Scene::sample_interval() const {
   if (output_every > 0) return output_every;
   return steps >= 100 ? steps / 100 : 1;

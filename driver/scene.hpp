@@ -57,6 +57,8 @@ struct Scene {
 Scene parse_scene(const std::string& text, const std::string& name,
                   const std::vector<std::string>& overrides, const std::string& base_dir = ".");
 Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides);
+// load_scene_file, or the embedded default scene when path is empty.
+Scene load_scene_or_default(const std::string& path, const std::vector<std::string>& overrides);
 
 // The scene `jamdem run` uses when none is given.
 extern const char* const kDefaultScene;

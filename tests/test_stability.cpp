@@ -123,7 +123,9 @@ TEST(StabilityAnalysis, PaperSceneIsLimitedByTheSmallTangentialMode) {
   ASSERT_EQ(st.limits.size(), 6u);
   for (std::size_t k = 0; k < st.limits.size(); ++k) {
     EXPECT_EQ(st.limits[k].mode, "tangential 0.7143-0.7143") << st.limits[k].method.name();
-    if (k >= 2) EXPECT_LT(st.limits[k].dt_crit, st.limits[k - 1].dt_crit) << "Adams limits shrink with order";
+    if (k >= 2) {
+      EXPECT_LT(st.limits[k].dt_crit, st.limits[k - 1].dt_crit) << "Adams limits shrink with order";
+    }
   }
   EXPECT_GT(st.limits[0].dt_crit, st.limits[1].dt_crit) << "Verlet beats every Adams order";
   EXPECT_GT(st.scene.dt_crit, 0.022);                  // adams-3: the paper's dt is stable
