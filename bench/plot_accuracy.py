@@ -70,7 +70,7 @@ def plot_problem(d, name, col, ylabel, title):
                    label="ensemble noise (SE of p)")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("wall time [s] (one thread)")
+    ax.set_xlabel("run time [s] (one thread: CPU time = wall time on an idle core)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -31,6 +32,14 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// The run time of a study run: the CPU time of this (the only) thread, which is what the
+// wall time is on an idle core; on a shared machine the wall time also counts the waits.
+double thread_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 std::string num(double x, int prec = 6) {
@@ -138,7 +147,7 @@ Table study_collisions(const AccuracyOptions& opt, std::ostream& md, std::ostrea
   for (const Method& m : all_methods()) {
     const double limit = paper_limit(m);
     for (const DtPoint& p : dt_grid(opt.quick ? -4 : -6, 1, limit)) {
-      const auto t0 = Clock::now();
+      const double t0 = thread_seconds();
       double worst = 0, sum = 0, tc_worst = 0;
       int count = 0;
       bool ended = true;
@@ -158,7 +167,7 @@ Table study_collisions(const AccuracyOptions& opt, std::ostream& md, std::ostrea
           ++count;
         }
       }
-      const double sec = seconds_since(t0);
+      const double sec = thread_seconds() - t0;
       const bool ok = ended && std::isfinite(worst);
       t.rows.push_back({m.name(), num(p.dt), p.label, num(p.dt / limit, 3), ok ? num(worst, 3) : "nan",
                         ok ? num(sum / count, 3) : "nan", ok ? num(tc_worst, 3) : "nan", num(sec, 3),
@@ -238,9 +247,9 @@ TimedRun run_for(const System& s0, const Method& m, double dt_target, double T, 
   for (int k = 0; k < repeats; ++k) {
     r.s = s0;
     set_method(r.s, m, r.dt);
-    const auto t0 = Clock::now();
+    const double t0 = thread_seconds();
     r.ok = advance(r.s, *b, r.steps);
-    r.seconds = std::min(r.seconds, seconds_since(t0));
+    r.seconds = std::min(r.seconds, thread_seconds() - t0);
   }
   return r;
 }
@@ -516,8 +525,8 @@ int accuracy_command(const AccuracyOptions& opt) {
   const auto t0 = Clock::now();
   std::ostringstream md;
   md << "# jamdem accuracy" << (opt.quick ? " --quick" : "") << "\n\nWork-precision study (docs/accuracy.md): "
-        "error against wall time (backend "
-     << opt.backend << ", one thread) per method and time step. Methods: verlet (velocity Verlet), "
+        "error against run time (backend "
+     << opt.backend << ", one thread; the CPU time of the thread, which is the wall time on an idle core) per method and time step. Methods: verlet (velocity Verlet), "
         "adams-m (Adams-Bashforth-Moulton PEC with m stored derivatives, order m+1). "
         "dt_over_limit is dt over the method's critical time step for the paper's scene as "
         "jamdem check computes and jamdem run enforces it (the stiffest of the isolated contacts "

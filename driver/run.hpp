@@ -18,7 +18,8 @@ struct RunOptions {
   GuardLimits guards;   // runtime guards (kernels/guards.hpp)
 };
 
-// `jamdem run`: returns the process exit status (0 ok, 2 bad input, 3 run failed).
+// `jamdem run`: returns the process exit status (0 ok, 2 bad input or dt above the
+// stability limit, 3 run failed: a guard or an error stopped it).
 int run_command(const RunOptions& opt);
 
 }  // namespace jamdem

@@ -31,7 +31,8 @@ int RunGuard::abort(const std::string& kind, const std::string& message, std::ui
             << message << "\n";
   if (opt.out.empty()) return 3;
   if (!have_good_) {
-    std::cerr << "jamdem: no state passed the guards; no output file was written to " << opt.out << "\n";
+    std::cerr << "jamdem: " << (lim_.enabled ? "no state passed the guards" : "the guards are off (--no-guards)")
+              << "; no output file was written to " << opt.out << "\n";
     return 3;
   }
   try {

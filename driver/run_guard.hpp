@@ -29,8 +29,8 @@ class RunGuard {
   }
   // A state that passed the guards at a sample: kept as the last good state.
   void keep(const System& s);
-  // Reports the failure, writes the last good state marked aborted (with --out), and
-  // returns the exit status of a failed run (3).
+    // Reports the failure, writes the last good state marked aborted (with --out; none when
+  // the guards are off or nothing passed them), and returns the exit status of a failed run (3).
   int abort(const std::string& kind, const std::string& message, std::uint64_t step,
             const RunOptions& opt, const Scene& scene, const TimeSeries& ts) const;
 
