@@ -29,3 +29,29 @@ TEST(StabilityLong, ElasticGasOverAMillionSteps) {
   EXPECT_LT(a.final_dev, -0.1);
   EXPECT_GT(a.final_dev, -0.9);
 }
+
+// `jamdem accuracy --quick` end to end (about 20 s of CPU): the three tables, the horizon,
+// the report with the recommendation, and the four plots through /usr/bin/python3.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "../bin_util.hpp"
+
+TEST(AccuracyLong, QuickWritesTablesAndPlots) {
+  const test::TempDir d("accuracy_quick");
+  const auto r = test::run_bin(d, "accuracy --quick --out acc");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto dir = d.path() / "acc";
+  for (const char* f : {"collisions.csv", "trajectory.csv", "horizon.csv", "pressure.csv", "accuracy.md"})
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+  if (std::filesystem::exists("/usr/bin/python3")) {
+    for (const char* f : {"collisions.png", "trajectory.png", "pressure.png", "horizon.png"}) {
+      EXPECT_GT(std::filesystem::exists(dir / f) ? std::filesystem::file_size(dir / f) : 0u, 10000u) << f;
+    }
+  }
+  const std::string md = test::slurp(dir / "accuracy.md");
+  for (const char* s : {"(a) binary collisions", "(b) dense-packing trajectory", "(c) relaxed pressure",
+                        "## Recommended dt", "| adams-3 |"})
+    EXPECT_NE(md.find(s), std::string::npos) << s;
+}
