@@ -4,8 +4,8 @@
 // measured (scalar backend, Release): Verlet +7.4e-2 (max = final: a steady drift of about
 // 7e-8 per step, ten times its 1e5-step error of 7.3e-3; the contact force has a kink at
 // zero overlap, so Verlet is not symplectic across contact events), adams-3 -0.459
-// (the PEC damping of docs/accuracy.md, compounding). Run time here 519 s and 396 s, on a
-// shared core under heavy load (1e9 particle-steps each: well under a minute idle).
+// (the PEC damping of docs/accuracy.md, compounding). Run time here about 95 s per method
+// (1e9 particle-steps each; over 500 s when the machine is loaded).
 #include <gtest/gtest.h>
 
 #include <cmath>
