@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "backends/backend.hpp"
+#include "driver/cli_stability.hpp"
 #include "driver/run.hpp"
 #include "driver/scene.hpp"
 
@@ -32,6 +33,8 @@ int main(int argc, char** argv) {
                   "/usr/bin/python3 with matplotlib and h5py); default: output.png of the scene");
   run->add_flag("--json", ro.json, "Print a JSON summary as the last line of stdout");
   run->add_flag("--quiet", ro.quiet, "No summary and no progress (with --json: JSON only)");
+
+  jamdem::add_stability_cli(app, *run, ro);  // issue 6: run --force and guards, check, accuracy
 
   auto* backends = app.add_subcommand("backends", "List the backends and whether this build has them");
   bool show_scene = false;

@@ -479,6 +479,8 @@ class Runner {
 
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
                             std::uint64_t every, bool progress) {
+  if (sys.p.n == 0)  // a compaction or relaxation of nothing would never reach its target
+    throw std::runtime_error("the " + kind_name(scene.protocol.kind) + " protocol needs at least one particle");
   Runner r(scene, backend, ts, every, progress);
   return r.run(sys);
 }

@@ -11,6 +11,7 @@
 #include "backends/backend.hpp"
 #include "driver/hdf5_out.hpp"
 #include "driver/protocol.hpp"
+#include "driver/run_guard.hpp"
 #include "driver/setup.hpp"
 #include "kernels/state_hash.hpp"
 
@@ -98,8 +99,7 @@ int run_command(const RunOptions& opt) {
   try {
     std::vector<std::string> overrides = opt.overrides;
     if (!opt.kernel.empty()) overrides.push_back("run.kernel=\"" + opt.kernel + "\"");
-    scene = opt.scene_path.empty() ? parse_scene(kDefaultScene, "<default scene>", overrides)
-                                   : load_scene_file(opt.scene_path, overrides);
+    scene = load_scene_or_default(opt.scene_path, overrides);
     backend = make_backend(opt.backend, opt.threads);
     build_system(scene, sys);
   } catch (const InputError& e) {
@@ -116,6 +116,10 @@ int run_command(const RunOptions& opt) {
     return 2;
   }
   const bool is_run = scene.protocol.kind == Scene::Kind::Run;
+  // refuse a dt above the stability limit unless --force (driver/run_guard.hpp)
+  if (const int rc = refuse_unstable_dt(scene, sys, opt.force)) return rc;
+  RunOptions guard_opt = opt;  // the guards write the aborted state where the run would
+  guard_opt.out = out;
 
   const std::uint64_t every = scene.sample_interval();
   TimeSeries ts;
@@ -126,11 +130,19 @@ int run_command(const RunOptions& opt) {
   auto last_report = t0;
   double wall_seconds = 0.0;
   ProtocolResult pres;
+  // runtime guards on the initial state (list built: same bits) and every --guard-every
+  // steps; the last good sample is kept for the aborted output (run_guard.hpp). A protocol
+  // run checks the final state (its loops are in driver/protocol.cpp).
+  RunGuard guard(opt.guards, every, scene.steps);
   try {
     if (is_run) {
       ts.add(sys.step, sys.time(), obs);
+      backend->rebuild(sys);
+      if (auto f = guard.check(sys)) return guard.abort(f->kind, f->message, sys.step, guard_opt, scene, ts);
+      guard.keep(sys);
       for (std::uint64_t k = 0; k < scene.steps; ++k) {
         backend->step(sys);
+        if (auto f = guard.check(sys)) return guard.abort(f->kind, f->message, sys.step, guard_opt, scene, ts);
         if (sys.step % every == 0 || k + 1 == scene.steps) {
           obs = backend->observe(sys);
           if (!std::isfinite(obs.kinetic_energy) || !std::isfinite(obs.pressure_wall))
@@ -138,6 +150,7 @@ int run_command(const RunOptions& opt) {
                              std::to_string(sys.step) + "; dt = " + json_num(scene.dt) +
                              " may be too large for this scene");
           ts.add(sys.step, sys.time(), obs);
+          guard.keep(sys);
           const auto now = Clock::now();
           if (show_progress && now - last_report > std::chrono::seconds(5)) {
             const double el = std::chrono::duration<double>(now - t0).count();
@@ -154,11 +167,13 @@ int run_command(const RunOptions& opt) {
       }
     } else {
       pres = run_protocol(scene, sys, *backend, ts, every, show_progress);
+      if (auto f = check_guards(sys, opt.guards)) throw RunFailure(f->message);
       obs = backend->observe(sys);
       ts.add(sys.step, sys.time(), obs);
     }
     wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   } catch (const std::exception& e) {
+    if (is_run) return guard.abort("exception", e.what(), sys.step, guard_opt, scene, ts);
     std::cerr << "jamdem: error: run aborted at step " << sys.step << ": " << e.what();
     if (!out.empty())
       std::cerr << "; no output file was written to " << out

@@ -2,6 +2,8 @@
 #include <string>
 #include <vector>
 
+#include "kernels/guards.hpp"
+
 namespace jamdem {
 
 struct RunOptions {
@@ -14,9 +16,12 @@ struct RunOptions {
   std::string png;  // PNG of the final packing, empty: output.png of the scene (empty: none)
   bool json = false;
   bool quiet = false;
+  bool force = false;   // run even when dt is above the stability limit (jamdem check)
+  GuardLimits guards;   // runtime guards (kernels/guards.hpp)
 };
 
-// `jamdem run`: returns the process exit status (0 ok, 2 bad input, 3 run failed).
+// `jamdem run`: returns the process exit status (0 ok, 2 bad input or dt above the
+// stability limit, 3 run failed: a guard or an error stopped it).
 int run_command(const RunOptions& opt);
 
 }  // namespace jamdem

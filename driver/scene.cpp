@@ -477,6 +477,9 @@ Scene parse_scene(const std::string& text, const std::string& name,
   if (r.choice("run", "kernel", {"auto", "general"}, sv)) s.kernel = sv;
 
   parse_protocol(r, s);
+  if (s.protocol.kind != Scene::Kind::Run && s.file.empty() && s.count == 0)
+    throw InputError(s.origin + ": key 'particles.count': the " + kind_name(s.protocol.kind) +
+                     " protocol needs at least one particle (use protocol.kind = \"run\" for an empty box)");
   return s;
 }
 
@@ -487,6 +490,11 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   ss << in.rdbuf();
   const auto dir = std::filesystem::path(path).parent_path().string();
   return parse_scene(ss.str(), path, overrides, dir.empty() ? "." : dir);
+}
+
+Scene load_scene_or_default(const std::string& path, const std::vector<std::string>& overrides) {
+  return path.empty() ? parse_scene(kDefaultScene, "<default scene>", overrides)
+                      : load_scene_file(path, overrides);
 }
 
 std::uint64_t Scene::sample_interval() const {
