@@ -17,6 +17,8 @@
 
 #include "backends/backend.hpp"
 #include "driver/check.hpp"
+#include "driver/hdf5_out.hpp"
+#include "driver/protocol.hpp"
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
 #include "kernels/guards.hpp"
@@ -203,6 +205,24 @@ System dense_packing(std::size_t n, double phi, std::uint64_t seed, double relax
   return s;
 }
 
+// A packing made by the paper's protocol (driver/protocol.cpp): n frictional disks (mu =
+// 0.4) scattered at phi = 0.5, compacted by jumps at strain rate 1e-2 until the interior
+// phi reaches phi_target, then relaxed for at most 2000 steps (adams-3, dt 0.022).
+System protocol_packing(std::size_t n, double phi_target, std::uint64_t seed, const std::string& backend) {
+  std::ostringstream sc;
+  sc << "[particles]\ncount = " << n << "\nseed = " << seed << "\n[contact]\nmu = 0.4\n"
+     << "[protocol]\nkind = \"compact\"\nstrain_rate = 1e-2\nphi_target = " << phi_target
+     << "\nmax_relax_steps = 2000\n";
+  const Scene scene = parse_scene(sc.str(), "<accuracy protocol packing>", {});
+  System s;
+  build_system(scene, s);
+  auto b = make_backend(backend, 1);
+  TimeSeries ts;
+  run_protocol(scene, s, *b, ts, 1000000, false);
+  s.step = 0;
+  return s;
+}
+
 struct Positions {
   std::vector<double> x, y;  // by id
 };
@@ -331,11 +351,11 @@ Table study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostrea
 Table study_pressure(const AccuracyOptions& opt, std::ostream& md, std::ostream& log) {
   const int seeds = opt.quick ? 4 : 8;
   const std::size_t n = opt.quick ? 256 : 400;
-  const double phi = 0.85, T = opt.quick ? 100.0 : 200.0;
+  const double phi = 0.84, T = opt.quick ? 100.0 : 200.0;
   const double dt_ref = kPaperDt / (opt.quick ? 16 : 32);
   const Method ref_method{IntegratorKind::Adams, 3};
   std::vector<System> starts;
-  for (int k = 0; k < seeds; ++k) starts.push_back(dense_packing(n, phi, 100 + k, 0.0, opt.backend));
+  for (int k = 0; k < seeds; ++k) starts.push_back(protocol_packing(n, phi, 100 + k, opt.backend));
   auto pressure = [&](const System& s) { return make_backend(opt.backend, 1)->observe(s).pressure_wall; };
   auto mean_se = [](const std::vector<double>& v) {
     double m = 0;
@@ -355,10 +375,10 @@ Table study_pressure(const AccuracyOptions& opt, std::ostream& md, std::ostream&
   }
   const auto [pm, pse] = mean_se(p_ref);
   log << "  pressure reference " << num(pm) << " +- " << num(pse, 3) << "\n";
-  md << "\n(c) Relaxed wall pressure at fixed box (stand-in for the protocol observable until "
-        "the compaction protocol is merged): "
-     << seeds << " seeds of " << n << " disks on a shuffled lattice at phi = " << phi
-     << ", relaxed for T = " << num(T) << " at fixed walls; p = mean wall pressure at T. "
+  md << "\n(c) Relaxed wall pressure at fixed phi on the protocol's path: "
+     << seeds << " seeds of " << n << " frictional disks (mu 0.4) compacted by the paper's jumps "
+        "(strain rate 1e-2, driver/protocol.cpp) to interior phi = " << phi
+     << ", then relaxed for T = " << num(T) << " at fixed walls by each method; p = mean wall pressure at T. "
         "Reference: adams-3 at dt = " << num(dt_ref) << ": p = " << num(pm) << " +- " << num(pse, 3)
      << " (standard error over the seeds: the ensemble noise), largest kinetic energy left at T "
      << num(ke_max, 3) << ". bias = mean over seeds of p(method, dt) - p_ref(seed) (paired), "
