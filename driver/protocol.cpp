@@ -150,9 +150,10 @@ using Clock = std::chrono::steady_clock;
 
 class Runner {
  public:
-  Runner(const Scene& sc, Backend& b, TimeSeries& ts, std::uint64_t every, bool progress)
+  Runner(const Scene& sc, Backend& b, TimeSeries& ts, std::uint64_t every, bool progress,
+         ProtocolGuards* guards)
       : sc_(sc), pr_(sc.protocol), b_(b), ts_(ts), every_(every), progress_(progress),
-        t0_(Clock::now()), last_(t0_) {}
+        guards_(guards), t0_(Clock::now()), last_(t0_) {}
 
   ProtocolResult run(System& s) {
     ts_.add(s.step, s.time(), b_.observe(s));
@@ -178,6 +179,7 @@ class Runner {
   const Scene::Protocol& pr_;
   Backend& b_;
   TimeSeries& ts_;
+  ProtocolGuards* guards_ = nullptr;
   std::uint64_t every_;
   bool progress_;
   Clock::time_point t0_, last_;
@@ -199,10 +201,17 @@ class Runner {
   void step(System& s, bool main) {
     b_.step(s);
     ++res_.steps_total;
-    if (main && s.step % every_ == 0) {
+    const bool sample = main && s.step % every_ == 0;
+    if (guards_ && guards_->lim.enabled && (sample || s.step % guards_->lim.every == 0))
+      if (auto f = check_guards(s, guards_->lim)) throw GuardStop(*f);
+    if (sample) {
       const Observables o = b_.observe(s);
       if (!std::isfinite(o.kinetic_energy) || !std::isfinite(o.pressure_wall)) nonfinite(s);
       ts_.add(s.step, s.time(), o);
+      if (guards_ && guards_->last_good) {
+        *guards_->last_good = s;
+        guards_->have_good = true;
+      }
     }
   }
   [[noreturn]] void nonfinite(const System& s) const {
@@ -478,10 +487,10 @@ class Runner {
 }  // namespace
 
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
-                            std::uint64_t every, bool progress) {
+                            std::uint64_t every, bool progress, ProtocolGuards* guards) {
   if (sys.p.n == 0)  // a compaction or relaxation of nothing would never reach its target
     throw std::runtime_error("the " + kind_name(scene.protocol.kind) + " protocol needs at least one particle");
-  Runner r(scene, backend, ts, every, progress);
+  Runner r(scene, backend, ts, every, progress, guards);
   return r.run(sys);
 }
 

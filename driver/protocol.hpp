@@ -5,6 +5,7 @@
 // Everything here acts on a System through the Backend interface (step, observe) and the
 // deterministic measurements of kernels/measure.hpp, so every backend gives the same bits.
 #include <cstdint>
+#include <stdexcept>
 #include <functional>
 #include <limits>
 #include <string>
@@ -13,6 +14,7 @@
 #include "backends/backend.hpp"
 #include "driver/hdf5_out.hpp"
 #include "driver/scene.hpp"
+#include "kernels/guards.hpp"
 #include "kernels/measure.hpp"
 
 namespace jamdem {
@@ -113,11 +115,27 @@ struct ProtocolResult {
   std::uint64_t steps_total = 0;        // every step run, main path and forks
 };
 
+// The runtime guards of a protocol run (kernels/guards.hpp): checked every lim.every steps
+// on the main path and in forks; at each main-path sample that passed them, the state is
+// copied to *last_good (when not null) for an aborted output.
+struct ProtocolGuards {
+  GuardLimits lim;
+  System* last_good = nullptr;
+  bool have_good = false;
+};
+
+// Thrown when a guard stops a protocol run.
+struct GuardStop : std::runtime_error {
+  GuardFailure failure;
+  explicit GuardStop(const GuardFailure& f) : std::runtime_error(f.message), failure(f) {}
+};
+
 // Runs the protocol of the scene on sys (which ends as the last state of the run: the
 // relaxed packing, or the last biaxial increment). Main-path steps are sampled into ts
-// every `every` steps. Throws RunFailure (non-finite state, phi_max passed).
+// every `every` steps. Throws RunFailure (non-finite state, phi_max passed) and, with
+// guards, GuardStop.
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
-                            std::uint64_t every, bool progress);
+                            std::uint64_t every, bool progress, ProtocolGuards* guards = nullptr);
 
 // phi_c from a p(phi) curve (paper.md item 8).
 PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p,

@@ -140,6 +140,22 @@ TEST(Check, GuardWritesTheLastGoodStateMarkedAborted) {
   EXPECT_EQ(root_attr(d.path() / "slow.h5", "status"), "complete");
 }
 
+// The guards run inside the protocols' step loop too: a compaction stopped by the overlap
+// guard writes its last good sample marked aborted.
+TEST(Check, GuardStopsACompactionAndWritesItsLastGoodState) {
+  const TempDir d("protoguard");
+  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/compact_phi.toml' --set particles.count=200 "
+                            "--set protocol.strain_rate=1e-2 --max-overlap 0.02 --out c.h5 --quiet");
+  EXPECT_EQ(r.rc, 3) << r.err;
+  expect_has(r.err, {"overlap guard", "more than 0.02 x the smaller radius", "marked aborted"});
+  ASSERT_TRUE(fs::exists(d.path() / "c.h5"));
+  EXPECT_EQ(root_attr(d.path() / "c.h5", "status"), "aborted");
+  // with the default limit the same compaction runs to its end
+  const auto ok = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/compact_phi.toml' --set particles.count=200 "
+                             "--set protocol.strain_rate=1e-2 --set protocol.max_relax_steps=2000 --quiet");
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+}
+
 TEST(Check, WallsBelowADiameterAndCoincidentCentresAreRefused) {
   const TempDir d("boxguard");
   d.file("narrow.csv", "id,x,y,vx,vy,omega,diameter\n0,0.45,0.45,0,0,0,1\n");
