@@ -1,5 +1,7 @@
 #include "driver/protocol.hpp"
 
+#include "driver/run_guard.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -151,9 +153,9 @@ using Clock = std::chrono::steady_clock;
 class Runner {
  public:
   Runner(const Scene& sc, Backend& b, TimeSeries& ts, std::uint64_t every, bool progress,
-         ProtocolGuards* guards)
+         RunGuard* guard)
       : sc_(sc), pr_(sc.protocol), b_(b), ts_(ts), every_(every), progress_(progress),
-        guards_(guards), t0_(Clock::now()), last_(t0_) {}
+        guard_(guard), t0_(Clock::now()), last_(t0_) {}
 
   ProtocolResult run(System& s) {
     ts_.add(s.step, s.time(), b_.observe(s));
@@ -179,7 +181,7 @@ class Runner {
   const Scene::Protocol& pr_;
   Backend& b_;
   TimeSeries& ts_;
-  ProtocolGuards* guards_ = nullptr;
+  RunGuard* guard_ = nullptr;
   std::uint64_t every_;
   bool progress_;
   Clock::time_point t0_, last_;
@@ -201,17 +203,13 @@ class Runner {
   void step(System& s, bool main) {
     b_.step(s);
     ++res_.steps_total;
-    const bool sample = main && s.step % every_ == 0;
-    if (guards_ && guards_->lim.enabled && (sample || s.step % guards_->lim.every == 0))
-      if (auto f = check_guards(s, guards_->lim)) throw GuardStop(*f);
-    if (sample) {
+    if (guard_)
+      if (auto f = guard_->check(s)) throw GuardStop(*f);
+    if (main && s.step % every_ == 0) {
       const Observables o = b_.observe(s);
       if (!std::isfinite(o.kinetic_energy) || !std::isfinite(o.pressure_wall)) nonfinite(s);
       ts_.add(s.step, s.time(), o);
-      if (guards_ && guards_->last_good) {
-        *guards_->last_good = s;
-        guards_->have_good = true;
-      }
+      if (guard_) guard_->keep(s);
     }
   }
   [[noreturn]] void nonfinite(const System& s) const {
@@ -487,10 +485,10 @@ class Runner {
 }  // namespace
 
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
-                            std::uint64_t every, bool progress, ProtocolGuards* guards) {
+                            std::uint64_t every, bool progress, RunGuard* guard) {
   if (sys.p.n == 0)  // a compaction or relaxation of nothing would never reach its target
     throw std::runtime_error("the " + kind_name(scene.protocol.kind) + " protocol needs at least one particle");
-  Runner r(scene, backend, ts, every, progress, guards);
+  Runner r(scene, backend, ts, every, progress, guard);
   return r.run(sys);
 }
 

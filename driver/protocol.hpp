@@ -115,14 +115,7 @@ struct ProtocolResult {
   std::uint64_t steps_total = 0;        // every step run, main path and forks
 };
 
-// The runtime guards of a protocol run (kernels/guards.hpp): checked every lim.every steps
-// on the main path and in forks; at each main-path sample that passed them, the state is
-// copied to *last_good (when not null) for an aborted output.
-struct ProtocolGuards {
-  GuardLimits lim;
-  System* last_good = nullptr;
-  bool have_good = false;
-};
+class RunGuard;  // driver/run_guard.hpp
 
 // Thrown when a guard stops a protocol run.
 struct GuardStop : std::runtime_error {
@@ -132,10 +125,12 @@ struct GuardStop : std::runtime_error {
 
 // Runs the protocol of the scene on sys (which ends as the last state of the run: the
 // relaxed packing, or the last biaxial increment). Main-path steps are sampled into ts
-// every `every` steps. Throws RunFailure (non-finite state, phi_max passed) and, with
-// guards, GuardStop.
+// every `every` steps. Throws RunFailure (non-finite state, phi_max passed). With a guard
+// (the run loop's, driver/run_guard.hpp), every step on the main path and in forks is
+// checked as the run loop checks its steps, a failure throws GuardStop, and each main-path
+// sample that passed is kept as the last good state.
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
-                            std::uint64_t every, bool progress, ProtocolGuards* guards = nullptr);
+                            std::uint64_t every, bool progress, RunGuard* guard = nullptr);
 
 // phi_c from a p(phi) curve (paper.md item 8).
 PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p,

@@ -132,9 +132,8 @@ int run_command(const RunOptions& opt) {
   ProtocolResult pres;
   // runtime guards on the initial state (list built: same bits) and every --guard-every
   // steps; the last good sample is kept for the aborted output (run_guard.hpp). A protocol
-  // run checks them in its own step loop (driver/protocol.cpp, ProtocolGuards).
+  // run checks them with the same guard in its own step loop (driver/protocol.cpp).
   RunGuard guard(opt.guards, every, scene.steps);
-  System good;  // a protocol run's last good sampled state (for an aborted output)
   try {
     if (is_run) {
       ts.add(sys.step, sys.time(), obs);
@@ -167,19 +166,10 @@ int run_command(const RunOptions& opt) {
         }
       }
     } else {
-      ProtocolGuards pg{opt.guards, out.empty() ? nullptr : &good, false};
       try {
-        pres = run_protocol(scene, sys, *backend, ts, every, show_progress, &pg);
+        pres = run_protocol(scene, sys, *backend, ts, every, show_progress, &guard);
       } catch (const GuardStop& g) {
-        std::cerr << "jamdem: error: " << g.failure.kind << " guard: " << g.what() << "\n";
-        if (pg.have_good) {
-          write_aborted_h5(out, scene, good, ts, g.failure.kind, g.what(), sys.step);
-          std::cerr << "jamdem: the last good state (step " << good.step << ") is in " << out
-                    << ", marked aborted\n";
-        } else if (!out.empty()) {
-          std::cerr << "jamdem: no state passed the guards; no output file was written to " << out << "\n";
-        }
-        return 3;
+        return guard.abort(g.failure.kind, g.what(), sys.step, guard_opt, scene, ts);
       }
       if (auto f = check_guards(sys, opt.guards)) throw RunFailure(f->message);
       obs = backend->observe(sys);

@@ -38,7 +38,7 @@ int RunGuard::abort(const std::string& kind, const std::string& message, std::ui
   try {
     write_aborted_h5(opt.out, scene, good_, ts, kind, message, step);
     std::cerr << "jamdem: the last good state (step " << good_.step << ") is in " << opt.out
-              << ", marked status = \"aborted\"\n";
+              << ", marked aborted (status = \"aborted\")\n";
   } catch (const std::exception& e) {
     std::cerr << "jamdem: error: " << e.what() << "\n";
   }

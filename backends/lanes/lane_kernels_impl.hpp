@@ -211,6 +211,9 @@ struct Impl {
     }
   }
 
+  // Adds (fx, fy, tq) to slot i, or records it in side when i is a boundary slot. Without
+  // Tq (no friction: torques are +-0) tq is not touched.
+  template <bool Tq = true>
   static void add_to(const StepView& v, const std::uint8_t* boundary, SideBuffer* side,
                      std::size_t i, double fx, double fy, double tq) {
     if (boundary && boundary[i]) {
@@ -218,12 +221,12 @@ struct Impl {
       side->slot[e] = static_cast<std::uint32_t>(i);
       side->fx[e] = fx;
       side->fy[e] = fy;
-      side->tq[e] = tq;
+      side->tq[e] = Tq ? tq : 0.0;
       return;
     }
     v.fx[i] += fx;
     v.fy[i] += fy;
-    v.tq[i] += tq;
+    if constexpr (Tq) v.tq[i] += tq;
   }
 
   // Pairs [k0, k1): the touching pairs added to fx, fy, tq in list order (the reference
@@ -244,20 +247,8 @@ struct Impl {
       law_staged<Fr>(v, advance, ns, st);
       if (!Fr) {  // no torques (they are +-0), no u^t
         for (std::size_t q = 0; q < ns; ++q) {
-          const std::size_t i = static_cast<std::size_t>(st.i[q]);
-          const std::size_t j = static_cast<std::size_t>(st.j[q]);
-          if (!boundary || !boundary[i]) {
-            v.fx[i] += st.fx[q];
-            v.fy[i] += st.fy[q];
-          } else {
-            add_to(v, boundary, side, i, st.fx[q], st.fy[q], 0.0);
-          }
-          if (!boundary || !boundary[j]) {
-            v.fx[j] -= st.fx[q];
-            v.fy[j] -= st.fy[q];
-          } else {
-            add_to(v, boundary, side, j, -st.fx[q], -st.fy[q], 0.0);
-          }
+          add_to<false>(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.fx[q], st.fy[q], 0.0);
+          add_to<false>(v, boundary, side, static_cast<std::size_t>(st.j[q]), -st.fx[q], -st.fy[q], 0.0);
         }
       } else if (!boundary) {
         for (std::size_t q = 0; q < ns; ++q) {
