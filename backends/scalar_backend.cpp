@@ -27,18 +27,16 @@ class ScalarBackend final : public Backend {
 
   void forces(System& s, bool advance) override {
     kernels::zero_forces(s, 0, s.p.n);
-    // the kernel variant's friction flag picks the instantiation (kernels/variant.hpp)
-    auto run = [&]<bool Advance, bool Fr>() {
-      kernels::pair_forces_scatter<Advance, Fr>(s, 0, s.nl.size());
-      kernels::wall_forces<Advance, Fr>(s, 0, s.p.n);
-    };
-    if (s.variant.friction) {
-      if (advance) run.template operator()<true, true>();
-      else run.template operator()<false, true>();
-    } else {
-      if (advance) run.template operator()<true, false>();
-      else run.template operator()<false, false>();
-    }
+    // the kernel variant picks the instantiation (kernels/variant.hpp)
+    with_variant(s.variant, [&]<class F>() {
+      if (advance) {
+        kernels::pair_forces_scatter<true, F>(s, 0, s.nl.size());
+        kernels::wall_forces<true, F>(s, 0, s.p.n);
+      } else {
+        kernels::pair_forces_scatter<false, F>(s, 0, s.nl.size());
+        kernels::wall_forces<false, F>(s, 0, s.p.n);
+      }
+    });
   }
 
   void verlet_first(System& s) override { kernels::verlet_kick_drift(s, 0, s.p.n); }

@@ -27,6 +27,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <type_traits>
 #include <vector>
 
@@ -54,13 +55,14 @@ void configure(benchmark::internal::Benchmark* bm) {
 
 // ---- the prepared dense state ----
 
-std::string dense_scene_toml(std::size_t n, std::uint64_t seed) {
+// The paper's bidisperse disks, or one size (the monodisperse kernel variant).
+std::string dense_scene_toml(std::size_t n, std::uint64_t seed, bool one_size = false) {
   return "[particles]\n"
          "count = " + std::to_string(n) + "\n"
          "phi = 0.84\n"
          "placement = \"lattice\"\n"
-         "diameters = [1.0, 0.7142857142857143]\n"
-         "fractions = [0.5, 0.5]\n"
+         + std::string(one_size ? "diameters = [1.0]\n"
+                                : "diameters = [1.0, 0.7142857142857143]\nfractions = [0.5, 0.5]\n") +
          "seed = " + std::to_string(seed) + "\n"
          "speed = 0.0\n"
          "\n[contact]\n"
@@ -88,13 +90,14 @@ std::size_t count_wall_contacts(const System& s) {
   return c;
 }
 
-const System& prepared(std::size_t n, std::uint64_t seed = 1) {
-  static std::map<std::pair<std::size_t, std::uint64_t>, std::unique_ptr<System>> cache;
-  auto& slot = cache[{n, seed}];
+const System& prepared(std::size_t n, std::uint64_t seed = 1, bool one_size = false) {
+  static std::map<std::tuple<std::size_t, std::uint64_t, bool>, std::unique_ptr<System>> cache;
+  auto& slot = cache[{n, seed, one_size}];
   if (!slot) {
     slot = std::make_unique<System>();
-    const Scene sc = parse_scene(dense_scene_toml(n, seed),
-                                 "<bench dense N=" + std::to_string(n) + " seed=" + std::to_string(seed) + ">", {});
+    const Scene sc = parse_scene(dense_scene_toml(n, seed, one_size),
+                                 "<bench dense N=" + std::to_string(n) + " seed=" + std::to_string(seed) +
+                                     (one_size ? " one size" : "") + ">", {});
     build_system(sc, *slot);
     auto b = make_backend("scalar", 1);
     for (std::uint64_t k = 0; k < kRelaxSteps; ++k) b->step(*slot);
@@ -474,19 +477,36 @@ void register_reference() {
 }  // namespace
 
 // ---- kernel variants (kernels/variant.hpp) ----
-// The dense state with mu = 0, stepped by one backend with the general kernels or with the
-// variant build_system would choose; for "frictionless" the disks keep the spins of the
-// relaxed state, so rotation stays in and only friction is left out.
-void BM_variant(benchmark::State& st, std::string backend, int threads, std::string mode) {
+// A relaxed dense state with a changed law, stepped by one backend with the kernel variant
+// named `mode`: the leanest variant for the state (choose_variant) with the features the
+// name does not leave out switched back on, so one state is timed with each feature left
+// out in turn (switching a feature on is always valid: general is every feature). Scenes:
+//   mu0           bidisperse, mu = 0, spins stopped (a scene started at rest)
+//   mu0_eta0      the same with eta_n = 0 (no velocity in the contact kernels)
+//   mono          one size, mu = 0.4, spins kept (no diameter fetch)
+//   mono_mu0_eta0 one size, mu = 0, eta_n = 0, spins stopped: every feature can go
+KernelVariant variant_named(const System& s, const std::string& mode) {
+  KernelVariant v = choose_variant(s, mode == "general");
+  auto leaves_out = [&mode](const char* part) { return mode.find(part) != std::string::npos; };
+  if (!leaves_out("frictionless")) v.friction = true;
+  if (!leaves_out("norotation")) v.rotation = true;
+  if (!leaves_out("undamped")) v.damping = true;
+  if (!leaves_out("monodisperse")) v.polydisperse = true;
+  return v;
+}
+
+void BM_variant(benchmark::State& st, std::string backend, int threads, std::string scene,
+                std::string mode) {
   const auto n = static_cast<std::size_t>(st.range(0));
+  const bool one_size = scene.rfind("mono", 0) == 0;
   System s;
-  copy_state(prepared(n), s);
-  s.law.mu = 0.0;
-  // the relaxed state spins (it was made with mu = 0.4): stop the spins for the
-  // non-rotating variant, keep them otherwise
-  if (mode != "frictionless")
+  copy_state(prepared(n, 1, one_size), s);
+  if (scene != "mono") {
+    s.law.mu = 0.0;
     for (std::size_t i = 0; i < s.p.n; ++i) s.p.omega[i] = 0.0;
-  apply_variant(s, choose_variant(s, mode == "general"));
+  }
+  if (scene.ends_with("eta0")) s.law.eta_n = 0.0;
+  apply_variant(s, variant_named(s, mode));
   if (s.variant.name() != mode) {
     st.SkipWithError(("variant " + s.variant.name() + " instead of " + mode).c_str());
     return;
@@ -498,6 +518,13 @@ void BM_variant(benchmark::State& st, std::string backend, int threads, std::str
 }
 
 void register_variants() {
+  const std::vector<std::pair<std::string, std::vector<std::string>>> scenes{
+      {"mu0", {"general", "frictionless", "frictionless-norotation"}},
+      {"mu0_eta0", {"general", "frictionless-norotation", "frictionless-norotation-undamped"}},
+      {"mono", {"general", "monodisperse"}},
+      {"mono_mu0_eta0",
+       {"general", "frictionless-norotation", "frictionless-norotation-undamped",
+        "frictionless-norotation-undamped-monodisperse"}}};
   for (const auto& [name, threads] : std::vector<std::pair<std::string, int>>{
            {"scalar", 1}, {"simd:avx512", 1}, {"omp-simd:avx512", 2}, {"simd:avx2", 1}}) {
     try {
@@ -505,12 +532,14 @@ void register_variants() {
     } catch (const std::exception&) {
       continue;
     }
-    for (const char* mode : {"general", "frictionless", "frictionless-norotation"}) {
-      const std::string label = "variant/" + name + "/t" + std::to_string(threads) + "/mu0_" + mode;
-      auto* bm = benchmark::RegisterBenchmark(label.c_str(), BM_variant, name, threads, std::string(mode));
-      bm->ArgName("N")->UseRealTime()->Unit(benchmark::kMicrosecond)->Arg(1000)->Arg(100000);
-      bm->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
-    }
+    for (const auto& [scene, modes] : scenes)
+      for (const auto& mode : modes) {
+        const std::string label =
+            "variant/" + name + "/t" + std::to_string(threads) + "/" + scene + "_" + mode;
+        auto* bm = benchmark::RegisterBenchmark(label.c_str(), BM_variant, name, threads, scene, mode);
+        bm->ArgName("N")->UseRealTime()->Unit(benchmark::kMicrosecond)->Arg(1000)->Arg(100000);
+        bm->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
+      }
   }
 }
 

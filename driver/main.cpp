@@ -24,8 +24,9 @@ int main(int argc, char** argv) {
   run->add_option("--threads", ro.threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024));
   run->add_option("--kernel", ro.kernel,
                   "Kernel variant: auto (leave out what the scene cannot use: friction when mu = 0, "
-                  "spin integration when nothing spins; same bits) or general; default: the scene's "
-                  "run.kernel (auto unless set)")
+                  "then spin integration when nothing spins and velocity terms when eta_n = 0; "
+                  "per-disk diameters when all disks have one size; same bits) or general; "
+                  "default: the scene's run.kernel (auto unless set)")
       ->check(CLI::IsMember({"auto", "general"}));
   run->add_option("--out", ro.out, "Write the run to this HDF5 file (docs/hdf5.md); default: output.hdf5 of the scene");
   run->add_option("--png", ro.png,

@@ -21,6 +21,7 @@
 // v_j = 0, w_j = 0, n the wall's inward normal and delta = d_i/2 - distance.
 #include <cstdint>
 
+#include "kernels/features.hpp"
 #include "kernels/value_ops.hpp"
 
 namespace jamdem {
@@ -49,18 +50,19 @@ struct LawResult {
 
 // Core law for a contact with unit normal (nx, ny), overlap delta > 0, relative velocity
 // (dvx, dvy), spin term s = (d_i w_i + d_j w_j)/2, half-diameters hi, hj and previous u^t.
-// Friction = false is the law of a scene with mu = 0 (kernels/variant.hpp): F^t is then
-// +-0 in the general law, so it is left out, with u^t, the spin and the torques; the
-// forces come out with the same bits (x - (+-0) = x; signed zeros vanish when added to the
-// slot sums, which start at +0).
-template <class T, bool Friction = true>
+// F picks the kernel variant (kernels/features.hpp, kernels/variant.hpp). Without friction
+// (mu = 0) F^t is +-0 in the general law, so it is left out, with u^t, the spin and the
+// torques; the forces come out with the same bits (x - (+-0) = x; signed zeros vanish when
+// added to the slot sums, which start at +0). Without damping as well (eta_n = 0) the
+// velocity term is left out: the arguments dvx, dvy are then not read.
+template <class T, class F = GeneralFeatures>
 inline LawResult<T> contact_law(const ContactParams& p, double dt, T nx, T ny, T delta,
                                 T dvx, T dvy, T spin, T hi, T hj, T u_old) {
   using ops::abs;
   using ops::select;
-  const T vn = dvx * nx + dvy * ny;
-  if constexpr (!Friction) {
-    T fn = -(T(p.kn) * delta) + T(p.eta_n) * vn;
+  if constexpr (!F::friction) {
+    T fn = -(T(p.kn) * delta);
+    if constexpr (F::damping) fn = fn + T(p.eta_n) * (dvx * nx + dvy * ny);
     if (p.normal_clamp) fn = select(fn > T(0.0), T(0.0), fn);
     LawResult<T> r;
     r.fx = -(fn * nx);
@@ -70,9 +72,10 @@ inline LawResult<T> contact_law(const ContactParams& p, double dt, T nx, T ny, T
     r.fn = fn;
     r.ft = T(0.0);
     r.u = T(0.0);
-    (void)dt, (void)spin, (void)hi, (void)hj, (void)u_old;
+    (void)dt, (void)dvx, (void)dvy, (void)spin, (void)hi, (void)hj, (void)u_old;
     return r;
   }
+  const T vn = dvx * nx + dvy * ny;
   const T tx = -ny;
   const T ty = nx;
   const T vt = (dvx * tx + dvy * ty) - spin;

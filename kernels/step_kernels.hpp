@@ -24,103 +24,111 @@ using SystemRef = std::conditional_t<Advance, System&, const System&>;
 
 // Evaluates pair k of the list with time step dt (observers pass 0: the force implied by
 // the stored u^t). With Advance, stores u^t and the contact flag.
-// Fr: the friction part of the kernel variant (kernels/variant.hpp); without it u^t is not
-// kept and the law has no tangential part.
-template <bool Advance, bool Fr = true>
+// F: the kernel variant's features (kernels/features.hpp). Without friction u^t is not kept
+// and the law has no tangential part; without damping no velocity is read; without
+// polydispersity every disk has the variant's diameter.
+template <class F>
+inline double diameter_of(const System& s, std::uint32_t i) {
+  if constexpr (F::polydisperse) return s.p.diameter[i];
+  return s.variant.diameter;
+}
+
+template <bool Advance, class F = GeneralFeatures>
 inline bool eval_pair(SystemRef<Advance> s, std::size_t k, double dt, LawResult<double>& out) {
   const Particles& p = s.p;
   const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
-  const double di = p.diameter[i], dj = p.diameter[j];
+  const double di = diameter_of<F>(s, i), dj = diameter_of<F>(s, j);
   const auto g = pair_geometry(p.x[i] - p.x[j], p.y[i] - p.y[j], di, dj);
   if (!g.touching) {
     if constexpr (Advance) {
-      if constexpr (Fr) s.nl.ut[k] = 0.0;  // the contact ended (or never began): its history is removed
+      if constexpr (F::friction) s.nl.ut[k] = 0.0;  // the contact ended (or never began): its history is removed
       s.nl.active[k] = 0;
     }
     return false;
   }
-  if constexpr (Fr) {
+  if constexpr (F::friction) {
     const double spin = (di * p.omega[i] + dj * p.omega[j]) * 0.5;
-    out = contact_law(s.law, dt, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j],
-                      spin, 0.5 * di, 0.5 * dj, s.nl.ut[k]);
+    out = contact_law<double, F>(s.law, dt, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j],
+                                 p.vy[i] - p.vy[j], spin, 0.5 * di, 0.5 * dj, s.nl.ut[k]);
+  } else if constexpr (F::damping) {
+    out = contact_law<double, F>(s.law, 0.0, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j],
+                                 p.vy[i] - p.vy[j], 0.0, 0.0, 0.0, 0.0);
   } else {
-    out = contact_law<double, false>(s.law, 0.0, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j],
-                                     p.vy[i] - p.vy[j], 0.0, 0.0, 0.0, 0.0);
+    out = contact_law<double, F>(s.law, 0.0, g.nx, g.ny, g.delta, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
   }
   if constexpr (Advance) {
-    if constexpr (Fr) s.nl.ut[k] = out.u;
+    if constexpr (F::friction) s.nl.ut[k] = out.u;
     s.nl.active[k] = 1;
   }
   return true;
 }
 
-template <bool Advance, bool Fr = true>
+template <bool Advance, class F = GeneralFeatures>
 inline void pair_forces_scatter(System& s, std::size_t k0, std::size_t k1) {
   Particles& p = s.p;
   LawResult<double> r;
   for (std::size_t k = k0; k < k1; ++k) {
     // Without Advance (the start-up evaluation) the force is that of the stored u^t.
-    if (!eval_pair<Advance, Fr>(s, k, Advance ? s.integ.dt : 0.0, r)) continue;
+    if (!eval_pair<Advance, F>(s, k, Advance ? s.integ.dt : 0.0, r)) continue;
     const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
     p.fx[i] += r.fx;
     p.fy[i] += r.fy;
-    if constexpr (Fr) p.tq[i] += r.ti;
+    if constexpr (F::friction) p.tq[i] += r.ti;
     p.fx[j] -= r.fx;
     p.fy[j] -= r.fy;
-    if constexpr (Fr) p.tq[j] += r.tj;
+    if constexpr (F::friction) p.tq[j] += r.tj;
   }
 }
 
 // Disk-wall contact of slot i with wall w.
-template <bool Advance, bool Fr = true>
+template <bool Advance, class F = GeneralFeatures>
 inline bool eval_wall(SystemRef<Advance> s, std::size_t i, int w, double dt, LawResult<double>& out) {
   const Particles& p = s.p;
-  const double di = p.diameter[i];
+  const double di = diameter_of<F>(s, static_cast<std::uint32_t>(i));
   const double delta = 0.5 * di - s.box.wall_distance(w, p.x[i], p.y[i]);
   if (!(delta > 0.0)) {
     if constexpr (Advance) {
-      if constexpr (Fr) s.wall.ut[w][i] = 0.0;
+      if constexpr (F::friction) s.wall.ut[w][i] = 0.0;
       s.wall.active[w][i] = 0;
     }
     return false;
   }
-  if constexpr (Fr) {
+  if constexpr (F::friction) {
     const double spin = (di * p.omega[i]) * 0.5;
-    out = contact_law(s.law, dt, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i], p.vy[i],
-                      spin, 0.5 * di, 0.0, s.wall.ut[w][i]);
+    out = contact_law<double, F>(s.law, dt, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i],
+                                 p.vy[i], spin, 0.5 * di, 0.0, s.wall.ut[w][i]);
   } else {
-    out = contact_law<double, false>(s.law, 0.0, kWallNormalX[w], kWallNormalY[w], delta,
-                                     p.vx[i], p.vy[i], 0.0, 0.0, 0.0, 0.0);
+    const double vx = F::damping ? p.vx[i] : 0.0, vy = F::damping ? p.vy[i] : 0.0;
+    out = contact_law<double, F>(s.law, 0.0, kWallNormalX[w], kWallNormalY[w], delta, vx, vy,
+                                 0.0, 0.0, 0.0, 0.0);
   }
   if constexpr (Advance) {
-    if constexpr (Fr) s.wall.ut[w][i] = out.u;
+    if constexpr (F::friction) s.wall.ut[w][i] = out.u;
     s.wall.active[w][i] = 1;
   }
   return true;
 }
 
-template <bool Advance, bool Fr = true>
+template <bool Advance, class F = GeneralFeatures>
 inline void wall_forces(System& s, std::size_t i0, std::size_t i1) {
   Particles& p = s.p;
   LawResult<double> r;
   for (std::size_t i = i0; i < i1; ++i) {
     for (int w = 0; w < kNumWalls; ++w) {
-      if (!eval_wall<Advance, Fr>(s, i, w, Advance ? s.integ.dt : 0.0, r)) continue;
+      if (!eval_wall<Advance, F>(s, i, w, Advance ? s.integ.dt : 0.0, r)) continue;
       p.fx[i] += r.fx;
       p.fy[i] += r.fy;
-      if constexpr (Fr) p.tq[i] += r.ti;
+      if constexpr (F::friction) p.tq[i] += r.ti;
     }
   }
 }
 
 // Observer evaluations (dt = 0, nothing stored) in the system's kernel variant.
 inline bool observe_pair(const System& s, std::size_t k, LawResult<double>& out) {
-  return s.variant.friction ? eval_pair<false, true>(s, k, 0.0, out)
-                            : eval_pair<false, false>(s, k, 0.0, out);
+  return with_variant(s.variant, [&]<class F>() { return eval_pair<false, F>(s, k, 0.0, out); });
 }
 inline bool observe_wall(const System& s, std::size_t i, int w, LawResult<double>& out) {
-  return s.variant.friction ? eval_wall<false, true>(s, i, w, 0.0, out)
-                            : eval_wall<false, false>(s, i, w, 0.0, out);
+  return with_variant(s.variant, [&]<class F>() { return eval_wall<false, F>(s, i, w, 0.0, out); });
 }
 
 // ---- velocity Verlet ----

@@ -24,8 +24,11 @@ struct StepView {
   std::uint8_t* wall_active[kNumWalls];
   double xlo, xhi, ylo, yhi;
   ContactParams law;
-  bool friction = true;  // KernelVariant (kernels/variant.hpp): without friction the u^t
-  bool rotation = true;  // pointers are null; without rotation omega and theta are not integrated
+  // KernelVariant (kernels/variant.hpp): without friction the u^t pointers are null;
+  // without rotation omega and theta are not integrated; without damping the contact kernels
+  // read no velocity; without polydispersity every disk has the diameter d0.
+  bool friction = true, rotation = true, damping = true, polydisperse = true;
+  double d0 = 0.0;
   double dt;
   int order, head;
   double* y0[6];

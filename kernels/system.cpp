@@ -1,11 +1,11 @@
 #include "kernels/system.hpp"
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <stdexcept>
 
 #include "kernels/step_view.hpp"
-
-#include <algorithm>
-#include <stdexcept>
 
 namespace jamdem {
 
@@ -54,6 +54,15 @@ KernelVariant choose_variant(const System& s, bool force_general) {
       spin_free = s.p.omega[i] == 0.0 && !std::signbit(s.p.omega[i]) &&
                   !(s.p.theta[i] == 0.0 && std::signbit(s.p.theta[i]));
     v.rotation = !spin_free;
+    v.damping = !(s.law.eta_n == 0.0);
+  }
+  // one diameter, bit for bit (a signed zero or NaN diameter is refused long before this)
+  bool mono = s.p.n > 0;
+  for (std::size_t i = 1; i < s.p.n && mono; ++i)
+    mono = std::bit_cast<std::uint64_t>(s.p.diameter[i]) == std::bit_cast<std::uint64_t>(s.p.diameter[0]);
+  if (mono) {
+    v.polydisperse = false;
+    v.diameter = s.p.diameter[0];
   }
   return v;
 }
@@ -174,6 +183,9 @@ StepView make_view(System& s) {
   v.law = s.law;
   v.friction = s.variant.friction;
   v.rotation = s.variant.rotation;
+  v.damping = s.variant.damping;
+  v.polydisperse = s.variant.polydisperse;
+  v.d0 = s.variant.diameter;
   v.dt = s.integ.dt;
   v.order = s.integ.order;
   v.head = s.integ.head;

@@ -1,28 +1,58 @@
 #pragma once
 // Kernel variants: the parts of the model a scene does not need are left out of the
 // kernels (docs/ARCHITECTURE.md, "Kernel variants"). One kernel template, switched by
-// these flags (contact_law<T, Friction>, the lane and reference kernels); every backend
-// has every variant.
+// these flags (Features in kernels/features.hpp for the contact law, the lane and the
+// reference kernels); every backend has every variant.
 //
-//   friction  the tangential law, u^t and its history (list, walls, the hash), the spin in
-//             the relative velocity and the torques. Off when mu = 0: F^t is then +-0 in the
-//             general law, so leaving it out gives the same bits.
-//   rotation  integration of omega and theta. Off when friction is off and every omega is
-//             +0 and no theta is -0: torques are then exactly +0, so omega stays +0 and
-//             theta keeps its bits; leaving them out gives the same bits.
-// A variant holds for the whole run: nothing a run does turns friction or spin back on.
+//   friction      the tangential law, u^t and its history (list, walls, the hash), the spin
+//                 in the relative velocity and the torques. Off when mu = 0: F^t is then
+//                 +-0 in the general law, so leaving it out gives the same bits.
+//   rotation      integration of omega and theta. Off when friction is off and every omega
+//                 is +0 and no theta is -0: torques are then exactly +0, so omega stays +0
+//                 and theta keeps its bits; leaving them out gives the same bits.
+//   damping       the relative velocity in the normal law (and so every velocity fetch of
+//                 the contact kernels). Off when friction is off and eta_n = 0: the term is
+//                 then eta_n v^n = +-0, and -(k_n delta) + (+-0) = -(k_n delta) because
+//                 k_n delta is not zero for a touching contact (k_n > 0; delta is at least
+//                 an ulp of the diameters). Velocities must be finite (0 * inf is NaN);
+//                 the guards stop a run on a non-finite velocity anyway.
+//   polydisperse  a diameter per particle in the contact test and the law. Off when every
+//                 disk has the same diameter (bit for bit): the kernels then use that one
+//                 value, the same operand as each load would give.
+// A variant holds for the whole run: nothing a run does turns friction, spin or damping
+// back on or changes a diameter.
 #include <string>
+
+#include "kernels/features.hpp"
 
 namespace jamdem {
 
 struct KernelVariant {
   bool friction = true;
   bool rotation = true;
-  bool general() const { return friction && rotation; }
+  bool damping = true;
+  bool polydisperse = true;
+  double diameter = 0.0;  // every disk's diameter when !polydisperse
+
+  bool general() const { return friction && rotation && damping && polydisperse; }
+  // "general", or the parts left out joined by '-': frictionless, norotation, undamped,
+  // monodisperse (in that order).
   std::string name() const {
     if (general()) return "general";
-    return rotation ? "frictionless" : "frictionless-norotation";
+    std::string n;
+    auto add = [&n](const char* part) { n += (n.empty() ? "" : "-") + std::string(part); };
+    if (!friction) add("frictionless");
+    if (!rotation) add("norotation");
+    if (!damping) add("undamped");
+    if (!polydisperse) add("monodisperse");
+    return n;
   }
 };
+
+// Runs fn.template operator()<F>() with the Features of variant v.
+template <class Fn>
+decltype(auto) with_variant(const KernelVariant& v, Fn&& fn) {
+  return with_features(v.friction, v.damping, v.polydisperse, static_cast<Fn&&>(fn));
+}
 
 }  // namespace jamdem

@@ -77,6 +77,18 @@ TEST(Check, ReportsTheKernelVariant) {
   expect_has(rg.out, {"\"kernel\":\"general\""});
   EXPECT_EQ(hash_of(rl.out), hash_of(rg.out));
   EXPECT_FALSE(hash_of(rl.out).empty());
+  // every part left out: no friction, spin, damping or per-disk diameter
+  const std::string lean_all = "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set contact.mu=0 "
+                               "--set contact.eta_n=0 --set 'particles.diameters=[0.85]' --set 'particles.fractions=[1.0]' "
+                               "--set particles.speed=0.1 --set run.steps=2000 --json --quiet";
+  const auto ra = run_bin(d, lean_all);
+  const auto rag = run_bin(d, lean_all + " --kernel general");
+  ASSERT_EQ(ra.rc, 0) << ra.err;
+  ASSERT_EQ(rag.rc, 0) << rag.err;
+  expect_has(ra.out, {"\"kernel\":\"frictionless-norotation-undamped-monodisperse\""});
+  expect_has(rag.out, {"\"kernel\":\"general\""});
+  EXPECT_EQ(hash_of(ra.out), hash_of(rag.out));
+  EXPECT_NE(hash_of(ra.out), hash_of(rl.out));
 }
 
 TEST(Check, RefusesDtAboveTheLimitUnlessForced) {

@@ -41,17 +41,23 @@ std::vector<Config> configs() {
   return ok;
 }
 
-std::string gas(double mu, const char* integrator, std::uint64_t steps, const char* kernel) {
-  return "[particles]\ncount = 1000\nphi = 0.5\nspeed = 1.0\nseed = 5\n[contact]\nmu = " +
-         std::to_string(mu) + "\n[run]\nintegrator = \"" + integrator + "\"\nsteps = " +
-         std::to_string(steps) + "\nkernel = \"" + kernel + "\"\n";
+// `particles` and `contact` are extra lines for those sections (e.g. one diameter, eta_n).
+std::string gas(double mu, const char* integrator, std::uint64_t steps, const char* kernel,
+                const std::string& particles = "", const std::string& contact = "") {
+  return "[particles]\ncount = 1000\nphi = 0.5\nspeed = 1.0\nseed = 5\n" + particles +
+         "[contact]\nmu = " + std::to_string(mu) + "\n" + contact + "[run]\nintegrator = \"" +
+         integrator + "\"\nsteps = " + std::to_string(steps) + "\nkernel = \"" + kernel + "\"\n";
 }
 
-std::string dense(const char* kernel) {
+std::string dense(const char* kernel, const std::string& particles = "",
+                  const std::string& contact = "") {
   return "[box]\nwidth = 26.0\n[particles]\ncount = 900\nplacement = \"lattice\"\nallow_overlap = true\n"
-         "seed = 3\nspeed = 0.2\n[contact]\nmu = 0.0\n[run]\nsteps = 1500\nkernel = \"" +
-         std::string(kernel) + "\"\n";
+         "seed = 3\nspeed = 0.2\n" + particles + "[contact]\nmu = 0.0\n" + contact +
+         "[run]\nsteps = 1500\nkernel = \"" + std::string(kernel) + "\"\n";
 }
+
+const std::string kOneSize = "diameters = [0.85]\n";
+const std::string kNoDamping = "eta_n = 0.0\n";
 
 // Builds the scene; `spin` gives every disk an initial spin (after the build, then the
 // variant is chosen again, as build_system would for such a state).
@@ -94,6 +100,30 @@ TEST(KernelVariant, ChosenFromTheScene) {
   s.p.theta[3] = 0.0;
   s.p.omega[5] = -0.0;
   EXPECT_EQ(choose_variant(s, false).name(), "frictionless");
+}
+
+// Damping and polydispersity: each left out only where the general law gives the same bits.
+TEST(KernelVariant, UndampedAndMonodisperseChosenFromTheScene) {
+  System s;
+  build_system(parse_scene(gas(0.0, "adams", 0, "auto", "", kNoDamping), "t", {}), s);
+  EXPECT_EQ(s.variant.name(), "frictionless-norotation-undamped");
+  // with friction the relative velocity is needed for u^t, whatever eta is
+  build_system(parse_scene(gas(0.4, "adams", 0, "auto", "", kNoDamping + "eta_t = 0.0\n"), "t", {}), s);
+  EXPECT_EQ(s.variant.name(), "general");
+  build_system(parse_scene(gas(0.4, "adams", 0, "auto", kOneSize), "t", {}), s);
+  EXPECT_EQ(s.variant.name(), "monodisperse");
+  EXPECT_EQ(s.variant.diameter, 0.85);
+  build_system(parse_scene(gas(0.0, "adams", 0, "auto", kOneSize, kNoDamping), "t", {}), s);
+  EXPECT_EQ(s.variant.name(), "frictionless-norotation-undamped-monodisperse");
+  build_system(parse_scene(gas(0.0, "adams", 0, "general", kOneSize, kNoDamping), "t", {}), s);
+  EXPECT_EQ(s.variant.name(), "general");
+  // one disk of another size (by one ulp) makes the scene polydisperse
+  build_system(parse_scene(gas(0.4, "adams", 0, "auto", kOneSize), "t", {}), s);
+  s.p.diameter[321] = std::nextafter(s.p.diameter[321], 2.0);
+  EXPECT_EQ(choose_variant(s, false).name(), "general");
+  // a little damping keeps the velocity terms
+  build_system(parse_scene(gas(0.0, "adams", 0, "auto", "", "eta_n = 1e-300\n"), "t", {}), s);
+  EXPECT_EQ(s.variant.name(), "frictionless-norotation");
 }
 
 TEST(KernelVariant, FrictionlessKeepsNoTangentialHistory) {
@@ -143,6 +173,35 @@ TEST_P(VariantBitIdentity, DenseFrictionlessWithWallsEqualsGeneral) {
   run(dense("auto"), GetParam(), false, lean);
   run(dense("general"), GetParam(), false, full);
   EXPECT_EQ(lean.hash, full.hash);
+}
+
+// eta_n = 0 and mu = 0: no velocity is read in the contact kernels (pairs and walls).
+TEST_P(VariantBitIdentity, UndampedEqualsGeneral) {
+  VariantRun lean, full;
+  run(dense("auto", "", kNoDamping), GetParam(), false, lean);
+  run(dense("general", "", kNoDamping), GetParam(), false, full);
+  EXPECT_EQ(lean.s.variant.name(), "frictionless-norotation-undamped");
+  EXPECT_EQ(lean.hash, full.hash);
+  VariantRun damped;
+  run(dense("auto"), GetParam(), false, damped);
+  EXPECT_NE(lean.hash, damped.hash) << "eta_n = 0 should change the trajectory";
+}
+
+// One diameter, with friction (Adams and Verlet) and with every other feature left out.
+TEST_P(VariantBitIdentity, MonodisperseEqualsGeneral) {
+  for (const char* integ : {"adams", "verlet"}) {
+    VariantRun lean, full;
+    run(gas(0.4, integ, 3000, "auto", kOneSize), GetParam(), false, lean);
+    run(gas(0.4, integ, 3000, "general", kOneSize), GetParam(), false, full);
+    EXPECT_EQ(lean.s.variant.name(), "monodisperse");
+    EXPECT_EQ(lean.hash, full.hash) << integ;
+  }
+  VariantRun lean, full;
+  run(dense("auto", kOneSize, kNoDamping), GetParam(), false, lean);
+  run(dense("general", kOneSize, kNoDamping), GetParam(), false, full);
+  EXPECT_EQ(lean.s.variant.name(), "frictionless-norotation-undamped-monodisperse");
+  EXPECT_EQ(lean.hash, full.hash);
+  EXPECT_GT(lean.s.nl.builds, 1u);
 }
 
 // The lean hash is also the scalar reference's: variants and backends agree together.

@@ -97,7 +97,7 @@ struct Impl {
       if constexpr (L::kWindow > 0)
         return Fetch2{L::window2(i, bound)};
       else
-        return Fetch2{typename L::Window2{false}};
+        return Fetch2{typename L::Window2{}};  // ok = false
     }
     T operator()(const double* base, const typename L::Index& i) const {
       if constexpr (L::kWindow > 0)
@@ -113,8 +113,17 @@ struct Impl {
         u[kChunk + 8];
   };
 
+  // Diameters of the lanes' slots: loaded, or the variant's one diameter.
+  template <class F, class Fe, class I>
+  static T diameters(const StepView& v, const Fe& fetch, const I& idx) {
+    if constexpr (F::polydisperse) return fetch(v.diameter, idx);
+    (void)fetch, (void)idx;
+    return T(v.d0);
+  }
+
   // Pass 1 over [k0, k1) (at most kChunk pairs); returns the number staged.
-  template <bool Fr>
+  // F: the kernel variant's features (kernels/features.hpp).
+  template <class F>
   static std::size_t stage_touching(const StepView& v, bool advance, std::size_t k0,
                                     std::size_t k1, Stage& st) {
     std::size_t ns = 0;
@@ -136,7 +145,7 @@ struct Impl {
       const auto jj = L::index(pj);
       const Fetch fi = Fetch::make(ii, pi[0], slots_padded(v));
       const Fetch2 fj = Fetch2::make(jj, slots_padded(v));
-      const T di = fi(v.diameter, ii), dj = fj(v.diameter, jj);
+      const T di = diameters<F>(v, fi, ii), dj = diameters<F>(v, fj, jj);
       const T dx = fi(v.x, ii) - fj(v.x, jj);
       const T dy = fi(v.y, ii) - fj(v.y, jj);
       const auto c = pair_reach(dx, dy, di, dj);
@@ -144,16 +153,16 @@ struct Impl {
       const unsigned tb = L::bits(touch);
       if (advance) {
         store_bits(v.active + k, tb, cnt);
-        if constexpr (Fr) {
-        // the contact ended (or never began): its history is removed; touching pairs are
-        // written in pass 2.
-        if (!tail) {
-          using ops::select;
-          L::store(v.ut + k, select(touch, L::load(v.ut + k), T(0.0)));
-        } else {
-          for (std::size_t l = 0; l < cnt; ++l)
-            if (!((tb >> l) & 1u)) v.ut[k + l] = 0.0;
-        }
+        if constexpr (F::friction) {
+          // the contact ended (or never began): its history is removed; touching pairs are
+          // written in pass 2.
+          if (!tail) {
+            using ops::select;
+            L::store(v.ut + k, select(touch, L::load(v.ut + k), T(0.0)));
+          } else {
+            for (std::size_t l = 0; l < cnt; ++l)
+              if (!((tb >> l) & 1u)) v.ut[k + l] = 0.0;
+          }
         }
       }
       if (tb == 0) continue;
@@ -162,8 +171,10 @@ struct Impl {
       L::compress_index(jj, tb, st.j + ns);
       L::compress(dx, tb, st.dx + ns);
       L::compress(dy, tb, st.dy + ns);
-      L::compress(di, tb, st.di + ns);
-      L::compress(dj, tb, st.dj + ns);
+      if constexpr (F::polydisperse) {
+        L::compress(di, tb, st.di + ns);
+        L::compress(dj, tb, st.dj + ns);
+      }
       L::compress(c.r2, tb, st.r2 + ns);
       ns += static_cast<std::size_t>(__builtin_popcount(tb));
     }
@@ -172,7 +183,7 @@ struct Impl {
 
   // Pass 2: the law for the ns staged pairs; results (force on i, torques, new u^t) into
   // the stage.
-  template <bool Fr>
+  template <class F>
   static void law_staged(const StepView& v, bool advance, std::size_t ns, Stage& st) {
     for (std::size_t q = ns; q % W != 0; ++q) {  // pad the last vector with a harmless pair
       st.k[q] = st.i[q] = st.j[q] = 0;
@@ -183,16 +194,17 @@ struct Impl {
       const auto ii = L::load_index64(st.i + q);
       const auto jj = L::load_index64(st.j + q);
       const T dx = L::load(st.dx + q), dy = L::load(st.dy + q);
-      const T di = L::load(st.di + q), dj = L::load(st.dj + q);
+      const T di = F::polydisperse ? L::load(st.di + q) : T(v.d0);
+      const T dj = F::polydisperse ? L::load(st.dj + q) : T(v.d0);
       const T rsum = T(0.5) * di + T(0.5) * dj;
       const auto g = pair_normal(dx, dy, L::load(st.r2 + q), rsum);
       const Fetch fi = Fetch::make(ii, st.i[q], slots_padded(v));
       const Fetch2 fj = Fetch2::make(jj, slots_padded(v));
-      if constexpr (Fr) {
+      if constexpr (F::friction) {
         const auto kk = L::load_index64(st.k + q);
         const Fetch fk = Fetch::make(kk, st.k[q], v.npairs);
         const T spin = (di * fi(v.omega, ii) + dj * fj(v.omega, jj)) * T(0.5);
-        const auto r = contact_law(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
+        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
                                    fi(v.vx, ii) - fj(v.vx, jj), fi(v.vy, ii) - fj(v.vy, jj),
                                    spin, T(0.5) * di, T(0.5) * dj, fk(v.ut, kk));
         L::store(st.fx + q, r.fx);
@@ -202,9 +214,13 @@ struct Impl {
         L::store(st.u + q, r.u);
       } else {
         const T zero(0.0);
-        const auto r = contact_law<T, false>(v.law, 0.0, g.nx, g.ny, g.delta,
-                                             fi(v.vx, ii) - fj(v.vx, jj), fi(v.vy, ii) - fj(v.vy, jj),
-                                             zero, zero, zero, zero);
+        T dvx = zero, dvy = zero;  // without damping no velocity is fetched
+        if constexpr (F::damping) {
+          dvx = fi(v.vx, ii) - fj(v.vx, jj);
+          dvy = fi(v.vy, ii) - fj(v.vy, jj);
+        }
+        const auto r = contact_law<T, F>(v.law, 0.0, g.nx, g.ny, g.delta, dvx, dvy, zero, zero,
+                                         zero, zero);
         L::store(st.fx + q, r.fx);
         L::store(st.fy + q, r.fy);
       }
@@ -234,18 +250,18 @@ struct Impl {
   // a - b and a + (-b) are the same IEEE operation.
   static void pair_forces(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
                           const std::uint8_t* boundary, SideBuffer* side) {
-    if (v.friction) pair_forces_t<true>(v, advance, k0, k1, boundary, side);
-    else pair_forces_t<false>(v, advance, k0, k1, boundary, side);
+    with_features(v.friction, v.damping, v.polydisperse,
+                  [&]<class F>() { pair_forces_t<F>(v, advance, k0, k1, boundary, side); });
   }
 
-  template <bool Fr>
+  template <class F>
   static void pair_forces_t(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
                             const std::uint8_t* boundary, SideBuffer* side) {
     Stage st;
     for (std::size_t c = k0; c < k1; c += kChunk) {
-      const std::size_t ns = stage_touching<Fr>(v, advance, c, std::min(c + kChunk, k1), st);
-      law_staged<Fr>(v, advance, ns, st);
-      if (!Fr) {  // no torques (they are +-0), no u^t
+      const std::size_t ns = stage_touching<F>(v, advance, c, std::min(c + kChunk, k1), st);
+      law_staged<F>(v, advance, ns, st);
+      if constexpr (!F::friction) {  // no torques (they are +-0), no u^t
         for (std::size_t q = 0; q < ns; ++q) {
           add_to<false>(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.fx[q], st.fy[q], 0.0);
           add_to<false>(v, boundary, side, static_cast<std::size_t>(st.j[q]), -st.fx[q], -st.fy[q], 0.0);
@@ -273,17 +289,18 @@ struct Impl {
   }
 
   static void walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
-    if (v.friction) walls_t<true>(v, advance, i0, i1);
-    else walls_t<false>(v, advance, i0, i1);
+    with_features(v.friction, v.damping, v.polydisperse,
+                  [&]<class F>() { walls_t<F>(v, advance, i0, i1); });
   }
 
-  template <bool Fr>
+  template <class F>
   static void walls_t(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
     using ops::select;
     for (std::size_t i = i0; i < i1; i += W) {
       const std::size_t cnt = std::min<std::size_t>(W, i1 - i);
       const Mask ok = L::first_lanes(cnt);
-      const T x = L::load(v.x + i), y = L::load(v.y + i), d = L::load(v.diameter + i);
+      const T x = L::load(v.x + i), y = L::load(v.y + i);
+      const T d = F::polydisperse ? L::load(v.diameter + i) : T(v.d0);
       const T half_d = T(0.5) * d;
       // Most slots touch no wall: then the law is skipped (the lanes would be masked off
       // anyway, so the bits are the same) and only history still flagged is cleared.
@@ -297,16 +314,20 @@ struct Impl {
             std::uint64_t flags = 0;
             __builtin_memcpy(&flags, v.wall_active[wall] + i, cnt);
             if (flags == 0) continue;  // inactive entries hold u^t = 0 already
-            if constexpr (Fr)
+            if constexpr (F::friction)
               for (std::size_t l = 0; l < cnt; ++l) v.wall_ut[wall][i + l] = 0.0;
             store_bits(v.wall_active[wall] + i, 0u, cnt);
           }
         continue;
       }
-      const T vx = L::load(v.vx + i), vy = L::load(v.vy + i);
+      T vx(0.0), vy(0.0);  // without damping no velocity is fetched
+      if constexpr (F::damping) {
+        vx = L::load(v.vx + i);
+        vy = L::load(v.vy + i);
+      }
       T fx = L::load(v.fx + i), fy = L::load(v.fy + i);
       T tq(0.0), spin(0.0);
-      if constexpr (Fr) {
+      if constexpr (F::friction) {
         tq = L::load(v.tq + i);
         spin = (d * L::load(v.omega + i)) * T(0.5);
       }
@@ -320,21 +341,21 @@ struct Impl {
         }
         const T delta = half_d - dist;
         const Mask touch = L::both(delta > T(0.0), ok);
-        const T u_old = Fr ? L::load(v.wall_ut[wall] + i) : T(0.0);
-        const auto r = contact_law<T, Fr>(v.law, advance ? v.dt : 0.0, T(kWallNormalX[wall]),
+        const T u_old = F::friction ? L::load(v.wall_ut[wall] + i) : T(0.0);
+        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, T(kWallNormalX[wall]),
                                           T(kWallNormalY[wall]), delta, vx, vy, spin, half_d,
                                           T(0.0), u_old);
         fx = select(touch, fx + r.fx, fx);
         fy = select(touch, fy + r.fy, fy);
-        if constexpr (Fr) tq = select(touch, tq + r.ti, tq);
+        if constexpr (F::friction) tq = select(touch, tq + r.ti, tq);
         if (advance) {
-          if constexpr (Fr) L::store(v.wall_ut[wall] + i, select(touch, r.u, T(0.0)));
+          if constexpr (F::friction) L::store(v.wall_ut[wall] + i, select(touch, r.u, T(0.0)));
           store_bits(v.wall_active[wall] + i, L::bits(touch), cnt);
         }
       }
       L::store(v.fx + i, fx);
       L::store(v.fy + i, fy);
-      if constexpr (Fr) L::store(v.tq + i, tq);
+      if constexpr (F::friction) L::store(v.tq + i, tq);
     }
   }
 
