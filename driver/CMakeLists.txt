@@ -8,8 +8,22 @@ add_library(jamdem_driver
   run.cpp
   run_guard.cpp
   scene.cpp
-  setup.cpp)
-target_link_libraries(jamdem_driver PUBLIC jamdem_backends toml11::toml11 hdf5::hdf5)
+  setup.cpp
+  sweep.cpp
+  sweep_h5.cpp)
+target_link_libraries(jamdem_driver PUBLIC jamdem_backends toml11::toml11 hdf5::hdf5 Threads::Threads)
+
+# `mpirun -np K jamdem sweep` (docs/sweep.md) when Open MPI is there at build time
+# (Debian libopenmpi-dev); without it sweeps run in threads only.
+find_package(MPI COMPONENTS CXX)
+if(MPI_CXX_FOUND)
+  target_sources(jamdem_driver PRIVATE sweep_mpi.cpp)
+  target_link_libraries(jamdem_driver PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(jamdem_driver PUBLIC JAMDEM_HAVE_MPI=1 JAMDEM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  message(STATUS "jamdem: MPI found (${MPIEXEC_EXECUTABLE}): jamdem sweep runs under mpirun")
+else()
+  message(STATUS "jamdem: MPI not found: jamdem sweep runs in threads only (libopenmpi-dev adds mpirun)")
+endif()
 target_compile_definitions(jamdem_driver PUBLIC JAMDEM_VERSION="${PROJECT_VERSION}")
 target_compile_definitions(jamdem_driver PRIVATE
   JAMDEM_PLOT_ACCURACY="${PROJECT_SOURCE_DIR}/bench/plot_accuracy.py")

@@ -7,6 +7,7 @@
 #include "driver/cli_stability.hpp"
 #include "driver/run.hpp"
 #include "driver/scene.hpp"
+#include "driver/sweep.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"jamdem " JAMDEM_VERSION
@@ -36,6 +37,28 @@ int main(int argc, char** argv) {
 
   jamdem::add_stability_cli(app, *run, ro);  // issue 6: run --force and guards, check, accuracy
 
+  // issue 5: jamdem sweep (docs/sweep.md)
+  std::string sweep_path;
+  jamdem::SweepOptions so;
+  auto* sweep = app.add_subcommand(
+      "sweep", "Run a base scene over a grid of scene keys x samples into one resumable HDF5 file (docs/sweep.md); "
+               "under mpirun (MPI builds) tasks are spread over the ranks");
+  sweep->add_option("sweep", sweep_path, "Sweep file (TOML): [sweep] scene and samples, [set], [grid]")->required();
+  sweep->add_option("--out", so.out,
+                    "Result file; an existing one of the same sweep is resumed (default: the sweep file's name with .h5)");
+  sweep->add_option("--workers", so.workers,
+                    "Tasks run at once (default: one per core below 50,000 particles, else 1); under mpirun: the tasks "
+                    "rank 0 runs itself (default 1, 0: rank 0 only hands out tasks)")
+      ->check(CLI::Range(0, 4096));
+  sweep->add_option("--threads", so.threads,
+                    "Threads per task (default: cores / workers, at least 1; under mpirun 1)")->check(CLI::Range(1, 1024));
+  sweep->add_option("--backend", so.backend, "Execution backend of each task (see `jamdem backends`)")->capture_default_str();
+  sweep->add_flag("--force", so.force, "Run even where a grid point's dt is above its stability limit");
+  sweep->add_flag("--quiet", so.quiet, "No progress on stderr and no summary on stdout");
+  sweep->add_option("--stop-after", so.stop_after,
+                    "Testing: stop after this many tasks are recorded, as an interruption would (tasks in flight are lost)")
+      ->group("");
+
   auto* backends = app.add_subcommand("backends", "List the backends and whether this build has them");
   bool show_scene = false;
   auto* scene = app.add_subcommand("default-scene", "Print the embedded default scene");
@@ -44,6 +67,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   if (*run) return jamdem::run_command(ro);
+  if (*sweep) {
+    so.mpi_local_workers = so.workers;
+    if (sweep->count("--workers") == 0) so.mpi_local_workers = 1;
+    return jamdem::sweep_command(sweep_path, so);
+  }
   if (*backends) {
     for (const auto& b : jamdem::list_backends())
       std::printf("%-10s %-13s %s\n", b.name.c_str(),

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <toml.hpp>
 
+#include "driver/toml_text.hpp"
 #include "kernels/contact_history.hpp"
 
 namespace jamdem {
@@ -356,17 +357,20 @@ void parse_protocol(const Reader& r, Scene& s) {
 }
 }  // namespace
 
-Scene parse_scene(const std::string& text, const std::string& name,
-                  const std::vector<std::string>& overrides, const std::string& base_dir) {
-  toml::value root;
+toml::value parse_toml_text(const std::string& text, const std::string& name) {
   try {
     std::istringstream is(text);
-    root = toml::parse(is, name);
+    return toml::parse(is, name);
   } catch (const toml::syntax_error& e) {
     throw InputError(name + ": TOML syntax error:\n" + e.what());
   } catch (const std::exception& e) {
     throw InputError(name + ": " + e.what());
   }
+}
+
+Scene parse_scene(const std::string& text, const std::string& name,
+                  const std::vector<std::string>& overrides, const std::string& base_dir) {
+  toml::value root = parse_toml_text(text, name);
   for (const auto& ov : overrides) apply_override(root, ov);
   check_keys(root);
   const Reader r(root);
