@@ -47,11 +47,12 @@ int main(int argc, char** argv) {
   sweep->add_option("--out", so.out,
                     "Result file; an existing one of the same sweep is resumed (default: the sweep file's name with .h5)");
   sweep->add_option("--workers", so.workers,
-                    "Tasks run at once (default: one per core below 50,000 particles, else 1); under mpirun: the tasks "
-                    "rank 0 runs itself (default 1, 0: rank 0 only hands out tasks)")
+                    "Tasks run at once (default or 0: one per core below 50,000 particles, else 1); under mpirun: the "
+                    "tasks rank 0 runs itself (default 1, 0: rank 0 only hands out tasks)")
       ->check(CLI::Range(0, 4096));
   sweep->add_option("--threads", so.threads,
-                    "Threads per task (default: cores / workers, at least 1; under mpirun 1)")->check(CLI::Range(1, 1024));
+                    "Threads per task (default: cores / workers, at least 1; all cores when tasks have 50,000 "
+                    "particles or more; under mpirun 1)")->check(CLI::Range(1, 1024));
   sweep->add_option("--backend", so.backend, "Execution backend of each task (see `jamdem backends`)")->capture_default_str();
   sweep->add_flag("--force", so.force, "Run even where a grid point's dt is above its stability limit");
   sweep->add_flag("--quiet", so.quiet, "No progress on stderr and no summary on stdout");

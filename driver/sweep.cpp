@@ -1,6 +1,9 @@
 #include "driver/sweep.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -678,6 +681,25 @@ void WorkerPool::join() {
   if (error_) std::rethrow_exception(error_);
 }
 
+OutLock::OutLock(const std::string& out) {
+  if (out.empty()) return;
+  const std::string lock = out + ".lock";
+  fd_ = ::open(lock.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  if (fd_ < 0)
+    throw InputError("cannot write next to the result file " + out + " (" + lock + ": " + std::strerror(errno) + ")");
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError(out + " is being written by another jamdem sweep (it holds " + lock + "); wait for it or give another --out");
+  }
+}
+
+OutLock::~OutLock() {
+  if (fd_ < 0) return;
+  ::flock(fd_, LOCK_UN);
+  ::close(fd_);
+}
+
 SweepResult initial_result(const SweepPlan& plan, const SweepOptions& opt) {
   SweepResult res;
   res.spec = plan.spec;
@@ -734,6 +756,7 @@ void choose_workers(const SweepPlan& plan, std::size_t pending, const SweepOptio
 
 SweepResult run_sweep(const SweepSpec& spec, const SweepOptions& opt) {
   SweepPlan plan = plan_sweep(spec, opt.force);
+  const OutLock lock(opt.out);
   SweepResult res = initial_result(plan, opt);
   int workers = 1, threads = 1;
   const std::size_t pending = res.tasks.size() - res.done();

@@ -137,6 +137,20 @@ class WorkerPool {
   std::mutex error_mu_;
 };
 
+// Holds an exclusive lock (flock) on `out.lock` for as long as it lives, so that two sweeps
+// never write one result file; a second gets InputError naming the file. Nothing with an
+// empty path.
+class OutLock {
+ public:
+  explicit OutLock(const std::string& out);
+  ~OutLock();
+  OutLock(const OutLock&) = delete;
+  OutLock& operator=(const OutLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 // Loads opt.out when it exists and holds this sweep (throws InputError when it holds
 // another), else a result with every task pending.
 SweepResult initial_result(const SweepPlan& plan, const SweepOptions& opt);

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdio>
 #include <exception>
+#include <memory>
 #include <thread>
 
 #include "driver/sweep.hpp"
@@ -80,6 +81,7 @@ int sweep_mpi_command(const SweepSpec& spec, const SweepOptions& opt) {
   // Every rank plans the sweep itself; rank 0 checks that they all agree on its identity.
   SweepPlan plan;
   SweepResult res;
+  std::unique_ptr<OutLock> lock;  // rank 0, the writer
   int rc = 0;
   try {
     plan = plan_sweep(spec, opt.force);
@@ -102,6 +104,7 @@ int sweep_mpi_command(const SweepSpec& spec, const SweepOptions& opt) {
         go = 2;
       }
     if (go == 0) try {
+        lock = std::make_unique<OutLock>(opt.out);
         res = initial_result(plan, opt);
       } catch (const std::exception& e) {
         std::fprintf(stderr, "jamdem: error: %s\n", e.what());

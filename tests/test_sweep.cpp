@@ -14,6 +14,7 @@
 #include "bin_util.hpp"
 #include "driver/setup.hpp"
 #include "driver/sweep.hpp"
+#include "driver/sweep_internal.hpp"
 
 namespace jamdem {
 namespace {
@@ -320,6 +321,15 @@ TEST(SweepRun, RefusesToResumeAnotherSweepOrAForeignFile) {
     EXPECT_NE(m.find("line 12"), std::string::npos) << m;
   }
   EXPECT_TRUE(before == h5_dataset_contents(opt.out));  // untouched
+  {  // a second sweep on a file being written
+    const sweep_detail::OutLock held(opt.out);
+    try {
+      run_sweep(parse_sweep(curve_sweep("[1e-2, 5e-3]"), "a.toml"), opt);
+      ADD_FAILURE() << "two sweeps wrote one file";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("being written by another jamdem sweep"), std::string::npos) << e.what();
+    }
+  }
   // not a sweep file: a text file and a `jamdem run` output are left alone
   d.file("c.toml", curve_sweep());
   d.file("junk.h5", "not hdf5\n");
