@@ -366,9 +366,9 @@ std::string point_text(const SweepSpec& sp, std::size_t point) {
 }
 
 // Estimated particle-steps of a task: only orders the tasks (slowest first).
-double estimate_cost(const Scene& sc) {
+double estimate_cost(const Scene& sc, std::size_t particles) {
   const auto& pr = sc.protocol;
-  const double n = static_cast<double>(std::max<std::size_t>(sc.count, 1));
+  const double n = static_cast<double>(std::max<std::size_t>(particles, 1));
   double steps = 0;
   const double relax = static_cast<double>(pr.max_relax_steps) / 4.0;
   if (pr.kind == Scene::Kind::Run) return n * static_cast<double>(sc.steps);
@@ -409,13 +409,13 @@ SweepPlan plan_sweep(const SweepSpec& spec, bool force) {
     if (spec.samples > 1 && !sc.file.empty())
       point_error(spec, p, "sweep.samples = " + std::to_string(spec.samples) +
                                " needs generated particles (particles.seed + sample), not particles.file");
+    System sys;  // of sample 0: a particle file or placement that fails, fails here
+    try {
+      build_system(sc, sys);
+    } catch (const InputError& e) {
+      point_error(spec, p, e.what());
+    }
     if (!force) {
-      System sys;
-      try {
-        build_system(sc, sys);
-      } catch (const InputError& e) {
-        point_error(spec, p, e.what());
-      }
       const SceneStability st = scene_stability(sc, sys, true);
       if (auto msg = dt_refusal(sc, st)) point_error(spec, p, *msg + " (--force runs anyway)");
     }
@@ -434,9 +434,9 @@ SweepPlan plan_sweep(const SweepSpec& spec, bool force) {
       } else {
         t.set = set_text;
       }
-      t.cost = estimate_cost(t.scene);
+      t.cost = estimate_cost(t.scene, sys.p.n);
       h = fnv1a(h, without_comment_lines(t.scene.resolved_toml()));
-      plan.max_particles = std::max(plan.max_particles, t.scene.count);
+      plan.max_particles = std::max(plan.max_particles, sys.p.n);
       plan.tasks.push_back(std::move(t));
     }
   }
