@@ -3,6 +3,7 @@ add_library(jamdem_driver
   accuracy.cpp
   check.cpp
   default_scene.cpp
+  figures.cpp
   hdf5_out.cpp
   protocol.cpp
   run.cpp
@@ -28,8 +29,11 @@ target_compile_definitions(jamdem_driver PUBLIC JAMDEM_VERSION="${PROJECT_VERSIO
 target_compile_definitions(jamdem_driver PRIVATE
   JAMDEM_PLOT_ACCURACY="${PROJECT_SOURCE_DIR}/bench/plot_accuracy.py")
 
-add_executable(jamdem main.cpp cli_stability.cpp)
+add_executable(jamdem main.cpp cli_figures.cpp cli_stability.cpp)
 target_link_libraries(jamdem PRIVATE jamdem_driver CLI11::CLI11)
 
 # The picture of a packing (`--png`): the binary runs the copy next to itself.
 configure_file(plot_packing.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_plot.py COPYONLY)
+
+# The figures of `jamdem figures` (driver/figures.py): also run from next to the binary.
+configure_file(figures.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_figures.py COPYONLY)

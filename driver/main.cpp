@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "backends/backend.hpp"
+#include "driver/cli_figures.hpp"
 #include "driver/cli_stability.hpp"
 #include "driver/run.hpp"
 #include "driver/scene.hpp"
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
   run->add_flag("--quiet", ro.quiet, "No summary and no progress (with --json: JSON only)");
 
   jamdem::add_stability_cli(app, *run, ro);  // issue 6: run --force and guards, check, accuracy
+  jamdem::add_figures_cli(app);              // issue 5: figures
 
   // issue 5: jamdem sweep (docs/sweep.md)
   std::string sweep_path;
