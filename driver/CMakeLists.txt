@@ -2,6 +2,7 @@
 add_library(jamdem_driver
   accuracy.cpp
   check.cpp
+  checkpoint.cpp
   default_scene.cpp
   hdf5_out.cpp
   protocol.cpp

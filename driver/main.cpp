@@ -32,6 +32,22 @@ int main(int argc, char** argv) {
   run->add_option("--png", ro.png,
                   "Draw the final packing and its contact forces to this PNG (needs an HDF5 file; "
                   "/usr/bin/python3 with matplotlib and h5py); default: output.png of the scene");
+  auto* cp_opt = run->add_option("--checkpoint", ro.checkpoint.path,
+                  "Checkpoint the complete state to this HDF5 file (atomic: FILE.tmp, then FILE; the "
+                  "one before is kept as FILE.prev; docs/checkpoint.md); default pace: every 300 s");
+  auto* every_steps = run->add_option("--every-steps", ro.checkpoint.every_steps,
+                  "Checkpoint every K steps (a protocol: every K steps run, forks included)")
+      ->type_name("K")->check(CLI::PositiveNumber);
+  auto* every_seconds = run->add_option("--every-seconds", ro.checkpoint.every_seconds,
+                  "Checkpoint when T seconds of wall time have passed since the last one")
+      ->type_name("T")->check(CLI::PositiveNumber);
+  every_steps->excludes(every_seconds);
+  run->add_option("--resume", ro.resume,
+                  "Continue the run of this checkpoint (FILE.prev if FILE is refused) with the same "
+                  "bits as an uninterrupted run; a scene given too may differ only in run.steps; "
+                  "checkpoints go on to FILE at the same pace unless --checkpoint says otherwise")
+      ->type_name("FILE");
+  (void)cp_opt;
   run->add_flag("--json", ro.json, "Print a JSON summary as the last line of stdout");
   run->add_flag("--quiet", ro.quiet, "No summary and no progress (with --json: JSON only)");
 
@@ -44,7 +60,15 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
 
-  if (*run) return jamdem::run_command(ro);
+  if (*run) {
+    const bool pace = ro.checkpoint.every_steps > 0 || ro.checkpoint.every_seconds > 0;
+    if (pace && ro.checkpoint.path.empty() && ro.resume.empty()) {
+      std::cerr << "jamdem: error: --every-steps and --every-seconds need --checkpoint FILE (or --resume FILE)\n";
+      return 2;
+    }
+    if (!ro.checkpoint.path.empty() && !pace && ro.resume.empty()) ro.checkpoint.every_seconds = 300;
+    return jamdem::run_command(ro);
+  }
   if (*backends) {
     for (const auto& b : jamdem::list_backends())
       std::printf("%-10s %-13s %s\n", b.name.c_str(),

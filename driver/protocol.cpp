@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 
+#include "driver/checkpoint.hpp"
 #include "driver/setup.hpp"
 #include "kernels/state_hash.hpp"
 
@@ -153,26 +154,45 @@ using Clock = std::chrono::steady_clock;
 class Runner {
  public:
   Runner(const Scene& sc, Backend& b, TimeSeries& ts, std::uint64_t every, bool progress,
-         RunGuard* guard)
-      : sc_(sc), pr_(sc.protocol), b_(b), ts_(ts), every_(every), progress_(progress),
-        guard_(guard), t0_(Clock::now()), last_(t0_) {}
+         RunGuard* guard, Checkpointer* cp)
+      : sc_(sc), pr_(sc.protocol), b_(b), ts_(ts), guard_(guard), cp_(cp), every_(every), progress_(progress),
+        t0_(Clock::now()), last_(t0_) {}
+
+  // Continue from a checkpoint: the control state below is loaded, and each function of
+  // the protocol re-enters where the checkpoint was taken (resume_ is cleared at the step
+  // loop that was running then).
+  void load(Bag& bag) {
+    Archive a(bag, true);
+    a.push("protocol");
+    io(a);
+    a.pop();
+    resume_ = true;
+  }
 
   ProtocolResult run(System& s) {
-    ts_.add(s.step, s.time(), b_.observe(s));
-    switch (pr_.kind) {
-      case Scene::Kind::Compact:
-        if (pr_.phi_target > 0) compact_to_phi(s);
-        else compact_to_pressure(s);
-        break;
-      case Scene::Kind::PressureCurve: pressure_curve(s); break;
-      case Scene::Kind::Relax: {
-        res_.final = relax_measure(s, "relax", true);
-        res_.has_final = true;
-        break;
+    main_ = &s;
+    if (!resume_) ts_.add(s.step, s.time(), b_.observe(s));
+    if (!resume_ || stage_ == 0) {
+      stage_ = 0;
+      switch (pr_.kind) {
+        case Scene::Kind::Compact:
+          if (pr_.phi_target > 0) compact_to_phi(s);
+          else compact_to_pressure(s);
+          break;
+        case Scene::Kind::PressureCurve: pressure_curve(s); break;
+        case Scene::Kind::Relax: {
+          res_.final = relax_measure(s, "relax", true);
+          res_.has_final = true;
+          break;
+        }
+        default: break;
       }
-      default: break;
     }
-    if (sc_.biaxial.enabled) biaxial(s);
+    if (sc_.biaxial.enabled) {
+      stage_ = 1;
+      biaxial(s);
+    }
+    stage_ = 2;
     return std::move(res_);
   }
 
@@ -182,11 +202,45 @@ class Runner {
   Backend& b_;
   TimeSeries& ts_;
   RunGuard* guard_ = nullptr;
+  Checkpointer* cp_ = nullptr;
   std::uint64_t every_;
   bool progress_;
   Clock::time_point t0_, last_;
   ProtocolResult res_;
+  System* main_ = nullptr;
+  bool resume_ = false;
+
+  // ---- control state: everything a checkpoint carries besides the main system ----
+  int stage_ = 0;          // 0 the protocol, 1 the biaxial test, 2 done
+  int phase_ = 0;          // compact to phi: 0 compaction, 1 final relaxation; to pressure: 0, 1 bisection
   bool main_path_ = true;  // compaction steps feed the time series and /compaction
+  struct RelaxFrame {      // the relaxation that is running
+    bool active = false;
+    std::uint64_t steps = 0;
+    double p_tenth = std::numeric_limits<double>::quiet_NaN(), ke_start = 0;
+  } rf_;
+  struct CompactFrame {    // the compaction that is running
+    bool active = false, in_after = false;  // in_after: deciding after jump k (forks relax there)
+    std::uint64_t start = 0, k = 0;
+    double phi0 = 0, phi = 0, p_dyn = 0;
+  } cf_;
+  std::shared_ptr<System> fork_;  // the fork being relaxed (probe or p(phi) point)
+  double fork_phi_ = 0;           // a probe's phi before its relaxation
+  // pressure_target
+  std::deque<std::pair<std::uint64_t, System>> kept_;
+  std::map<std::uint64_t, std::pair<Relaxed, std::shared_ptr<System>>> probed_;
+  std::uint64_t next_probe_ = 0, below_ = 0, above_ = 0;
+  // pressure_curve
+  std::uint64_t sample_ = 0;
+  std::size_t next_ = 0, first_ = 0;
+  std::shared_ptr<System> last_fork_;
+  // biaxial
+  double bx_h0_ = 0;
+  int bx_k_ = 1;
+  std::vector<std::uint32_t> bx_ids_;
+  std::vector<double> bx_x0_, bx_y0_;
+
+  void io(Archive& a);
 
   double judged(const Measurement& m) const { return pr_.pressure_virial ? m.pressure_virial : m.pressure_wall; }
 
@@ -199,8 +253,16 @@ class Runner {
   }
   double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
 
-  // One step; main: on the path the time series samples.
+  // One step; main: on the path the time series samples. A checkpoint, when due, is taken
+  // before the step, where every loop has its counters in the frames above.
   void step(System& s, bool main) {
+    if (cp_ && cp_->due(res_.steps_total))
+      cp_->save(res_.steps_total, [&](Archive& a) {
+        io_run_state(a, *main_, ts_);
+        a.push("protocol");
+        io(a);
+        a.pop();
+      });
     b_.step(s);
     ++res_.steps_total;
     if (guard_)
@@ -225,21 +287,28 @@ class Runner {
 
   RelaxResult relax(System& s, const char* what, bool main) {
     RelaxResult r;
-    double ke = relax_ke(s);
-    const double ke_start = ke;
+    double ke = relax_ke(s);  // a function of the state: the same after a resume
+    if (resume_) {
+      r.steps = rf_.steps;
+      resume_ = false;
+    } else {
+      rf_ = RelaxFrame{true, 0, std::numeric_limits<double>::quiet_NaN(), ke};
+    }
+    const double ke_start = rf_.ke_start;
     const auto t_start = Clock::now();
+    const std::uint64_t steps_start = r.steps;
     const std::uint64_t tenth_left = pr_.max_relax_steps - pr_.max_relax_steps / 10;
-    double p_tenth = std::numeric_limits<double>::quiet_NaN();
     while ((r.steps < pr_.min_relax_steps || !(ke < pr_.ke_threshold)) && r.steps < pr_.max_relax_steps) {
+      rf_.steps = r.steps;
       step(s, main);
       ++r.steps;
-      if (r.steps == tenth_left && pr_.max_relax_steps >= 10) p_tenth = judged(measure(s, sc_.measure));
+      if (r.steps == tenth_left && pr_.max_relax_steps >= 10) rf_.p_tenth = judged(measure(s, sc_.measure));
       ke = relax_ke(s);
       if (!std::isfinite(ke)) nonfinite(s);
       if (report_due()) {
         // ETA from the mean decay rate of log KE so far, capped by the guard.
         const double el = std::chrono::duration<double>(Clock::now() - t_start).count();
-        const double per_step = el / static_cast<double>(r.steps);
+        const double per_step = el / static_cast<double>(r.steps - steps_start);
         const double rate = (std::log(ke_start) - std::log(ke)) / static_cast<double>(r.steps);
         double left = static_cast<double>(pr_.max_relax_steps - r.steps);
         if (rate > 0) left = std::min(left, (std::log(ke) - std::log(pr_.ke_threshold)) / rate);
@@ -249,6 +318,8 @@ class Runner {
                      fmt_seconds(left * per_step).c_str(), fmt_seconds(elapsed()).c_str());
       }
     }
+    const double p_tenth = rf_.p_tenth;
+    rf_.active = false;
     r.reached = ke < pr_.ke_threshold;
     r.kinetic_energy = ke;
     if (!r.reached && std::isfinite(p_tenth)) {
@@ -281,28 +352,39 @@ class Runner {
   // round(k delta_tau / dt).
   template <class After>
   void compact(System& s, double phi_goal, After&& after) {
-    const std::uint64_t start = s.step;
-    const double phi0 = measure_phi(s);
-    for (std::uint64_t k = 1;; ++k) {
-      const auto at = start + static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * pr_.delta_tau / sc_.dt));
-      while (s.step < at) step(s, main_path_);
-      const double f = (s.box.width() - pr_.delta_w) / s.box.width();
-      affine_jump(s, f, f);
-      const double phi = measure_phi(s);
-      const Observables o = b_.observe(s);
-      if (!std::isfinite(o.pressure_wall)) nonfinite(s);
-      if (main_path_) res_.compaction.push_back({k, s.step, s.time(), s.box.width(), s.box.height(), phi, o.pressure_wall});
-      if (report_due()) {
-        const double frac = phi_goal > phi0 ? (phi - phi0) / (phi_goal - phi0) : 0.0;
-        const double eta = frac > 0 ? elapsed() * (1 - frac) / frac : -1;
-        std::fprintf(stderr, "jamdem: compact: jump %llu, step %llu, phi %.4f (goal %.4f), dynamic wall p %.3e, ETA of the compaction %s\n",
-                     static_cast<unsigned long long>(k), static_cast<unsigned long long>(s.step), phi,
-                     phi_goal, o.pressure_wall, fmt_seconds(eta).c_str());
+    if (!resume_) cf_ = CompactFrame{true, false, s.step, 1, measure_phi(s), 0, 0};
+    for (;; ++cf_.k) {
+      const std::uint64_t k = cf_.k;
+      if (!(resume_ && cf_.in_after)) {  // resumed in after(): the jump is done, a fork relaxes
+        resume_ = false;
+        const auto at = cf_.start + static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * pr_.delta_tau / sc_.dt));
+        while (s.step < at) step(s, main_path_);
+        const double f = (s.box.width() - pr_.delta_w) / s.box.width();
+        affine_jump(s, f, f);
+        const double phi = measure_phi(s);
+        const Observables o = b_.observe(s);
+        if (!std::isfinite(o.pressure_wall)) nonfinite(s);
+        if (main_path_) res_.compaction.push_back({k, s.step, s.time(), s.box.width(), s.box.height(), phi, o.pressure_wall});
+        if (report_due()) {
+          const double frac = phi_goal > cf_.phi0 ? (phi - cf_.phi0) / (phi_goal - cf_.phi0) : 0.0;
+          const double eta = frac > 0 ? elapsed() * (1 - frac) / frac : -1;
+          std::fprintf(stderr, "jamdem: compact: jump %llu, step %llu, phi %.4f (goal %.4f), dynamic wall p %.3e, ETA of the compaction %s\n",
+                       static_cast<unsigned long long>(k), static_cast<unsigned long long>(s.step), phi,
+                       phi_goal, o.pressure_wall, fmt_seconds(eta).c_str());
+        }
+        cf_.phi = phi;
+        cf_.p_dyn = o.pressure_wall;
       }
-      if (!after(s, k, phi, o.pressure_wall)) return;
-      if (phi >= pr_.phi_max)
+      cf_.in_after = true;
+      const bool go_on = after(s, k, cf_.phi, cf_.p_dyn);
+      cf_.in_after = false;
+      if (!go_on) {
+        cf_.active = false;
+        return;
+      }
+      if (cf_.phi >= pr_.phi_max)
         throw RunFailure("compaction passed protocol.phi_max = " + std::to_string(pr_.phi_max) +
-                         " (interior phi " + std::to_string(phi) + ") before its target");
+                         " (interior phi " + std::to_string(cf_.phi) + ") before its target");
     }
   }
 
@@ -311,7 +393,11 @@ class Runner {
   }
 
   void compact_to_phi(System& s) {
-    compact(s, pr_.phi_target, [&](System&, std::uint64_t, double phi, double) { return phi < pr_.phi_target; });
+    if (!resume_ || phase_ == 0) {
+      phase_ = 0;
+      compact(s, pr_.phi_target, [&](System&, std::uint64_t, double phi, double) { return phi < pr_.phi_target; });
+    }
+    phase_ = 1;
     res_.final = relax_measure(s, "relax", true);
     res_.has_final = true;
   }
@@ -321,56 +407,69 @@ class Runner {
   // keep_states jump states are stored, so once a probe reaches the target the first
   // jump whose relaxed pressure does is found by bisection between the last probe below
   // and that one. The main system becomes that relaxed fork.
+  // Resumed: probes already relaxed are found in probed_, the one that was relaxing
+  // continues from fork_, and the bisection re-runs its (memoised) decisions.
   void compact_to_pressure(System& s) {
-    std::deque<std::pair<std::uint64_t, System>> kept;
-    std::map<std::uint64_t, std::pair<Relaxed, std::shared_ptr<System>>> probed;
-    std::uint64_t next_probe = 0, below = 0, above = 0;
     auto probe = [&](std::uint64_t k) -> const Relaxed& {
-      auto it = probed.find(k);
-      if (it != probed.end()) return it->second.first;
-      const System* src = nullptr;
-      for (const auto& [kk, st] : kept)
-        if (kk == k) src = &st;
-      if (!src) throw std::logic_error("pressure_target: jump " + std::to_string(k) + " is no longer stored");
-      auto fork = std::make_shared<System>(*src);
-      const double phi = measure_phi(*fork);
-      Relaxed r = relax_measure(*fork, "relax probe", false);
-      res_.probes.push_back({k, phi, r});
+      auto it = probed_.find(k);
+      if (it != probed_.end()) return it->second.first;
+      if (!resume_) {
+        const System* src = nullptr;
+        for (const auto& [kk, st] : kept_)
+          if (kk == k) src = &st;
+        if (!src) throw std::logic_error("pressure_target: jump " + std::to_string(k) + " is no longer stored");
+        fork_ = std::make_shared<System>(*src);
+        fork_phi_ = measure_phi(*fork_);
+      } else if (!fork_) {
+        throw std::logic_error("pressure_target: the resumed probe has no stored fork");
+      }
+      Relaxed r = relax_measure(*fork_, "relax probe", false);
+      std::shared_ptr<System> fork = std::move(fork_);
+      fork_.reset();
+      res_.probes.push_back({k, fork_phi_, r});
       if (progress_)
         std::fprintf(stderr, "jamdem: probe at jump %llu: phi %.4f, static p %.4e (target %.4e)%s\n",
                      static_cast<unsigned long long>(k), r.m.phi, r.pressure, pr_.pressure_target,
                      r.relax.reached ? "" : " [relaxation guard hit]");
-      return probed.emplace(k, std::make_pair(r, fork)).first->second.first;
+      return probed_.emplace(k, std::make_pair(r, fork)).first->second.first;
     };
-    compact(s, std::numeric_limits<double>::quiet_NaN(), [&](System& st, std::uint64_t k, double, double p_dyn) {
-      kept.emplace_back(k, st);
-      if (kept.size() > pr_.keep_states) kept.pop_front();
-      if (next_probe == 0 && p_dyn >= pr_.pressure_target) next_probe = k;
-      if (next_probe == 0 || k < next_probe) return true;
-      next_probe = k + pr_.probe_every;
-      if (probe(k).pressure < pr_.pressure_target) {
-        below = k;
-        return true;
-      }
-      above = k;
-      return false;
-    });
+    if (!resume_ || phase_ == 0) {
+      phase_ = 0;
+      compact(s, std::numeric_limits<double>::quiet_NaN(), [&](System& st, std::uint64_t k, double, double p_dyn) {
+        if (!resume_) {  // resumed here: kept_ and next_probe_ are as they were at the probe
+          kept_.emplace_back(k, st);
+          if (kept_.size() > pr_.keep_states) kept_.pop_front();
+          if (next_probe_ == 0 && p_dyn >= pr_.pressure_target) next_probe_ = k;
+          if (next_probe_ == 0 || k < next_probe_) return true;
+          next_probe_ = k + pr_.probe_every;
+        }
+        if (probe(k).pressure < pr_.pressure_target) {
+          below_ = k;
+          return true;
+        }
+        above_ = k;
+        return false;
+      });
+    }
+    phase_ = 1;
     // Lower end of the bracket: the last probe below, else the oldest stored state.
-    const std::uint64_t oldest = kept.front().first;
-    if (below == 0 || below < oldest) {
-      if (probe(oldest).pressure < pr_.pressure_target) below = oldest;
-      else above = oldest;  // even the oldest stored state is above: the bracket is open
+    const std::uint64_t oldest = kept_.front().first;
+    if (below_ == 0 || below_ < oldest) {
+      if (probe(oldest).pressure < pr_.pressure_target) below_ = oldest;
+      else above_ = oldest;  // even the oldest stored state is above: the bracket is open
     }
-    res_.pressure_bracketed = below != 0 && below >= oldest;
-    while (res_.pressure_bracketed && above - below > 1) {
-      const std::uint64_t mid = below + (above - below) / 2;
-      if (probe(mid).pressure < pr_.pressure_target) below = mid;
-      else above = mid;
+    res_.pressure_bracketed = below_ != 0 && below_ >= oldest;
+    while (res_.pressure_bracketed && above_ - below_ > 1) {
+      const std::uint64_t mid = below_ + (above_ - below_) / 2;
+      if (probe(mid).pressure < pr_.pressure_target) below_ = mid;
+      else above_ = mid;
     }
-    const auto& chosen = probed.at(above);
+    const auto& chosen = probed_.at(above_);
     res_.final = chosen.first;
     res_.has_final = true;
     s = *chosen.second;
+    kept_.clear();  // later checkpoints (the biaxial test) need none of these
+    probed_.clear();
   }
 
   // One compaction per sample (particles.seed, seed + 1, ...; the first on the run's own
@@ -378,33 +477,36 @@ class Runner {
   // is forked, relaxed and measured while the compaction goes on.
   void pressure_curve(System& s) {
     const auto& targets = pr_.phi_targets;
-    std::shared_ptr<System> last;
-    for (std::uint64_t sample = 0; sample < pr_.samples; ++sample) {
-      if (sample > 0) {
-        Scene other = sc_;
-        other.seed = sc_.seed + sample;
-        build_system(other, s);
-        main_path_ = false;
+    if (!resume_) sample_ = 0;
+    for (; sample_ < pr_.samples; ++sample_) {
+      if (!resume_) {
+        if (sample_ > 0) {
+          Scene other = sc_;
+          other.seed = sc_.seed + sample_;
+          build_system(other, s);
+          main_path_ = false;
+        }
+        next_ = 0;
+        first_ = res_.curve.size();
       }
-      std::size_t next = 0;
-      const std::size_t first = res_.curve.size();
       compact(s, targets.back(), [&](System& st, std::uint64_t k, double phi, double) {
-        while (next < targets.size() && phi >= targets[next]) {
-          auto fork = std::make_shared<System>(st);
-          CurvePoint c{targets[next], k, sample, relax_measure(*fork, "relax fork", false)};
+        while (next_ < targets.size() && phi >= targets[next_]) {
+          if (!resume_) fork_ = std::make_shared<System>(st);  // resumed: fork_ is relaxing
+          CurvePoint c{targets[next_], k, sample_, relax_measure(*fork_, "relax fork", false)};
           if (progress_)
             std::fprintf(stderr, "jamdem: p(phi) sample %llu/%llu point %zu/%zu: phi %.4f, static p %.4e, Z %.3f%s\n",
-                         static_cast<unsigned long long>(sample + 1), static_cast<unsigned long long>(pr_.samples),
-                         next + 1, targets.size(), c.r.m.phi, c.r.pressure, c.r.m.z,
+                         static_cast<unsigned long long>(sample_ + 1), static_cast<unsigned long long>(pr_.samples),
+                         next_ + 1, targets.size(), c.r.m.phi, c.r.pressure, c.r.m.z,
                          c.r.relax.reached ? "" : " [relaxation guard hit]");
           res_.curve.push_back(c);
-          last = fork;
-          ++next;
+          last_fork_ = std::move(fork_);
+          fork_.reset();
+          ++next_;
         }
-        return next < targets.size();
+        return next_ < targets.size();
       });
       std::vector<double> phi, p;
-      for (std::size_t k = first; k < res_.curve.size(); ++k) {
+      for (std::size_t k = first_; k < res_.curve.size(); ++k) {
         phi.push_back(res_.curve[k].r.m.phi);
         p.push_back(res_.curve[k].r.pressure);
       }
@@ -413,7 +515,8 @@ class Runner {
     res_.phi_c = pool_phi_c(res_.phi_c_samples);
     res_.final = res_.curve.back().r;
     res_.has_final = true;
-    s = *last;
+    s = *last_fork_;
+    last_fork_.reset();
   }
 
   // Quasi-static biaxial test from the relaxed state: the top and bottom walls move in
@@ -421,7 +524,6 @@ class Runner {
   // followed by relaxation; E and nu from isotropic_moduli over the path.
   void biaxial(System& s) {
     const Scene::Biaxial& bx = sc_.biaxial;
-    const double h0 = s.box.height();
     auto stress = [&](const Measurement& m, double& sxx, double& syy) {
       if (bx.virial_stress) {
         sxx = m.sigma_xx;
@@ -433,15 +535,27 @@ class Runner {
     };
     // Interior strain: least-squares slopes of the displacement since the start against
     // the position, over the disks (by id) whose centre starts in the interior window.
-    const Window w0 = res_.final.m.window;
-    std::vector<std::uint32_t> ids;
-    std::vector<double> x0, y0;
-    for (std::size_t i = 0; i < s.p.n; ++i)
-      if (w0.contains(s.p.x[i], s.p.y[i])) {
-        ids.push_back(s.p.id[i]);
-        x0.push_back(s.p.x[i]);
-        y0.push_back(s.p.y[i]);
-      }
+    if (!resume_) {
+      bx_h0_ = s.box.height();
+      const Window w0 = res_.final.m.window;
+      bx_ids_.clear();
+      bx_x0_.clear();
+      bx_y0_.clear();
+      for (std::size_t i = 0; i < s.p.n; ++i)
+        if (w0.contains(s.p.x[i], s.p.y[i])) {
+          bx_ids_.push_back(s.p.id[i]);
+          bx_x0_.push_back(s.p.x[i]);
+          bx_y0_.push_back(s.p.y[i]);
+        }
+      BiaxialPoint p0{0.0, 0, 0, 0.0, 0.0, res_.final};
+      stress(p0.r.m, p0.sigma_xx, p0.sigma_yy);
+      res_.biaxial.push_back(p0);
+      bx_k_ = 1;
+    }
+    const double h0 = bx_h0_;
+    const auto& ids = bx_ids_;
+    const auto& x0 = bx_x0_;
+    const auto& y0 = bx_y0_;
     auto interior_strain = [&](double& exx, double& eyy) {
       std::vector<double> dx, dy;
       std::map<std::uint32_t, std::size_t> where;
@@ -454,12 +568,13 @@ class Runner {
       exx = -ls_slope(x0, dx);
       eyy = -ls_slope(y0, dy);
     };
-    BiaxialPoint p0{0.0, 0, 0, 0.0, 0.0, res_.final};
-    stress(p0.r.m, p0.sigma_xx, p0.sigma_yy);
-    res_.biaxial.push_back(p0);
-    for (int k = 1; k <= bx.increments; ++k) {
-      const double h = h0 * (1.0 - bx.strain * k / bx.increments);
-      affine_jump(s, 1.0, h / s.box.height());
+    const BiaxialPoint p0 = res_.biaxial.front();
+    for (; bx_k_ <= bx.increments; ++bx_k_) {
+      const int k = bx_k_;
+      if (!resume_) {  // resumed: this increment's jump is done, its relaxation goes on
+        const double h = h0 * (1.0 - bx.strain * k / bx.increments);
+        affine_jump(s, 1.0, h / s.box.height());
+      }
       BiaxialPoint bp{1.0 - s.box.height() / h0, 0, 0, 0, 0, relax_measure(s, "biaxial", true)};
       stress(bp.r.m, bp.sigma_xx, bp.sigma_yy);
       interior_strain(bp.eps_xx_interior, bp.eps_yy_interior);
@@ -484,11 +599,174 @@ class Runner {
 
 }  // namespace
 
+// ---- checkpoint contents of the protocol (docs/checkpoint.md) ----
+
+void io(Archive& a, Measurement& m) {
+  a.f64("phi", m.phi);
+  a.f64("window_xlo", m.window.xlo);
+  a.f64("window_xhi", m.window.xhi);
+  a.f64("window_ylo", m.window.ylo);
+  a.f64("window_yhi", m.window.yhi);
+  for (int w = 0; w < kNumWalls; ++w) a.f64("wall_pressure_" + std::to_string(w), m.wall_pressure[w]);
+  a.f64("pressure_wall", m.pressure_wall);
+  a.f64("sigma_xx", m.sigma_xx);
+  a.f64("sigma_xy", m.sigma_xy);
+  a.f64("sigma_yx", m.sigma_yx);
+  a.f64("sigma_yy", m.sigma_yy);
+  a.f64("pressure_virial", m.pressure_virial);
+  a.f64("z", m.z);
+  a.f64("z_no_rattlers", m.z_no_rattlers);
+  a.f64("rattler_fraction", m.rattler_fraction);
+  a.val("n_contacts", m.n_contacts);
+  a.val("n_wall_contacts", m.n_wall_contacts);
+  a.f64("psi6", m.psi6);
+  a.val("n_bond_angles", m.n_bond_angles);
+  a.f64("kinetic_energy", m.kinetic_energy);
+  a.f64("time", m.time);
+  a.u64("step", m.step);
+}
+
+void io(Archive& a, Relaxed& r) {
+  io(a, r.m);
+  a.u64("relax_steps", r.relax.steps);
+  a.val("relax_reached", r.relax.reached);
+  a.f64("relax_kinetic_energy", r.relax.kinetic_energy);
+  a.f64("relax_pressure_drift", r.relax.pressure_drift);
+  a.f64("pressure", r.pressure);
+  a.u64("hash", r.hash);
+}
+
+void io(Archive& a, PhiC& c) {
+  a.f64("fit", c.fit);
+  a.f64("fit_error", c.fit_error);
+  a.val("fit_points", c.fit_points);
+  a.f64("slope", c.slope);
+  a.f64("threshold", c.threshold);
+  a.f64("threshold_error", c.threshold_error);
+}
+
+void io(Archive& a, ProtocolResult& r) {
+  a.val("has_final", r.has_final);
+  a.push("final");
+  io(a, r.final);
+  a.pop();
+  a.records("compaction", r.compaction, [&](CompactionSample& c) {
+    a.u64("jump", c.jump);
+    a.u64("step", c.step);
+    a.f64("time", c.time);
+    a.f64("width", c.width);
+    a.f64("height", c.height);
+    a.f64("phi", c.phi);
+    a.f64("pressure_wall", c.pressure_wall);
+  });
+  a.records("probes", r.probes, [&](Probe& p) {
+    a.u64("jump", p.jump);
+    a.f64("phi_before_relax", p.phi_before_relax);
+    io(a, p.r);
+  });
+  a.val("pressure_bracketed", r.pressure_bracketed);
+  a.records("curve", r.curve, [&](CurvePoint& c) {
+    a.f64("phi_target", c.phi_target);
+    a.u64("jump", c.jump);
+    a.u64("sample", c.sample);
+    io(a, c.r);
+  });
+  a.records("phi_c_samples", r.phi_c_samples, [&](PhiC& c) { io(a, c); });
+  a.push("phi_c");
+  io(a, r.phi_c);
+  a.pop();
+  a.records("biaxial", r.biaxial, [&](BiaxialPoint& b) {
+    a.f64("eps_yy", b.eps_yy);
+    a.f64("sigma_xx", b.sigma_xx);
+    a.f64("sigma_yy", b.sigma_yy);
+    a.f64("eps_xx_interior", b.eps_xx_interior);
+    a.f64("eps_yy_interior", b.eps_yy_interior);
+    io(a, b.r);
+  });
+  a.f64("E", r.E);
+  a.f64("nu", r.nu);
+  a.u64("relax_guard_hits", r.relax_guard_hits);
+  a.u64("relaxations", r.relaxations);
+  a.u64("relax_steps_total", r.relax_steps_total);
+  a.u64("steps_total", r.steps_total);
+}
+
+// A shared_ptr<System> that may be empty.
+void io(Archive& a, const std::string& name, std::shared_ptr<System>& p) {
+  bool have = p != nullptr;
+  a.val(name + "_present", have);
+  if (!have) {
+    if (a.loading()) p.reset();
+    return;
+  }
+  if (a.loading()) p = std::make_shared<System>();
+  a.push(name);
+  io(a, *p);
+  a.pop();
+}
+
+void Runner::io(Archive& a) {
+  a.val("stage", stage_);
+  a.val("phase", phase_);
+  a.val("main_path", main_path_);
+  a.push("relax");
+  a.val("active", rf_.active);
+  a.u64("steps", rf_.steps);
+  a.f64("p_tenth", rf_.p_tenth);
+  a.f64("ke_start", rf_.ke_start);
+  a.pop();
+  a.push("compact");
+  a.val("active", cf_.active);
+  a.val("in_after", cf_.in_after);
+  a.u64("start", cf_.start);
+  a.u64("k", cf_.k);
+  a.f64("phi0", cf_.phi0);
+  a.f64("phi", cf_.phi);
+  a.f64("p_dyn", cf_.p_dyn);
+  a.pop();
+  jamdem::io(a, "fork", fork_);
+  a.f64("fork_phi", fork_phi_);
+  a.push("pressure_target");
+  a.u64("next_probe", next_probe_);
+  a.u64("below", below_);
+  a.u64("above", above_);
+  a.groups("kept", kept_, [&](std::pair<std::uint64_t, System>& e) {
+    a.u64("jump", e.first);
+    jamdem::io(a, e.second);
+  });
+  std::vector<std::pair<std::uint64_t, std::pair<Relaxed, std::shared_ptr<System>>>> probed(probed_.begin(), probed_.end());
+  a.groups("probed", probed, [&](auto& e) {
+    a.u64("jump", e.first);
+    jamdem::io(a, e.second.first);
+    jamdem::io(a, "system", e.second.second);
+  });
+  if (a.loading()) probed_ = {probed.begin(), probed.end()};
+  a.pop();
+  a.push("pressure_curve");
+  a.u64("sample", sample_);
+  a.val("next", next_);
+  a.val("first", first_);
+  jamdem::io(a, "last_fork", last_fork_);
+  a.pop();
+  a.push("biaxial");
+  a.f64("h0", bx_h0_);
+  a.val("k", bx_k_);
+  a.arr("ids", bx_ids_);
+  a.arr("x0", bx_x0_);
+  a.arr("y0", bx_y0_);
+  a.pop();
+  a.push("result");
+  jamdem::io(a, res_);
+  a.pop();
+}
+
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
-                            std::uint64_t every, bool progress, RunGuard* guard) {
+                            std::uint64_t every, bool progress, RunGuard* guard, Checkpointer* checkpoints,
+                            Bag* resume) {
   if (sys.p.n == 0)  // a compaction or relaxation of nothing would never reach its target
     throw std::runtime_error("the " + kind_name(scene.protocol.kind) + " protocol needs at least one particle");
-  Runner r(scene, backend, ts, every, progress, guard);
+  Runner r(scene, backend, ts, every, progress, guard, checkpoints);
+  if (resume) r.load(*resume);
   return r.run(sys);
 }
 

@@ -115,7 +115,16 @@ struct ProtocolResult {
   std::uint64_t steps_total = 0;        // every step run, main path and forks
 };
 
-class RunGuard;  // driver/run_guard.hpp
+class RunGuard;      // driver/run_guard.hpp
+class Checkpointer;  // driver/checkpoint.hpp
+class Archive;
+struct Bag;
+
+// Checkpoint contents (driver/checkpoint.hpp): the results of a protocol so far.
+void io(Archive& a, Measurement& m);
+void io(Archive& a, Relaxed& r);
+void io(Archive& a, PhiC& c);
+void io(Archive& a, ProtocolResult& r);
 
 // Thrown when a guard stops a protocol run.
 struct GuardStop : std::runtime_error {
@@ -128,9 +137,13 @@ struct GuardStop : std::runtime_error {
 // every `every` steps. Throws RunFailure (non-finite state, phi_max passed). With a guard
 // (the run loop's, driver/run_guard.hpp), every step on the main path and in forks is
 // checked as the run loop checks its steps, a failure throws GuardStop, and each main-path
-// sample that passed is kept as the last good state.
+// sample that passed is kept as the last good state. With checkpoints, the whole state
+// (main system, forks, stored states, counters, results so far) is checkpointed when due;
+// with resume (a checkpoint read into a bag, whose system and time series are already in
+// sys and ts), the protocol continues where that checkpoint was taken (docs/checkpoint.md).
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts,
-                            std::uint64_t every, bool progress, RunGuard* guard = nullptr);
+                            std::uint64_t every, bool progress, RunGuard* guard = nullptr,
+                            Checkpointer* checkpoints = nullptr, Bag* resume = nullptr);
 
 // phi_c from a p(phi) curve (paper.md item 8).
 PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p,

@@ -1,6 +1,7 @@
 #include "driver/run.hpp"
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -92,37 +93,101 @@ std::string draw_packing(const std::string& h5, const std::string& png) {
 
 }  // namespace
 
-int run_command(const RunOptions& opt) {
+namespace {
+
+// "# resolved from ORIGIN" of a resolved scene, so a resumed run reports the same origin.
+std::string origin_of(const std::string& toml) {
+  const std::string tag = "# resolved from ";
+  if (toml.rfind(tag, 0) != 0) return "";
+  return toml.substr(tag.size(), toml.find('\n') - tag.size());
+}
+
+}  // namespace
+
+int run_command(const RunOptions& opt) { return run_scene(opt).status; }
+
+RunOutcome run_scene(const RunOptions& opt) {
+  RunOutcome outcome;
   Scene scene;
   System sys;
+  TimeSeries ts;
+  Bag resumed;
+  CheckpointHeader header;
+  const bool resuming = !opt.resume.empty();
   std::unique_ptr<Backend> backend;
   try {
     std::vector<std::string> overrides = opt.overrides;
     if (!opt.kernel.empty()) overrides.push_back("run.kernel=\"" + opt.kernel + "\"");
-    scene = load_scene_or_default(opt.scene_path, overrides);
+    if (resuming) {
+      // The scene, the state and the time series come from the checkpoint (its .prev when
+      // it is refused); a scene given beside --resume may differ only in the safe keys.
+      std::string used;
+      resumed = read_checkpoint(opt.resume, &used);
+      header = checkpoint_header(resumed);
+      const CheckpointHeader& h = header;
+      scene = parse_scene(h.scene_toml, "the scene of checkpoint " + used, {});
+      if (const std::string o = origin_of(h.scene_toml); !o.empty()) scene.origin = o;
+      Archive a(resumed, true);
+      io_run_state(a, sys, ts);
+      if (!opt.scene_path.empty() || !overrides.empty()) {
+        // --set without a scene applies to the checkpoint's scene
+        const Scene given = opt.scene_path.empty() ? parse_scene(h.scene_toml, "the scene of checkpoint " + used, overrides)
+                                                   : load_scene_file(opt.scene_path, overrides);
+        check_resume_scene(scene, given, sys.step);
+        scene.steps = given.steps;
+      }
+      if (!opt.quiet)
+        std::fprintf(stderr, "jamdem: resuming %s at step %llu (%s, written by %s with backend %s)\n", used.c_str(),
+                     static_cast<unsigned long long>(sys.step), h.kind.c_str(), h.engine.c_str(), h.backend.c_str());
+    } else {
+      scene = load_scene_or_default(opt.scene_path, overrides);
+    }
     backend = make_backend(opt.backend, opt.threads);
-    build_system(scene, sys);
+    if (!resuming) build_system(scene, sys);
+  } catch (const CheckpointError& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    outcome.status = 2;
+    return outcome;
   } catch (const InputError& e) {
     std::cerr << "jamdem: error: " << e.what() << "\n";
-    return 2;
+    outcome.status = 2;
+    return outcome;
   } catch (const std::invalid_argument& e) {
     std::cerr << "jamdem: error: " << e.what() << "\n";
-    return 2;
+    outcome.status = 2;
+    return outcome;
   }
+  auto finish = [&](int status) {
+    outcome.status = status;
+    return outcome;
+  };
   const std::string out = !opt.out.empty() ? opt.out : scene.out_hdf5;
   const std::string png = !opt.png.empty() ? opt.png : scene.out_png;
   if (!png.empty() && out.empty()) {
     std::cerr << "jamdem: error: a PNG (--png or output.png) is drawn from the HDF5 file: give --out or output.hdf5 too\n";
-    return 2;
+    return finish(2);
   }
   const bool is_run = scene.protocol.kind == Scene::Kind::Run;
-  // refuse a dt above the stability limit unless --force (driver/run_guard.hpp)
-  if (const int rc = refuse_unstable_dt(scene, sys, opt.force)) return rc;
+  // refuse a dt above the stability limit unless --force (driver/run_guard.hpp); a resumed
+  // run was accepted when it started
+  if (!resuming)
+    if (const int rc = refuse_unstable_dt(scene, sys, opt.force)) return finish(rc);
   RunOptions guard_opt = opt;  // the guards write the aborted state where the run would
   guard_opt.out = out;
+  // Resumed: checkpoints go on to the same file at the same pace unless told otherwise.
+  CheckpointOptions cpo = opt.checkpoint;
+  if (resuming) {
+    if (cpo.path.empty()) cpo.path = opt.resume;
+    if (cpo.every_steps == 0 && !(cpo.every_seconds > 0)) {
+      cpo.every_steps = header.every_steps;
+      cpo.every_seconds = header.every_seconds;
+    }
+  }
+  Checkpointer cp(cpo, scene.resolved_toml(), backend->name());
+  if (cp.enabled()) std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: an error, not a kill
+  if (resuming) cp.resumed_at(header.counter);
 
   const std::uint64_t every = scene.sample_interval();
-  TimeSeries ts;
   Observables obs = backend->observe(sys);
   const double ke0 = obs.kinetic_energy;
   const bool show_progress = !opt.quiet;
@@ -136,14 +201,18 @@ int run_command(const RunOptions& opt) {
   RunGuard guard(opt.guards, every, scene.steps);
   try {
     if (is_run) {
-      ts.add(sys.step, sys.time(), obs);
-      backend->rebuild(sys);
-      if (auto f = guard.check(sys)) return guard.abort(f->kind, f->message, sys.step, guard_opt, scene, ts);
+      if (!resuming) {
+        ts.add(sys.step, sys.time(), obs);
+        backend->rebuild(sys);
+        if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, f->message, sys.step, guard_opt, scene, ts));
+      }
       guard.keep(sys);
-      for (std::uint64_t k = 0; k < scene.steps; ++k) {
+      const std::uint64_t first = sys.step;
+      auto save = [&] { cp.save(sys.step, [&](Archive& a) { io_run_state(a, sys, ts); }); };
+      while (sys.step < scene.steps) {
         backend->step(sys);
-        if (auto f = guard.check(sys)) return guard.abort(f->kind, f->message, sys.step, guard_opt, scene, ts);
-        if (sys.step % every == 0 || k + 1 == scene.steps) {
+        if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, f->message, sys.step, guard_opt, scene, ts));
+        if (sys.step % every == 0 || sys.step == scene.steps) {
           obs = backend->observe(sys);
           if (!std::isfinite(obs.kinetic_energy) || !std::isfinite(obs.pressure_wall))
             throw RunFailure("the state became non-finite (NaN or Inf) by step " +
@@ -154,36 +223,47 @@ int run_command(const RunOptions& opt) {
           const auto now = Clock::now();
           if (show_progress && now - last_report > std::chrono::seconds(5)) {
             const double el = std::chrono::duration<double>(now - t0).count();
-            const double rate = static_cast<double>(k + 1) / el;
+            const double done = static_cast<double>(sys.step - first);
+            const double rate = done / el;
             std::fprintf(stderr, "jamdem: step %llu/%llu (%.0f%%), %.2f M particle-steps/s, ETA %s\n",
-                         static_cast<unsigned long long>(k + 1),
+                         static_cast<unsigned long long>(sys.step),
                          static_cast<unsigned long long>(scene.steps),
-                         100.0 * static_cast<double>(k + 1) / static_cast<double>(scene.steps),
+                         100.0 * static_cast<double>(sys.step) / static_cast<double>(scene.steps),
                          rate * static_cast<double>(sys.p.n) / 1e6,
-                         fmt_seconds(static_cast<double>(scene.steps - k - 1) / rate).c_str());
+                         fmt_seconds(static_cast<double>(scene.steps - sys.step) / rate).c_str());
             last_report = now;
           }
         }
+        if (cp.due(sys.step)) save();
       }
+      // The end of a run is checkpointed too, so it can be continued with more steps.
+      if (cp.enabled() && !cp.saved_at(sys.step)) save();
     } else {
       try {
-        pres = run_protocol(scene, sys, *backend, ts, every, show_progress, &guard);
+        pres = run_protocol(scene, sys, *backend, ts, every, show_progress, &guard, cp.enabled() ? &cp : nullptr,
+                            resuming ? &resumed : nullptr);
       } catch (const GuardStop& g) {
-        return guard.abort(g.failure.kind, g.what(), sys.step, guard_opt, scene, ts);
+        return finish(guard.abort(g.failure.kind, g.what(), sys.step, guard_opt, scene, ts));
       }
       if (auto f = check_guards(sys, opt.guards)) throw RunFailure(f->message);
       obs = backend->observe(sys);
       ts.add(sys.step, sys.time(), obs);
     }
     wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  } catch (const CheckpointHalt&) {
+    return finish(4);
+  } catch (const CheckpointError& e) {
+    std::cerr << "jamdem: error: run stopped at step " << sys.step << ": " << e.what()
+              << "; free space and continue with `jamdem run --resume " << cpo.path << "`\n";
+    return finish(3);
   } catch (const std::exception& e) {
-    if (is_run) return guard.abort("exception", e.what(), sys.step, guard_opt, scene, ts);
+    if (is_run) return finish(guard.abort("exception", e.what(), sys.step, guard_opt, scene, ts));
     std::cerr << "jamdem: error: run aborted at step " << sys.step << ": " << e.what();
     if (!out.empty())
       std::cerr << "; no output file was written to " << out
                 << (std::filesystem::exists(out) ? " (the file there is from an earlier run)" : "");
     std::cerr << "\n";
-    return 3;
+    return finish(3);
   }
 
   // Main-path steps (a protocol's state step count) and every step run (forks included).
@@ -233,7 +313,7 @@ int run_command(const RunOptions& opt) {
       write_run_h5(out, scene, sys, ts, js.str(), is_run ? nullptr : &pres);
     } catch (const std::exception& e) {
       std::cerr << "jamdem: error: " << e.what() << "\n";
-      return 3;
+      return finish(3);
     }
   }
   std::string png_note;
@@ -268,7 +348,9 @@ int run_command(const RunOptions& opt) {
     if (!png.empty()) std::printf("  picture          %s\n", png_note.empty() ? png.c_str() : png_note.c_str());
   }
   if (opt.json) std::printf("%s\n", js.str().c_str());
-  return 0;
+  outcome.summary_json = js.str();
+  outcome.state_hash = hash;
+  return finish(0);
 }
 
 }  // namespace jamdem

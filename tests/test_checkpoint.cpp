@@ -1,0 +1,478 @@
+// Checkpoint, restart and crash safety (docs/checkpoint.md): a resumed run ends with the
+// bits of the uninterrupted one on every backend and protocol; corrupted, truncated,
+// foreign-version files are refused and the previous checkpoint is used; a full disk
+// leaves the last checkpoint intact; a changed scene is refused unless the change is safe.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/mount.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "backends/backend.hpp"
+#include "bin_util.hpp"
+#include "driver/checkpoint.hpp"
+#include "driver/hdf5_out.hpp"
+#include "driver/run.hpp"
+#include "driver/setup.hpp"
+#include "kernels/state_hash.hpp"
+
+using namespace jamdem;
+namespace fs = std::filesystem;
+
+namespace {
+
+// 400 frictional disks, dense enough for contacts with the walls and each other.
+const char* kGas = R"(
+[particles]
+count = 400
+phi = 0.5
+seed = 3
+speed = 1.0
+[contact]
+mu = 0.4
+[run]
+steps = 2000
+output_every = 100
+)";
+
+// A small compaction (protocol.kind and its stop come as overrides).
+const char* kCompact = R"(
+[particles]
+count = 150
+seed = 5
+[protocol]
+kind = "compact"
+strain_rate = 2e-2
+max_relax_steps = 1500
+min_relax_steps = 50
+)";
+
+std::string without_timing(std::string json) {
+  static const std::regex t("\"(wall_seconds|particle_steps_per_second)\":[^,}]*,?");
+  return std::regex_replace(json, t, "");
+}
+
+RunOptions options(const std::string& scene, const std::vector<std::string>& sets,
+                   const std::string& backend = "scalar", int threads = 1) {
+  RunOptions o;
+  o.scene_path = scene;
+  o.overrides = sets;
+  o.backend = backend;
+  o.threads = threads;
+  o.quiet = true;
+  return o;
+}
+
+// Runs with checkpoints every `every` steps, stopping after each checkpoint (as if
+// killed) and resuming, until the run finishes. Returns the final outcome and how many
+// times it stopped; `inspect` sees the checkpoint after each stop.
+template <class F>
+RunOutcome run_interrupted(RunOptions o, const std::string& cp, std::uint64_t every, int* stops, F inspect,
+                           const std::vector<std::string>& backends = {}) {
+  o.checkpoint.path = cp;
+  o.checkpoint.every_steps = every;
+  o.checkpoint.halt_after = 1;
+  RunOutcome r = run_scene(o);
+  *stops = 0;
+  while (r.status == 4 && *stops < 10000) {
+    ++*stops;
+    inspect(cp);
+    RunOptions again = o;
+    again.scene_path.clear();
+    again.overrides.clear();
+    again.resume = cp;
+    again.checkpoint.path.clear();  // go on at the checkpoint's file and pace
+    again.checkpoint.every_steps = 0;
+    if (!backends.empty()) again.backend = backends[*stops % backends.size()];
+    r = run_scene(again);
+  }
+  return r;
+}
+
+std::uint64_t bag_u64(Bag& bag, const std::string& path) {
+  auto it = bag.entries.find(path);
+  if (it == bag.entries.end() || it->second.bytes.size() < 8) return ~std::uint64_t{0};
+  std::uint64_t v;
+  std::memcpy(&v, it->second.bytes.data(), 8);
+  return v;
+}
+
+// ---- the state itself ----
+
+// Everything that goes into a checkpoint comes back with the same bits: the bag of the
+// restored system equals the bag of the original, and both go on to the same hash.
+TEST(Checkpoint, SystemRoundTripIsBitwiseAndContinuesIdentically) {
+  for (const char* mu : {"0.4", "0.0"}) {
+    const Scene sc = parse_scene(kGas, "gas.toml", {std::string("contact.mu=") + mu});
+    System a;
+    build_system(sc, a);
+    auto b = make_backend("scalar", 1);
+    for (int k = 0; k < 700; ++k) b->step(a);
+    Bag bag;
+    Archive save(bag, false);
+    io(save, a);
+    System r;
+    Archive load(bag, true);
+    io(load, r);
+    Bag again;
+    Archive save2(again, false);
+    io(save2, r);
+    EXPECT_EQ(bag.checksum(), again.checksum()) << "mu " << mu;
+    EXPECT_EQ(state_hash(a), state_hash(r));
+    EXPECT_EQ(r.history.capacity(), a.history.capacity());
+    EXPECT_EQ(r.history.size(), a.history.size());
+    EXPECT_EQ(r.nl.i, a.nl.i);
+    EXPECT_EQ(r.variant.name(), a.variant.name());
+    for (int k = 0; k < 700; ++k) {
+      b->step(a);
+      b->step(r);
+    }
+    EXPECT_EQ(state_hash(a), state_hash(r)) << "mu " << mu;
+    EXPECT_EQ(a.nl.builds, r.nl.builds);
+    if (std::string(mu) == "0.4") EXPECT_GT(a.history.size(), 0u);  // there was history to carry
+  }
+}
+
+// ---- resume == uninterrupted, every backend ----
+
+struct BackendCase {
+  std::string backend;
+  int threads;
+};
+std::vector<BackendCase> backend_cases() {
+  std::vector<BackendCase> v;
+  for (const auto& b : list_backends()) {
+    if (!b.runs) continue;
+    v.push_back({b.name, 1});
+    if (b.name == "omp" || b.name == "omp-simd") v.push_back({b.name, 2});
+  }
+  return v;
+}
+class CheckpointBackends : public testing::TestWithParam<BackendCase> {};
+
+TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
+  const BackendCase& c = GetParam();
+  test::TempDir d("cp_backend");
+  const std::string scene = d.file("gas.toml", kGas);
+  // frictional Adams, Verlet, and the frictionless variant (no u^t, no spin integration)
+  for (const std::vector<std::string>& sets :
+       {std::vector<std::string>{}, {"run.integrator=\"verlet\""}, {"contact.mu=0"}}) {
+    const RunOptions o = options(scene, sets, c.backend, c.threads);
+    const RunOutcome full = run_scene(o);
+    ASSERT_EQ(full.status, 0);
+    int stops = 0;
+    const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), 450, &stops, [](const std::string&) {});
+    ASSERT_EQ(res.status, 0);
+    EXPECT_EQ(stops, 5);  // 450, 900, 1350, 1800 and the end (2000), resumed with nothing left to run
+    EXPECT_EQ(res.state_hash, full.state_hash) << c.backend << " " << (sets.empty() ? "" : sets[0]);
+    EXPECT_EQ(without_timing(res.summary_json), without_timing(full.summary_json));
+  }
+}
+INSTANTIATE_TEST_SUITE_P(AllBackends, CheckpointBackends, testing::ValuesIn(backend_cases()),
+                         [](const auto& info) {
+                           std::string n = info.param.backend + "_" + std::to_string(info.param.threads);
+                           for (auto& ch : n)
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           return n;
+                         });
+
+// A checkpoint written by one backend resumes on another (they give the same bits).
+TEST(Checkpoint, ResumesOnAnotherBackend) {
+  test::TempDir d("cp_cross");
+  const std::string scene = d.file("gas.toml", kGas);
+  const RunOptions o = options(scene, {});
+  const RunOutcome full = run_scene(o);
+  std::vector<std::string> others;
+  for (const auto& b : list_backends())
+    if (b.runs) others.push_back(b.name);
+  int stops = 0;
+  const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), 500, &stops, [](const std::string&) {}, others);
+  ASSERT_EQ(res.status, 0);
+  EXPECT_EQ(stops, 4);  // 500, 1000, 1500, 2000 (the end)
+  EXPECT_EQ(res.state_hash, full.state_hash);
+}
+
+// The end of a run is checkpointed: it continues with more steps to the hash of the
+// longer run.
+TEST(Checkpoint, FinishedRunContinuesWithMoreSteps) {
+  test::TempDir d("cp_more");
+  const std::string scene = d.file("gas.toml", kGas);
+  const RunOutcome longer = run_scene(options(scene, {"run.steps=2600"}));
+  RunOptions first = options(scene, {"run.steps=1300"});
+  first.checkpoint.path = (d.path() / "c.h5").string();
+  first.checkpoint.every_seconds = 1e9;
+  ASSERT_EQ(run_scene(first).status, 0);
+  RunOptions more = options(scene, {"run.steps=2600"});
+  more.resume = first.checkpoint.path;
+  const RunOutcome r = run_scene(more);
+  ASSERT_EQ(r.status, 0);
+  EXPECT_EQ(r.state_hash, longer.state_hash);
+}
+
+// ---- protocols ----
+
+struct ProtocolCase {
+  std::string name;
+  const char* scene;
+  std::vector<std::string> sets;
+  std::uint64_t every;
+  std::vector<std::string> must_visit;  // kinds of checkpoint the interruptions must include
+};
+
+// Where a protocol checkpoint was taken: "fork" (a probe or p(phi) fork relaxing),
+// "bisection", "biaxial", "compaction", "relax".
+std::string where(Bag& bag) {
+  if (bag_u64(bag, "protocol/stage") == 1) return "biaxial";
+  if (bag_u64(bag, "protocol/fork_present") == 1) return bag_u64(bag, "protocol/phase") == 1 ? "bisection" : "fork";
+  if (bag_u64(bag, "protocol/relax/active") == 1) return "relax";
+  return "compaction";
+}
+
+class CheckpointProtocols : public testing::TestWithParam<ProtocolCase> {};
+
+TEST_P(CheckpointProtocols, EveryInterruptionResumesToTheUninterruptedResult) {
+  const ProtocolCase& c = GetParam();
+  test::TempDir d("cp_protocol");
+  const std::string scene = d.file("scene.toml", c.scene);
+  const RunOptions o = options(scene, c.sets, "auto");
+  const RunOutcome full = run_scene(o);
+  ASSERT_EQ(full.status, 0);
+  std::map<std::string, int> seen;
+  int stops = 0;
+  const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), c.every, &stops, [&](const std::string& p) {
+    Bag b = read_checkpoint_file(p);
+    ++seen[where(b)];
+  });
+  ASSERT_EQ(res.status, 0);
+  EXPECT_GE(stops, 5);
+  EXPECT_EQ(res.state_hash, full.state_hash);
+  EXPECT_EQ(without_timing(res.summary_json), without_timing(full.summary_json));
+  std::string visited;
+  for (const auto& [k, n] : seen) visited += k + ":" + std::to_string(n) + " ";
+  for (const auto& k : c.must_visit) EXPECT_GT(seen[k], 0) << "no interruption in " << k << "; " << visited;
+  std::printf("[%s] %d interruptions (%s), hash %s\n", c.name.c_str(), stops, visited.c_str(), full.state_hash.c_str());
+}
+INSTANTIATE_TEST_SUITE_P(
+    Protocols, CheckpointProtocols,
+    testing::Values(
+        ProtocolCase{"compact_phi_biaxial", kCompact,
+                     {"protocol.phi_target=0.8", "biaxial.enabled=true", "biaxial.increments=2"},
+                     900,
+                     {"compaction", "relax", "biaxial"}},
+        ProtocolCase{"compact_pressure", kCompact,
+                     {"protocol.pressure_target=0.005", "protocol.probe_every=3", "protocol.keep_states=8"},
+                     700,
+                     {"compaction", "fork", "bisection"}},
+        ProtocolCase{"pressure_curve", kCompact,
+                     {"protocol.kind=\"pressure_curve\"", "protocol.phi_targets=[0.74, 0.78]", "protocol.samples=2",
+                      "contact.mu=0"},
+                     700,
+                     {"compaction", "fork"}},
+        ProtocolCase{"relax", kGas, {"protocol.kind=\"relax\"", "protocol.max_relax_steps=1200"}, 150, {"relax"}}),
+    [](const auto& info) { return info.param.name; });
+
+// ---- bad files ----
+
+// Makes c.h5 and c.h5.prev (at steps 1000 and 1500 of a 2000-step run) and the reference.
+struct TwoCheckpoints {
+  test::TempDir d{"cp_bad"};
+  std::string scene, cp;
+  RunOutcome full;
+  TwoCheckpoints() {
+    scene = d.file("gas.toml", kGas);
+    cp = (d.path() / "c.h5").string();
+    full = run_scene(options(scene, {}));
+    RunOptions o = options(scene, {});
+    o.checkpoint.path = cp;
+    o.checkpoint.every_steps = 500;
+    o.checkpoint.halt_after = 3;
+    EXPECT_EQ(run_scene(o).status, 4);
+  }
+  RunOutcome resume(std::string* err) const {
+    RunOptions o = options("", {});
+    o.resume = cp;
+    testing::internal::CaptureStderr();
+    RunOutcome r = run_scene(o);
+    *err = testing::internal::GetCapturedStderr();
+    return r;
+  }
+};
+
+std::uint64_t dataset_offset(const std::string& file, const char* name) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t ds = H5Dopen2(f, name, H5P_DEFAULT);
+  const haddr_t off = H5Dget_offset(ds);
+  H5Dclose(ds);
+  H5Fclose(f);
+  return off;
+}
+
+void flip_byte(const std::string& file, std::uint64_t offset) {
+  std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+  f.seekg(static_cast<std::streamoff>(offset));
+  char c;
+  f.read(&c, 1);
+  c ^= 0x10;
+  f.seekp(static_cast<std::streamoff>(offset));
+  f.write(&c, 1);
+}
+
+TEST(CheckpointFiles, CorruptedCheckpointIsRefusedAndThePreviousOneIsUsed) {
+  TwoCheckpoints t;
+  ASSERT_TRUE(fs::exists(t.cp + ".prev"));
+  EXPECT_EQ(bag_u64(*std::make_unique<Bag>(read_checkpoint_file(t.cp)), "system/step"), 1500u);
+  // one bit of one velocity
+  flip_byte(t.cp, dataset_offset(t.cp, "system/p/vx") + 8 * 17 + 3);
+  try {
+    read_checkpoint_file(t.cp);
+    ADD_FAILURE() << "the corrupted file was accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("checksum mismatch"), std::string::npos) << e.what();
+  }
+  std::string err;
+  const RunOutcome r = t.resume(&err);
+  ASSERT_EQ(r.status, 0) << err;
+  EXPECT_NE(err.find("checksum mismatch"), std::string::npos) << err;
+  EXPECT_NE(err.find("falling back to the previous checkpoint"), std::string::npos) << err;
+  EXPECT_EQ(r.state_hash, t.full.state_hash);  // from step 1000 to the same end
+}
+
+TEST(CheckpointFiles, TruncatedCheckpointIsRefusedAndThePreviousOneIsUsed) {
+  TwoCheckpoints t;
+  fs::resize_file(t.cp, fs::file_size(t.cp) / 2);
+  std::string err;
+  const RunOutcome r = t.resume(&err);
+  ASSERT_EQ(r.status, 0) << err;
+  EXPECT_NE(err.find("checkpoint refused"), std::string::npos) << err;
+  EXPECT_NE(err.find("truncated or corrupted"), std::string::npos) << err;
+  EXPECT_EQ(r.state_hash, t.full.state_hash);
+}
+
+TEST(CheckpointFiles, BothBadIsAClearError) {
+  TwoCheckpoints t;
+  fs::resize_file(t.cp, 100);
+  flip_byte(t.cp + ".prev", dataset_offset(t.cp + ".prev", "system/p/x") + 5);
+  std::string err;
+  const RunOutcome r = t.resume(&err);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(err.find("the previous one is refused too"), std::string::npos) << err;
+  EXPECT_NE(err.find("checksum mismatch"), std::string::npos) << err;
+}
+
+TEST(CheckpointFiles, OtherSchemaVersionAndOutputFilesAreRefused) {
+  TwoCheckpoints t;
+  fs::remove(t.cp + ".prev");
+  {
+    const hid_t f = H5Fopen(t.cp.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t a = H5Aopen(f, "schema_version", H5P_DEFAULT);
+    const std::int64_t v = 99;
+    H5Awrite(a, H5T_NATIVE_INT64, &v);
+    H5Aclose(a);
+    H5Fclose(f);
+  }
+  std::string err;
+  EXPECT_EQ(t.resume(&err).status, 2);
+  EXPECT_NE(err.find("checkpoint schema version 99"), std::string::npos) << err;
+  EXPECT_NE(err.find("reads schema version " + std::to_string(kCheckpointSchema)), std::string::npos) << err;
+  // an output file (schema 2) given as a checkpoint
+  RunOptions o = options(t.scene, {"run.steps=10"});
+  o.out = (t.d.path() / "out.h5").string();
+  ASSERT_EQ(run_scene(o).status, 0);
+  try {
+    read_checkpoint_file(o.out);
+    ADD_FAILURE() << "an output file was read as a checkpoint";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("a jamdem output file (schema_version 2), not a checkpoint"), std::string::npos)
+        << e.what();
+  }
+}
+
+// ---- scenes ----
+
+TEST(CheckpointScenes, ChangedSceneIsRefusedMoreStepsAreAccepted) {
+  TwoCheckpoints t;
+  auto resume_with = [&](const std::vector<std::string>& sets, std::string* err) {
+    RunOptions o = options(t.scene, sets);
+    o.resume = t.cp;
+    testing::internal::CaptureStderr();
+    const RunOutcome r = run_scene(o);
+    *err = testing::internal::GetCapturedStderr();
+    return r;
+  };
+  std::string err;
+  EXPECT_EQ(resume_with({"contact.mu=0.3"}, &err).status, 2);
+  EXPECT_NE(err.find("[contact]"), std::string::npos) << err;
+  EXPECT_NE(err.find("mu = 0.40000000000000002"), std::string::npos) << err;
+  EXPECT_NE(err.find("only run.steps"), std::string::npos) << err;
+  EXPECT_EQ(resume_with({"run.dt=0.02"}, &err).status, 2);
+  EXPECT_NE(err.find("dt = "), std::string::npos) << err;
+  EXPECT_EQ(resume_with({"run.steps=1000"}, &err).status, 2);  // below the 1500 done
+  EXPECT_NE(err.find("below the 1500 steps"), std::string::npos) << err;
+  const RunOutcome same = resume_with({}, &err);
+  EXPECT_EQ(same.status, 0) << err;
+  EXPECT_EQ(same.state_hash, t.full.state_hash);
+  const RunOutcome longer = resume_with({"run.steps=2600"}, &err);
+  EXPECT_EQ(longer.status, 0) << err;
+  EXPECT_EQ(longer.state_hash, run_scene(options(t.scene, {"run.steps=2600"})).state_hash);
+}
+
+// The stored scene parses back to the same resolved scene (a resume runs from it).
+TEST(CheckpointScenes, StoredSceneParsesBackToItself) {
+  const std::vector<std::string> none, compact{"protocol.phi_target=0.8", "biaxial.enabled=true"};
+  for (const auto& [text, sets] : {std::pair{kGas, none}, std::pair{kCompact, compact}}) {
+    const Scene a = parse_scene(text, "t.toml", sets);
+    const Scene b = parse_scene(a.resolved_toml(), "stored", {});
+    EXPECT_NO_THROW(check_resume_scene(a, b, 0));
+  }
+}
+
+// ---- a full disk ----
+
+// A checkpoint that does not fit (a file-size limit here; a tiny tmpfs below when this
+// process may mount one) stops the run with the disk's message and leaves the last
+// checkpoint whole.
+void expect_intact_after_failed_write(const test::TempDir& d, const std::string& cp, const std::string& prefix,
+                                      const std::string& disk_message) {
+  const std::uint64_t step_before = bag_u64(*std::make_unique<Bag>(read_checkpoint_file(cp)), "system/step");
+  const std::string cmd = "cd '" + d.path().string() + "' && " + prefix + " '" JAMDEM_BIN "' run --resume '" + cp +
+                          "' --every-steps 100 --quiet >stdout.txt 2>stderr.txt";
+  const int status = std::system(cmd.c_str());
+  test::Result r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, test::slurp(d.path() / "stdout.txt"),
+                 test::slurp(d.path() / "stderr.txt")};
+  EXPECT_EQ(r.rc, 3) << r.err;
+  EXPECT_NE(r.err.find("checkpoint not written"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(disk_message), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("the last checkpoint " + cp + " is intact"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(cp + ".tmp"));
+  Bag after = read_checkpoint_file(cp);  // still whole, still the old one
+  EXPECT_EQ(bag_u64(after, "system/step"), step_before);
+}
+
+TEST(CheckpointDisk, FileSizeLimitGivesAClearErrorAndKeepsTheLastCheckpoint) {
+  TwoCheckpoints t;
+  const auto kib = fs::file_size(t.cp) / 1024;
+  // ulimit -f counts blocks of 512 (sh) or 1024 bytes (bash): room for at most half a checkpoint
+  expect_intact_after_failed_write(t.d, t.cp, "ulimit -f " + std::to_string(kib / 2) + ";",
+                                   "File too large");
+}
+
+TEST(CheckpointDisk, FullTmpfsGivesAClearErrorAndKeepsTheLastCheckpoint) {
+  TwoCheckpoints t;
+  const fs::path mnt = t.d.path() / "small";
+  fs::create_directories(mnt);
+  const auto size = fs::file_size(t.cp) + fs::file_size(t.cp) / 2;  // one checkpoint fits, not two
+  const std::string opts = "size=" + std::to_string((size + 4095) / 4096 * 4096);
+  if (::geteuid() != 0 || ::mount("tmpfs", mnt.c_str(), "tmpfs", 0, opts.c_str()) != 0)
+    GTEST_SKIP() << "cannot mount a tmpfs here (needs root); the file-size limit test covers the write failure";
+  const std::string cp = (mnt / "c.h5").string();
+  fs::copy_file(t.cp, cp);
+  expect_intact_after_failed_write(t.d, cp, "", "No space left on device");
+  ::umount(mnt.c_str());
+}
+
+}  // namespace
