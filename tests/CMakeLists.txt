@@ -24,3 +24,13 @@ if(JAMDEM_LONG_TEST_SOURCES)
     JAMDEM_BIN="$<TARGET_FILE:jamdem>" JAMDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(jamdem_long_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 3600 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;JAMDEM_PARALLEL_MIN=0")
 endif()
+
+# Kill-and-resume trials (docs/checkpoint.md): SIGKILL at random moments, resume, compare
+# the final state_hash with the uninterrupted run's. A few in the default suite, 20 in
+# the long set.
+add_test(NAME kill_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.sh
+         --bin $<TARGET_FILE:jamdem> --trials 3 --seed 11)
+add_test(NAME kill_resume_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.sh
+         --bin $<TARGET_FILE:jamdem> --trials 20 --seed 7)
+set_tests_properties(kill_resume PROPERTIES TIMEOUT 300 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+set_tests_properties(kill_resume_long PROPERTIES LABELS long TIMEOUT 1800 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")

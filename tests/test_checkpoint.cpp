@@ -153,6 +153,7 @@ std::vector<BackendCase> backend_cases() {
   }
   return v;
 }
+void PrintTo(const BackendCase& c, std::ostream* os) { *os << c.backend << " x" << c.threads; }
 class CheckpointBackends : public testing::TestWithParam<BackendCase> {};
 
 TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
@@ -233,6 +234,7 @@ std::string where(Bag& bag) {
   return "compaction";
 }
 
+void PrintTo(const ProtocolCase& c, std::ostream* os) { *os << c.name; }
 class CheckpointProtocols : public testing::TestWithParam<ProtocolCase> {};
 
 TEST_P(CheckpointProtocols, EveryInterruptionResumesToTheUninterruptedResult) {
@@ -390,6 +392,23 @@ TEST(CheckpointFiles, OtherSchemaVersionAndOutputFilesAreRefused) {
     EXPECT_NE(std::string(e.what()).find("a jamdem output file (schema_version 2), not a checkpoint"), std::string::npos)
         << e.what();
   }
+}
+
+// h5py reads a checkpoint (docs/checkpoint.md shows how).
+TEST(CheckpointFiles, H5pyReadsACheckpoint) {
+  TwoCheckpoints t;
+  if (std::system("/usr/bin/python3 -c 'import h5py' 2>/dev/null") != 0) GTEST_SKIP() << "no h5py for /usr/bin/python3";
+  const std::string script = t.d.file("read.py", R"(import sys, h5py
+f = h5py.File(sys.argv[1], "r")
+assert f.attrs["format"] == "jamdem checkpoint", f.attrs["format"]
+print(f.attrs["schema_version"], f["system/step"][0], len(f["system/p/x"]), f["system/n"][0])
+print(f["meta/scene"][()].decode().splitlines()[0])
+)");
+  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + t.cp + "' > '" + (t.d.path() / "py.txt").string() + "'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string out = test::slurp(t.d.path() / "py.txt");
+  EXPECT_NE(out.find("1 1500 400 400"), std::string::npos) << out;
+  EXPECT_NE(out.find("# resolved from"), std::string::npos) << out;
 }
 
 // ---- scenes ----
