@@ -34,7 +34,8 @@ int main(int argc, char** argv) {
                   "/usr/bin/python3 with matplotlib and h5py); default: output.png of the scene");
   auto* cp_opt = run->add_option("--checkpoint", ro.checkpoint.path,
                   "Checkpoint the complete state to this HDF5 file (atomic: FILE.tmp, then FILE; the "
-                  "one before is kept as FILE.prev; docs/checkpoint.md); default pace: every 300 s");
+                  "one before is kept as FILE.prev; docs/checkpoint.md); default pace: every 300 s")
+      ->type_name("FILE");
   auto* every_steps = run->add_option("--every-steps", ro.checkpoint.every_steps,
                   "Checkpoint every K steps (a protocol: every K steps run, forks included)")
       ->type_name("K")->check(CLI::PositiveNumber);
@@ -45,7 +46,8 @@ int main(int argc, char** argv) {
   run->add_option("--resume", ro.resume,
                   "Continue the run of this checkpoint (FILE.prev if FILE is refused) with the same "
                   "bits as an uninterrupted run; a scene given too may differ only in run.steps; "
-                  "checkpoints go on to FILE at the same pace unless --checkpoint says otherwise")
+                  "checkpoints go on to FILE at the stored pace unless --checkpoint, --every-steps or "
+                  "--every-seconds say otherwise")
       ->type_name("FILE");
   (void)cp_opt;
   run->add_flag("--json", ro.json, "Print a JSON summary as the last line of stdout");

@@ -20,8 +20,18 @@ from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 
+SCHEMA_VERSION = 2  # the layout of docs/hdf5.md this script reads
+
+
 def main(h5_path, png_path):
     with h5py.File(h5_path, "r") as f:
+        if f.attrs.get("format") == "jamdem checkpoint":
+            sys.exit("%s is a jamdem checkpoint, not an output file: draw the output of the "
+                     "run (--out), or resume it with `jamdem run --resume`" % h5_path)
+        version = f.attrs.get("schema_version")
+        if version != SCHEMA_VERSION:
+            sys.exit("%s has schema_version %s; this script reads schema_version %d (docs/hdf5.md)"
+                     % (h5_path, version, SCHEMA_VERSION))
         st = f["state"]
         ids, x, y, d = st["id"][:], st["x"][:], st["y"][:], st["diameter"][:]
         xlo, xhi, ylo, yhi = st["box"][:]

@@ -314,6 +314,15 @@ std::uint64_t dataset_offset(const std::string& file, const char* name) {
   return off;
 }
 
+void set_schema_version(const std::string& file, std::int64_t v) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  const hid_t a = H5Aopen(f, "schema_version", H5P_DEFAULT);
+  ASSERT_GE(a, 0) << file;
+  H5Awrite(a, H5T_NATIVE_INT64, &v);
+  H5Aclose(a);
+  H5Fclose(f);
+}
+
 void flip_byte(const std::string& file, std::uint64_t offset) {
   std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
   f.seekg(static_cast<std::streamoff>(offset));
@@ -369,14 +378,7 @@ TEST(CheckpointFiles, BothBadIsAClearError) {
 TEST(CheckpointFiles, OtherSchemaVersionAndOutputFilesAreRefused) {
   TwoCheckpoints t;
   fs::remove(t.cp + ".prev");
-  {
-    const hid_t f = H5Fopen(t.cp.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    const hid_t a = H5Aopen(f, "schema_version", H5P_DEFAULT);
-    const std::int64_t v = 99;
-    H5Awrite(a, H5T_NATIVE_INT64, &v);
-    H5Aclose(a);
-    H5Fclose(f);
-  }
+  set_schema_version(t.cp, 99);
   std::string err;
   EXPECT_EQ(t.resume(&err).status, 2);
   EXPECT_NE(err.find("checkpoint schema version 99"), std::string::npos) << err;
@@ -409,6 +411,33 @@ print(f["meta/scene"][()].decode().splitlines()[0])
   const std::string out = test::slurp(t.d.path() / "py.txt");
   EXPECT_NE(out.find("1 1500 400 400"), std::string::npos) << out;
   EXPECT_NE(out.find("# resolved from"), std::string::npos) << out;
+}
+
+// The reader of output files (the plot script) refuses another schema version and a
+// checkpoint with a message.
+TEST(CheckpointFiles, PlotScriptRefusesOtherSchemaAndCheckpoints) {
+  TwoCheckpoints t;
+  if (std::system("/usr/bin/python3 -c 'import h5py, matplotlib' 2>/dev/null") != 0)
+    GTEST_SKIP() << "no h5py and matplotlib for /usr/bin/python3";
+  const std::string script = (fs::path(JAMDEM_BIN).parent_path() / "jamdem_plot.py").string();
+  RunOptions o = options(t.scene, {"run.steps=10"});
+  o.out = (t.d.path() / "out.h5").string();
+  ASSERT_EQ(run_scene(o).status, 0);
+  auto plot = [&](const std::string& h5, std::string* err) {
+    const std::string e = (t.d.path() / "plot_err.txt").string();
+    const std::string cmd = "/usr/bin/python3 '" + script + "' '" + h5 + "' '" + (t.d.path() / "p.png").string() +
+                            "' 2> '" + e + "'";
+    const int rc = std::system(cmd.c_str());
+    *err = test::slurp(e);
+    return rc;
+  };
+  std::string err;
+  EXPECT_EQ(plot(o.out, &err), 0) << err;  // the current schema draws
+  EXPECT_NE(plot(t.cp, &err), 0);
+  EXPECT_NE(err.find("is a jamdem checkpoint, not an output file"), std::string::npos) << err;
+  set_schema_version(o.out, 1);
+  EXPECT_NE(plot(o.out, &err), 0);
+  EXPECT_NE(err.find("has schema_version 1; this script reads schema_version 2"), std::string::npos) << err;
 }
 
 // ---- scenes ----
