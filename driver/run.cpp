@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <csignal>
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -181,6 +182,14 @@ RunOutcome run_scene(const RunOptions& opt) {
     if (cpo.every_steps == 0 && !(cpo.every_seconds > 0)) {
       cpo.every_steps = header.every_steps;
       cpo.every_seconds = header.every_seconds;
+    }
+  }
+  if (!cpo.path.empty()) {  // refuse before the run what would fail at its first checkpoint
+    const auto dir = std::filesystem::absolute(cpo.path).parent_path();
+    if (!std::filesystem::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0) {
+      std::cerr << "jamdem: error: --checkpoint " << cpo.path << ": the directory " << dir.string()
+                << " does not exist or is not writable\n";
+      return finish(2);
     }
   }
   Checkpointer cp(cpo, scene.resolved_toml(), backend->name());

@@ -2,7 +2,8 @@
 # Kill-and-resume trials (docs/checkpoint.md): a checkpointed run is killed with SIGKILL at
 # random moments (up to --kills times per trial, while it steps or while it writes a
 # checkpoint), resumed with `jamdem run --resume` each time, and its final state_hash is
-# compared with that of the uninterrupted run. Exit 0 only when every trial is identical.
+# compared with that of the uninterrupted run. Exit 0 only when every trial was killed at
+# least once and ended identical.
 #
 #   tests/kill_resume.sh [--bin build/bin/jamdem] [--trials 20] [--kills 3] [--seed 1]
 #                        [--scene FILE] [--every-steps 200] [--backend auto] [-- EXTRA RUN ARGS]
@@ -75,39 +76,53 @@ window=$(( $(now_ms) - t0 ))
 echo "kill_resume: reference hash $ref; a checkpointed run takes ${window} ms; $trials trials, up to $kills kills each"
 
 identical=0
+unkilled=0
 total_kills=0
 write_kills=0
 for t in $(seq 1 "$trials"); do
   d="$work/trial$t"
-  mkdir -p "$d"
   cp="$d/c.h5"
-  n_kills=0
-  resumes=0
-  rc=1
-  while :; do
-    if [ -e "$cp" ] || [ -e "$cp.prev" ]; then
-      args=(run --resume "$cp" --backend "$backend" --json --quiet)
-      resumes=$((resumes + 1))
-    else
-      args=(run "$scene" --backend "$backend" --json --quiet --checkpoint "$cp" --every-steps "$every" "${extra[@]}")
-    fi
-    "$bin" "${args[@]}" > "$d/out.json" 2> "$d/err.txt" &
-    pid=$!
-    if [ "$n_kills" -lt "$kills" ]; then
-      ms=$(( (RANDOM * 32768 + RANDOM) % window ))
-      sleep "$(printf '%d.%03d' $((ms / 1000)) $((ms % 1000)))"
-      if kill -9 "$pid" 2> /dev/null; then
-        wait "$pid" 2> /dev/null
-        n_kills=$((n_kills + 1))
-        [ -e "$cp.tmp" ] && write_kills=$((write_kills + 1))  # killed while writing a checkpoint
-        continue
+  # A trial counts only with at least one kill: when the first run finishes before its
+  # kill, the window shrinks to 3/4 of that run's length and the trial starts again.
+  for attempt in 1 2 3 4 5 6 7 8; do
+    rm -rf "$d"
+    mkdir -p "$d"
+    n_kills=0
+    resumes=0
+    rc=1
+    while :; do
+      if [ -e "$cp" ] || [ -e "$cp.prev" ]; then
+        args=(run --resume "$cp" --backend "$backend" --json --quiet)
+        resumes=$((resumes + 1))
+      else
+        args=(run "$scene" --backend "$backend" --json --quiet --checkpoint "$cp" --every-steps "$every" "${extra[@]}")
       fi
-    fi
-    wait "$pid"
-    rc=$?
-    break
+      started=$(now_ms)
+      "$bin" "${args[@]}" > "$d/out.json" 2> "$d/err.txt" &
+      pid=$!
+      if [ "$n_kills" -lt "$kills" ]; then
+        ms=$(( (RANDOM * 32768 + RANDOM) % window ))
+        sleep "$(printf '%d.%03d' $((ms / 1000)) $((ms % 1000)))"
+        if kill -9 "$pid" 2> /dev/null; then
+          wait "$pid" 2> /dev/null
+          n_kills=$((n_kills + 1))
+          [ -e "$cp.tmp" ] && write_kills=$((write_kills + 1))  # killed while writing a checkpoint
+          continue
+        fi
+      fi
+      wait "$pid"
+      rc=$?
+      if [ "$n_kills" -eq 0 ]; then
+        took=$(( $(now_ms) - started ))
+        window=$(( took * 3 / 4 ))
+        [ "$window" -lt 20 ] && window=20
+      fi
+      break
+    done
+    [ "$n_kills" -gt 0 ] && break
   done
   total_kills=$((total_kills + n_kills))
+  [ "$n_kills" -eq 0 ] && unkilled=$((unkilled + 1))
   h=$(hash_of "$d/out.json")
   if [ "$rc" -eq 0 ] && [ "$h" = "$ref" ]; then
     identical=$((identical + 1))
@@ -118,5 +133,5 @@ for t in $(seq 1 "$trials"); do
   echo "trial $t: $n_kills kills, $resumes resumes, hash $h: $verdict"
   rm -rf "$d"
 done
-echo "kill_resume: $trials trials, $identical identical, $total_kills kills ($write_kills during a checkpoint write)"
-[ "$identical" -eq "$trials" ]
+echo "kill_resume: $trials trials, $identical identical, $total_kills kills ($write_kills during a checkpoint write), $unkilled trials never killed"
+[ "$identical" -eq "$trials" ] && [ "$unkilled" -eq 0 ]

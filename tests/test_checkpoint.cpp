@@ -52,8 +52,10 @@ max_relax_steps = 1500
 min_relax_steps = 50
 )";
 
+// The summary without what may differ between equal runs: timings and the backend name
+// (every backend gives the same bits).
 std::string without_timing(std::string json) {
-  static const std::regex t("\"(wall_seconds|particle_steps_per_second)\":[^,}]*,?");
+  static const std::regex t("\"(wall_seconds|particle_steps_per_second|backend)\":[^,}]*,?");
   return std::regex_replace(json, t, "");
 }
 
@@ -150,6 +152,7 @@ std::vector<BackendCase> backend_cases() {
     if (!b.runs) continue;
     v.push_back({b.name, 1});
     if (b.name == "omp" || b.name == "omp-simd") v.push_back({b.name, 2});
+    if (b.name == "simd" && b.note.find("AVX-512") != std::string::npos) v.push_back({"simd:avx2", 1});
   }
   return v;
 }
@@ -215,6 +218,35 @@ TEST(Checkpoint, FinishedRunContinuesWithMoreSteps) {
   EXPECT_EQ(r.state_hash, longer.state_hash);
 }
 
+// Paced by wall time the checkpoints fall at arbitrary steps; the resumed run still ends
+// with the uninterrupted hash.
+TEST(Checkpoint, EverySecondsPaceResumesToTheSameHash) {
+  test::TempDir d("cp_seconds");
+  const std::string scene = d.file("gas.toml", kGas);
+  const RunOutcome full = run_scene(options(scene, {"run.steps=4000"}));
+  RunOptions o = options(scene, {"run.steps=4000"});
+  o.checkpoint.path = (d.path() / "c.h5").string();
+  o.checkpoint.every_seconds = 0.005;
+  o.checkpoint.halt_after = 2;
+  const RunOutcome first = run_scene(o);
+  ASSERT_TRUE(first.status == 4 || first.status == 0) << first.status;
+  if (first.status == 0) GTEST_SKIP() << "the run ended before two checkpoints were due";
+  Bag b = read_checkpoint_file(o.checkpoint.path);
+  std::printf("[every-seconds] halted at step %llu\n", static_cast<unsigned long long>(bag_u64(b, "system/step")));
+  RunOptions again = options("", {});
+  again.resume = o.checkpoint.path;
+  const RunOutcome r = run_scene(again);
+  ASSERT_EQ(r.status, 0);
+  EXPECT_EQ(r.state_hash, full.state_hash);
+}
+
+TEST(Checkpoint, PaceWithoutAFileIsAnError) {
+  test::TempDir d("cp_cli");
+  const test::Result r = test::run_bin(d, "run --every-steps 10");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("need --checkpoint FILE"), std::string::npos) << r.err;
+}
+
 // ---- protocols ----
 
 struct ProtocolCase {
@@ -246,10 +278,13 @@ TEST_P(CheckpointProtocols, EveryInterruptionResumesToTheUninterruptedResult) {
   ASSERT_EQ(full.status, 0);
   std::map<std::string, int> seen;
   int stops = 0;
+  std::vector<std::string> backends;  // each resume on the next backend: they give the same bits
+  for (const auto& b : list_backends())
+    if (b.runs) backends.push_back(b.name);
   const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), c.every, &stops, [&](const std::string& p) {
     Bag b = read_checkpoint_file(p);
     ++seen[where(b)];
-  });
+  }, backends);
   ASSERT_EQ(res.status, 0);
   EXPECT_GE(stops, 5);
   EXPECT_EQ(res.state_hash, full.state_hash);
@@ -477,6 +512,18 @@ TEST(CheckpointScenes, StoredSceneParsesBackToItself) {
     const Scene b = parse_scene(a.resolved_toml(), "stored", {});
     EXPECT_NO_THROW(check_resume_scene(a, b, 0));
   }
+}
+
+TEST(CheckpointFiles, UnwritableCheckpointDirectoryIsRefusedBeforeTheRun) {
+  test::TempDir d("cp_dir");
+  RunOptions o = options(d.file("gas.toml", kGas), {});
+  o.checkpoint.path = (d.path() / "no/such/dir/c.h5").string();
+  o.checkpoint.every_steps = 100;
+  testing::internal::CaptureStderr();
+  const RunOutcome r = run_scene(o);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(err.find("does not exist or is not writable"), std::string::npos) << err;
 }
 
 // ---- a full disk ----
