@@ -137,6 +137,10 @@ RunOutcome run_scene(const RunOptions& opt) {
         check_resume_scene(scene, given, sys.step);
         scene.steps = given.steps;
       }
+      if (h.engine != "jamdem " JAMDEM_VERSION)
+        std::fprintf(stderr, "jamdem: warning: %s was written by %s, this is jamdem " JAMDEM_VERSION
+                     "; the continuation has the uninterrupted run's bits only if the kernels are the same\n",
+                     used.c_str(), h.engine.c_str());
       if (!opt.quiet)
         std::fprintf(stderr, "jamdem: resuming %s at step %llu (%s, written by %s with backend %s)\n", used.c_str(),
                      static_cast<unsigned long long>(sys.step), h.kind.c_str(), h.engine.c_str(), h.backend.c_str());
