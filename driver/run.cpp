@@ -103,6 +103,13 @@ std::string origin_of(const std::string& toml) {
   return toml.substr(tag.size(), toml.find('\n') - tag.size());
 }
 
+// Bad input (a scene, a backend, a checkpoint that cannot be resumed): exit status 2.
+RunOutcome bad_input(const std::exception& e, RunOutcome& outcome) {
+  std::cerr << "jamdem: error: " << e.what() << "\n";
+  outcome.status = 2;
+  return outcome;
+}
+
 }  // namespace
 
 int run_command(const RunOptions& opt) { return run_scene(opt).status; }
@@ -150,17 +157,11 @@ RunOutcome run_scene(const RunOptions& opt) {
     backend = make_backend(opt.backend, opt.threads);
     if (!resuming) build_system(scene, sys);
   } catch (const CheckpointError& e) {
-    std::cerr << "jamdem: error: " << e.what() << "\n";
-    outcome.status = 2;
-    return outcome;
+    return bad_input(e, outcome);
   } catch (const InputError& e) {
-    std::cerr << "jamdem: error: " << e.what() << "\n";
-    outcome.status = 2;
-    return outcome;
+    return bad_input(e, outcome);
   } catch (const std::invalid_argument& e) {
-    std::cerr << "jamdem: error: " << e.what() << "\n";
-    outcome.status = 2;
-    return outcome;
+    return bad_input(e, outcome);
   }
   auto finish = [&](int status) {
     outcome.status = status;

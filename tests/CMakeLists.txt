@@ -29,7 +29,7 @@ endif()
 # the final state_hash with the uninterrupted run's. A few in the default suite, 20 in
 # the long set.
 add_test(NAME kill_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.sh
-         --bin $<TARGET_FILE:jamdem> --trials 3 --seed 11)
+         --bin $<TARGET_FILE:jamdem> --trials 3 --seed 11 --every-steps 500)
 add_test(NAME kill_resume_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.sh
          --bin $<TARGET_FILE:jamdem> --trials 20 --seed 7)
 set_tests_properties(kill_resume PROPERTIES TIMEOUT 300 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
