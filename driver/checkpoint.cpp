@@ -441,8 +441,8 @@ herr_t read_one(hid_t g, const char* name, const H5L_info_t*, void* data) {
     e.type = Bag::Type::Text;
     const hid_t st = string_type();
     char* p = nullptr;
-    ok = H5Dread(ds, st, H5S_ALL, H5S_ALL, H5P_DEFAULT, &p) >= 0 && p;
-    if (ok) e.bytes.assign(p, p + std::strlen(p));
+    ok = H5Dread(ds, st, H5S_ALL, H5S_ALL, H5P_DEFAULT, &p) >= 0;
+    if (ok && p) e.bytes.assign(p, p + std::strlen(p));  // an empty string may come back as null
     if (p) H5free_memory(p);
     H5Tclose(st);
   } else if (ok) {
@@ -573,6 +573,8 @@ CheckpointHeader checkpoint_header(Bag& bag) {
   a.text("engine", h.engine);
   a.text("backend", h.backend);
   a.text("kind", h.kind);
+  a.text("out", h.out);
+  a.text("png", h.png);
   a.u64("counter", h.counter);
   a.u64("every_steps", h.every_steps);
   a.f64("every_seconds", h.every_seconds);
@@ -634,6 +636,8 @@ void Checkpointer::save(std::uint64_t counter, const std::function<void(Archive&
   a.text("scene", scene_);
   a.text("engine", engine);
   a.text("backend", backend_);
+  a.text("out", out_);
+  a.text("png", png_);
   a.u64("counter", counter);
   a.u64("every_steps", opt_.every_steps);
   a.f64("every_seconds", opt_.every_seconds);

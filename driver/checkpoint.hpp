@@ -178,11 +178,17 @@ class Checkpointer {
   // The last checkpoint written (or resumed from) is at this counter value.
   bool saved_at(std::uint64_t counter) const { return have_last_ && last_ == counter; }
   std::size_t written() const { return written_; }
+  // Where the run writes its output (--out, --png or the scene's [output]), stored so that
+  // a resumed run writes the same files.
+  void set_outputs(std::string out, std::string png) {
+    out_ = std::move(out);
+    png_ = std::move(png);
+  }
   const CheckpointOptions& options() const { return opt_; }
 
  private:
   CheckpointOptions opt_;
-  std::string scene_, backend_;
+  std::string scene_, backend_, out_, png_;
   std::uint64_t last_ = 0;
   bool have_last_ = false;
   std::chrono::steady_clock::time_point last_time_;
@@ -192,6 +198,7 @@ class Checkpointer {
 // What a checkpoint says about itself (from the bag).
 struct CheckpointHeader {
   std::string scene_toml, engine, backend, kind;  // kind: "run" or "protocol"
+  std::string out, png;                           // the run's output files ("" none)
   std::uint64_t counter = 0;
   std::uint64_t every_steps = 0;  // the pace it was written at
   double every_seconds = 0;

@@ -135,6 +135,8 @@ RunOutcome run_scene(const RunOptions& opt) {
       const CheckpointHeader& h = header;
       scene = parse_scene(h.scene_toml, "the scene of checkpoint " + used, {});
       if (const std::string o = origin_of(h.scene_toml); !o.empty()) scene.origin = o;
+      scene.out_hdf5 = h.out;  // [output] is not part of the resolved scene
+      scene.out_png = h.png;
       Archive a(resumed, true);
       io_run_state(a, sys, ts);
       if (!opt.scene_path.empty() || !overrides.empty()) {
@@ -198,6 +200,7 @@ RunOutcome run_scene(const RunOptions& opt) {
     }
   }
   Checkpointer cp(cpo, scene.resolved_toml(), backend->name());
+  cp.set_outputs(out, png);
   if (cp.enabled()) std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: an error, not a kill
   if (resuming) cp.resumed_at(header.counter);
 

@@ -136,7 +136,9 @@ TEST(Checkpoint, SystemRoundTripIsBitwiseAndContinuesIdentically) {
     }
     EXPECT_EQ(state_hash(a), state_hash(r)) << "mu " << mu;
     EXPECT_EQ(a.nl.builds, r.nl.builds);
-    if (std::string(mu) == "0.4") EXPECT_GT(a.history.size(), 0u);  // there was history to carry
+    if (std::string(mu) == "0.4") {
+      EXPECT_GT(a.history.size(), 0u);  // there was history to carry
+    }
   }
 }
 
@@ -245,6 +247,38 @@ TEST(Checkpoint, PaceWithoutAFileIsAnError) {
   const test::Result r = test::run_bin(d, "run --every-steps 10");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("need --checkpoint FILE"), std::string::npos) << r.err;
+}
+
+// The output files of the run (--out here) are written by the run that finishes it.
+TEST(Checkpoint, ResumedRunWritesTheOutputFilesOfTheRun) {
+  test::TempDir d("cp_out");
+  const std::string scene = d.file("gas.toml", kGas);
+  RunOptions o = options(scene, {});
+  o.out = (d.path() / "run.h5").string();
+  o.checkpoint.path = (d.path() / "c.h5").string();
+  o.checkpoint.every_steps = 700;
+  o.checkpoint.halt_after = 1;
+  ASSERT_EQ(run_scene(o).status, 4);
+  EXPECT_FALSE(fs::exists(o.out));
+  RunOptions again = options("", {});
+  again.resume = o.checkpoint.path;
+  const RunOutcome r = run_scene(again);
+  ASSERT_EQ(r.status, 0);
+  ASSERT_TRUE(fs::exists(o.out));
+  const hid_t f = H5Fopen(o.out.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  const hid_t g = H5Gopen2(f, "state", H5P_DEFAULT);
+  const hid_t a = H5Aopen(g, "state_hash", H5P_DEFAULT);
+  const hid_t st = H5Tcopy(H5T_C_S1);
+  H5Tset_size(st, H5T_VARIABLE);
+  char* p = nullptr;
+  H5Aread(a, st, &p);
+  EXPECT_EQ(std::string(p ? p : ""), r.state_hash);
+  H5free_memory(p);
+  H5Tclose(st);
+  H5Aclose(a);
+  H5Gclose(g);
+  H5Fclose(f);
 }
 
 // ---- protocols ----
