@@ -397,19 +397,30 @@ void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_
                           (fs::exists(path) ? "the last checkpoint " + path + " is intact"
                                             : std::string("no earlier checkpoint at ") + path));
   }
-  // The whole new file is on disk: the current one becomes .prev, the new one takes its name.
+  // The whole new file is on disk: the current one becomes .prev, the new one takes its
+  // name. .prev is made as a hard link to the current file and renamed over the old .prev,
+  // so FILE itself never goes missing; where hard links are not supported FILE is renamed
+  // to .prev, and for the moment until the next rename only .prev exists.
+  const std::string prev = previous_checkpoint(path);
   if (fs::exists(path)) {
-    fs::rename(path, previous_checkpoint(path), ec);
+    const std::string prev_tmp = prev + ".tmp";
+    fs::remove(prev_tmp, ec);
+    if (::link(path.c_str(), prev_tmp.c_str()) == 0) {
+      fs::rename(prev_tmp, prev, ec);
+    } else {
+      fs::rename(path, prev, ec);
+    }
     if (ec) {
       fs::remove(tmp, ec);
-      throw CheckpointError("checkpoint not written: cannot rename " + path + " to " + previous_checkpoint(path) +
-                            ": " + ec.message());
+      fs::remove(prev_tmp, ec);
+      throw CheckpointError("checkpoint not written: cannot keep " + path + " as " + prev + ": " + ec.message() +
+                            "; the last checkpoint " + path + " is intact");
     }
   }
   fs::rename(tmp, path, ec);
   if (ec)
     throw CheckpointError("checkpoint not written: cannot rename " + tmp + " to " + path + ": " + ec.message() +
-                          "; the last checkpoint is " + previous_checkpoint(path));
+                          "; the last checkpoint is " + prev);
   fsync_dir(fs::absolute(path).parent_path().string());
 }
 
