@@ -434,7 +434,7 @@ struct ReadCtx {
 herr_t read_one(hid_t g, const char* name, const H5L_info_t*, void* data) {
   auto* ctx = static_cast<ReadCtx*>(data);
   H5O_info_t info;
-  if (H5Oget_info_by_name(g, name, &info, H5P_DEFAULT) < 0) {
+  if (H5Oget_info_by_name2(g, name, &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0) {
     ctx->error = std::string("cannot read object ") + name;
     return -1;
   }
