@@ -181,8 +181,13 @@ void io(Archive& a, System& s) {
     }
   }
   a.pop();
+  a.push("variant");  // the kernel variant chosen at the start holds for the whole run
   a.val("friction", s.variant.friction);
   a.val("rotation", s.variant.rotation);
+  a.val("damping", s.variant.damping);
+  a.val("polydisperse", s.variant.polydisperse);
+  a.f64("diameter", s.variant.diameter);
+  a.pop();
   a.val("reorder_every", s.reorder_every);
   a.f64("max_diameter", s.max_diameter);
   a.u64("step", s.step);

@@ -165,9 +165,12 @@ TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
   const BackendCase& c = GetParam();
   test::TempDir d("cp_backend");
   const std::string scene = d.file("gas.toml", kGas);
-  // frictional Adams, Verlet, and the frictionless variant (no u^t, no spin integration)
+  // frictional Adams, Verlet, the frictionless variant (no u^t, no spin integration) and
+  // the leanest one (also undamped and monodisperse): the variant is carried, not re-chosen
+  const std::vector<std::string> lean{"contact.mu=0", "contact.eta_n=0", "particles.diameters=[1.0]",
+                                      "particles.fractions=[1.0]", "particles.speed=0.1"};
   for (const std::vector<std::string>& sets :
-       {std::vector<std::string>{}, {"run.integrator=\"verlet\""}, {"contact.mu=0"}}) {
+       {std::vector<std::string>{}, {"run.integrator=\"verlet\""}, {"contact.mu=0"}, lean}) {
     const RunOptions o = options(scene, sets, c.backend, c.threads);
     const RunOutcome full = run_scene(o);
     ASSERT_EQ(full.status, 0);
@@ -175,6 +178,8 @@ TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
     const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), 450, &stops, [](const std::string&) {});
     ASSERT_EQ(res.status, 0);
     EXPECT_EQ(stops, 5);  // 450, 900, 1350, 1800 and the end (2000), resumed with nothing left to run
+    if (sets == lean) EXPECT_NE(full.summary_json.find("\"kernel\":\"frictionless-norotation-undamped-monodisperse\""),
+                                std::string::npos) << full.summary_json;
     EXPECT_EQ(res.state_hash, full.state_hash) << c.backend << " " << (sets.empty() ? "" : sets[0]);
     EXPECT_EQ(without_timing(res.summary_json), without_timing(full.summary_json));
   }
