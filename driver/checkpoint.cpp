@@ -84,6 +84,23 @@ void Archive::text(const std::string& name, std::string& v) {
 
 // ---- what a System and a time series hold ----
 
+#if defined(__x86_64__) && defined(__GLIBCXX__)
+// A member added to the state must be added to io() below too, or a resumed run silently
+// loses it; these sizes (x86-64, libstdc++) make such a change fail to compile here.
+#define JAMDEM_STATE_SIZE(T, n)                                                              \
+  static_assert(sizeof(T) == (n), #T " changed: add the new state to io(Archive&, System&) " \
+                                      "in driver/checkpoint.cpp, then update this size")
+JAMDEM_STATE_SIZE(System, 1840);
+JAMDEM_STATE_SIZE(Particles, 320);
+JAMDEM_STATE_SIZE(Box, 32);
+JAMDEM_STATE_SIZE(ContactParams, 48);
+JAMDEM_STATE_SIZE(IntegratorState, 896);
+JAMDEM_STATE_SIZE(NeighborList, 160);
+JAMDEM_STATE_SIZE(WallHistory, 192);
+JAMDEM_STATE_SIZE(KernelVariant, 16);
+#undef JAMDEM_STATE_SIZE
+#endif
+
 void io(Archive& a, System& s) {
   Particles& p = s.p;
   a.val("n", p.n);
