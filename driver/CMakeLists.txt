@@ -2,6 +2,7 @@
 add_library(jamdem_driver
   accuracy.cpp
   check.cpp
+  checkpoint.cpp
   default_scene.cpp
   figures.cpp
   hdf5_out.cpp
