@@ -214,15 +214,24 @@ def mean_curve(sw, mask):
     return phi.mean(axis=0), p.mean(axis=0), se, n
 
 
+FIG2_RATES = [1.42e-3, 3.56e-4, 1.78e-4, 4.45e-5]  # the paper's Fig. 2
+
+
+def fig2_rates(sw):
+    """The paper's four rates among those run (all run when none of them is)."""
+    have = [float(r) for r in sw.rates() if any(math.isclose(r, p, rel_tol=1e-9) for p in FIG2_RATES)]
+    return have or [float(r) for r in sw.rates()]
+
+
 def fig2(c0, c4, tab, d):
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    colors = plt.cm.viridis(np.linspace(0, 0.85, max(1, len(c4.rates()))))
-    for k, r in enumerate(c4.rates()):
+    colors = plt.cm.viridis(np.linspace(0, 0.85, max(1, len(fig2_rates(c4)))))
+    for k, r in enumerate(fig2_rates(c4)):
         m = mean_curve(c4, c4.select(contact__slip="literal", protocol__strain_rate=float(r)))
         if m:
             ax.errorbar(m[0], m[1], yerr=m[2], marker="o", ms=3, lw=1, capsize=2,
                         color=colors[k], label=f"mu = 0.4, rate {r:.3g} (n = {m[3]})")
-    slowest = c0.rates()[-1]
+    slowest = fig2_rates(c0)[-1]  # 4.45e-5 in the paper
     m = mean_curve(c0, c0.select(protocol__strain_rate=float(slowest)))
     if m:
         ax.errorbar(m[0], m[1], yerr=m[2], marker="s", ms=3, lw=1, capsize=2, color="crimson",
@@ -233,11 +242,11 @@ def fig2(c0, c4, tab, d):
     ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 0.08))
     ax.set_title("Fig. 2: p(phi) of relaxed packings (slip literal)", fontsize=9)
     ins = ax.inset_axes([0.09, 0.55, 0.36, 0.38])
-    for k, r in enumerate(c0.rates()):
+    for k, r in enumerate(fig2_rates(c0)):
         m = mean_curve(c0, c0.select(protocol__strain_rate=float(r)))
         if m:
             ins.plot(m[0], m[1], marker=".", lw=0.8, label=f"{r:.2g}")
-    ins.set_title("mu = 0, every rate", fontsize=7)
+    ins.set_title("mu = 0 at the same rates", fontsize=7)
     ins.tick_params(labelsize=6)
     ins.legend(fontsize=5)
     save(fig, d, "fig2_p_phi")
