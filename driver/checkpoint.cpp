@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cerrno>
 #include <cstdio>
@@ -355,7 +356,11 @@ std::vector<unsigned char> checkpoint_image(const Bag& bag, std::uint64_t step) 
   const std::int64_t schema = kCheckpointSchema;
   const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
   H5Pset_fapl_core(fapl, 1 << 20, 0);
-  const hid_t f = H5Fcreate("jamdem-checkpoint-image", H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  // A name of its own: HDF5 (thread-safe in Debian's build) refuses a second in-memory
+  // file of one name, and the tasks of a sweep checkpoint from several threads at once.
+  static std::atomic<std::uint64_t> images{0};
+  const std::string name = "jamdem-checkpoint-image-" + std::to_string(images++);
+  const hid_t f = H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
   H5Pclose(fapl);
   if (f < 0) throw WriteFailure{"create the checkpoint in memory", 0};
   std::vector<unsigned char> image;
@@ -405,6 +410,12 @@ void write_file_synced(const std::string& path, const std::vector<unsigned char>
 
 std::string previous_checkpoint(const std::string& path) { return path + ".prev"; }
 
+void remove_checkpoint(const std::string& path) {
+  const std::string prev = previous_checkpoint(path);
+  std::error_code ec;
+  for (const std::string& p : {path, prev, path + ".tmp", prev + ".tmp"}) std::filesystem::remove(p, ec);
+}
+
 void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_t step) {
   namespace fs = std::filesystem;
   QuietHdf5 quiet;
@@ -415,7 +426,7 @@ void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_
     write_file_synced(tmp, checkpoint_image(bag, step));
   } catch (const WriteFailure& w) {
     fs::remove(tmp, ec);
-    throw CheckpointError("checkpoint not written: cannot " + w.what + errno_text(w.err) + "; " +
+    throw CheckpointWriteError("checkpoint not written: cannot " + w.what + errno_text(w.err) + "; " +
                           (fs::exists(path) ? "the last checkpoint " + path + " is intact"
                                             : std::string("no earlier checkpoint at ") + path));
   }
@@ -435,13 +446,13 @@ void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_
     if (ec) {
       fs::remove(tmp, ec);
       fs::remove(prev_tmp, ec);
-      throw CheckpointError("checkpoint not written: cannot keep " + path + " as " + prev + ": " + ec.message() +
+      throw CheckpointWriteError("checkpoint not written: cannot keep " + path + " as " + prev + ": " + ec.message() +
                             "; the last checkpoint " + path + " is intact");
     }
   }
   fs::rename(tmp, path, ec);
   if (ec)
-    throw CheckpointError("checkpoint not written: cannot rename " + tmp + " to " + path + ": " + ec.message() +
+    throw CheckpointWriteError("checkpoint not written: cannot rename " + tmp + " to " + path + ": " + ec.message() +
                           "; the last checkpoint is " + prev);
   fsync_dir(fs::absolute(path).parent_path().string());
 }
@@ -676,6 +687,7 @@ void Checkpointer::save(std::uint64_t counter, const std::function<void(Archive&
   a.f64("every_seconds", opt_.every_seconds);
   a.pop();
   body(a);
+  if (extra_) extra_(a);
   if (bag.entries.count("protocol/stage")) kind = "protocol";
   a.push("meta");
   a.text("kind", kind);

@@ -34,6 +34,12 @@ class CheckpointError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+// A checkpoint that could not be written (a full disk, a file-size limit, an I/O error):
+// the last one written is intact.
+class CheckpointWriteError : public CheckpointError {
+ public:
+  using CheckpointError::CheckpointError;
+};
 
 // Named, typed arrays of raw bytes: the in-memory image of a checkpoint file.
 struct Bag {
@@ -139,6 +145,9 @@ void io_run_state(Archive& a, System& s, TimeSeries& ts);
 // whatever happens during the write. Throws CheckpointError (the disk's message, e.g. "No
 // space left on device") and leaves path and path.prev as they were.
 void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_t step);
+// Removes a checkpoint: path, path.prev and what a write cut short left (path.tmp,
+// path.prev.tmp). Nothing that is not there is an error.
+void remove_checkpoint(const std::string& path);
 // Reads and verifies (format, schema version, checksum) one file. Throws CheckpointError.
 Bag read_checkpoint_file(const std::string& path);
 // read_checkpoint_file(path), else path.prev, reporting a refused file on stderr; `used`
@@ -172,8 +181,12 @@ class Checkpointer {
   bool enabled() const { return !opt_.path.empty(); }
   // Due at this counter value (never twice at the same value; not at the value resumed from).
   bool due(std::uint64_t counter);
-  // Gathers the state with body and writes it (scene, engine and counter added).
+  // Gathers the state with body and writes it (scene, engine and counter added, then
+  // what set_extra gives). Throws CheckpointWriteError when it cannot be written.
   void save(std::uint64_t counter, const std::function<void(Archive&)>& body);
+  // More entries for every checkpoint, written after body (a sweep task's identity,
+  // driver/sweep.cpp); they do not change what a resume loads.
+  void set_extra(std::function<void(Archive&)> extra) { extra_ = std::move(extra); }
   void resumed_at(std::uint64_t counter) { last_ = counter; have_last_ = true; }
   // The last checkpoint written (or resumed from) is at this counter value.
   bool saved_at(std::uint64_t counter) const { return have_last_ && last_ == counter; }
@@ -189,6 +202,7 @@ class Checkpointer {
  private:
   CheckpointOptions opt_;
   std::string scene_, backend_, out_, png_;
+  std::function<void(Archive&)> extra_;
   std::uint64_t last_ = 0;
   bool have_last_ = false;
   std::chrono::steady_clock::time_point last_time_;
