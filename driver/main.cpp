@@ -77,9 +77,21 @@ int main(int argc, char** argv) {
   sweep->add_option("--backend", so.backend, "Execution backend of each task (see `jamdem backends`)")->capture_default_str();
   sweep->add_flag("--force", so.force, "Run even where a grid point's dt is above its stability limit");
   sweep->add_flag("--quiet", so.quiet, "No progress on stderr and no summary on stdout");
+  sweep->add_option("--checkpoint-every-seconds", so.checkpoint_every_seconds,
+                    "Each running task checkpoints itself to FILE.h5.tasks/NNNNNN.h5 when T seconds of wall time have "
+                    "passed since its last checkpoint; a resumed sweep continues such a task from it, with the same "
+                    "bits; 0: none written (docs/sweep.md)")
+      ->type_name("T")->capture_default_str()->check(CLI::NonNegativeNumber);
+  sweep->add_option("--checkpoint-every-steps", so.checkpoint_every_steps,
+                    "Each running task checkpoints itself every K steps (a protocol: steps run, forks included); "
+                    "alone it replaces the pace in seconds")
+      ->type_name("K")->check(CLI::PositiveNumber);
   sweep->add_option("--stop-after", so.stop_after,
                     "Testing: stop after this many tasks are recorded, as an interruption would (tasks in flight are lost)")
       ->group("");
+  sweep->add_option("--halt-after-checkpoints", so.halt_after_checkpoints,
+                    "Testing: a task stops after this many checkpoints, and the sweep with it, as a kill would")
+      ->group("")->check(CLI::PositiveNumber);
 
   auto* backends = app.add_subcommand("backends", "List the backends and whether this build has them");
   bool show_scene = false;
@@ -100,6 +112,8 @@ int main(int argc, char** argv) {
   if (*sweep) {
     so.mpi_local_workers = so.workers;
     if (sweep->count("--workers") == 0) so.mpi_local_workers = 1;
+    if (sweep->count("--checkpoint-every-steps") > 0 && sweep->count("--checkpoint-every-seconds") == 0)
+      so.checkpoint_every_seconds = 0;
     return jamdem::sweep_command(sweep_path, so);
   }
   if (*backends) {

@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -24,6 +25,7 @@
 
 #include "backends/backend.hpp"
 #include "driver/check.hpp"
+#include "driver/checkpoint.hpp"
 #include "driver/protocol.hpp"
 #include "driver/run_guard.hpp"
 #include "driver/setup.hpp"
@@ -517,31 +519,137 @@ void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r) {
 
 }  // namespace
 
-TaskResult run_task(const TaskInfo& task, const std::string& backend_name, int threads, const GuardLimits& guards) {
+std::string task_checkpoint_dir(const std::string& out) { return out + ".tasks"; }
+
+std::string TaskCheckpoints::path(std::size_t task) const {
+  char name[32];
+  std::snprintf(name, sizeof name, "%06zu.h5", task);
+  return (fs::path(dir) / name).string();
+}
+
+namespace {
+
+// What a task checkpoint carries besides the state of its run (Checkpointer::set_extra):
+// whose it is, and what the runs that led to it did and took (/timing).
+struct TaskMark {
+  std::string identity;
+  std::uint64_t task = 0, resumes = 0, checkpoints = 0;
+  std::int64_t resumed_from = -1;
+  double wall_seconds = 0, cpu_seconds = 0;
+};
+
+void io(Archive& a, TaskMark& m) {
+  a.push("sweep_task");
+  a.text("identity", m.identity);
+  a.u64("task", m.task);
+  a.u64("resumes", m.resumes);
+  a.val("resumed_from", m.resumed_from);
+  a.u64("checkpoints", m.checkpoints);
+  a.f64("wall_seconds", m.wall_seconds);
+  a.f64("cpu_seconds", m.cpu_seconds);
+  a.pop();
+}
+
+void task_note(const TaskInfo& task, const std::string& what) {
+  std::fprintf(stderr, "jamdem sweep: task %zu: %s\n", task.index, what.c_str());
+}
+
+// Loads the task's checkpoint (its .prev when it is refused) into sys, ts and bag (which a
+// protocol resumes from) when there is one that belongs to this task: this sweep's
+// identity, the task's index and resolved scene, this engine. False, with the reason on
+// stderr when there was a checkpoint, to start the task over.
+bool load_task_checkpoint(const TaskInfo& task, const TaskCheckpoints& ck, System& sys, TimeSeries& ts, Bag& bag,
+                          TaskMark& mark, std::uint64_t& counter) {
+  const std::string path = ck.path(task.index);
+  if (!fs::exists(path) && !fs::exists(previous_checkpoint(path))) return false;
+  std::string used = path;
+  try {
+    bag = read_checkpoint(path, &used);
+    const CheckpointHeader h = checkpoint_header(bag);
+    TaskMark m;
+    Archive a(bag, true);
+    io(a, m);  // absent: not the checkpoint of a sweep task
+    if (m.identity != ck.identity)
+      throw CheckpointError(used + " belongs to another sweep (identity " + m.identity + ", this one " + ck.identity + ")");
+    if (m.task != task.index) throw CheckpointError(used + " belongs to task " + std::to_string(m.task));
+    if (h.engine != "jamdem " JAMDEM_VERSION)
+      throw CheckpointError(used + " was written by " + h.engine + ", this is jamdem " JAMDEM_VERSION);
+    if (without_comment_lines(h.scene_toml) != without_comment_lines(task.scene.resolved_toml()))
+      throw CheckpointError(used + " holds another scene than the task's");
+    io_run_state(a, sys, ts);
+    mark = m;
+    counter = h.counter;
+  } catch (const CheckpointError& e) {
+    task_note(task, std::string("checkpoint not used: ") + e.what() + "; the task starts over");
+    sys = System();
+    ts = TimeSeries();
+    return false;
+  }
+  ++mark.resumes;
+  mark.resumed_from = static_cast<std::int64_t>(counter);
+  if (!ck.quiet)
+    task_note(task, "resumes from its checkpoint " + used + " at step counter " + std::to_string(counter) +
+                        " (resume " + std::to_string(mark.resumes) + ")");
+  return true;
+}
+
+// One run of a task: from its checkpoint when resume finds one, else from the start.
+// Throws CheckpointError (a checkpoint not written, or one that cannot be loaded).
+TaskResult run_task_once(const TaskInfo& task, const std::string& backend_name, int threads, const GuardLimits& guards,
+                         const TaskCheckpoints& ck, bool resume) {
   const auto t0 = std::chrono::steady_clock::now();
   const double c0 = thread_cpu_seconds();
   const Scene& sc = task.scene;
   TaskResult r;
   r.threads = threads;
   System sys;
+  TaskMark mark;
+  mark.identity = ck.identity;
+  mark.task = task.index;
+  std::unique_ptr<Checkpointer> cp;
+  auto written = [&] { return mark.checkpoints + (cp ? cp->written() : 0); };
+  auto wall = [&] { return mark.wall_seconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  auto cpu = [&] { return mark.cpu_seconds + (thread_cpu_seconds() - c0); };
   try {
     auto backend = make_backend(backend_name, threads);
-    build_system(sc, sys);
-    r.n_particles = static_cast<std::int64_t>(sys.p.n);
     TimeSeries ts;
+    Bag bag;
+    std::uint64_t counter = 0;
+    const bool resumed = resume && load_task_checkpoint(task, ck, sys, ts, bag, mark, counter);
+    if (!resumed) build_system(sc, sys);
+    r.n_particles = static_cast<std::int64_t>(sys.p.n);
+    if (ck.writes()) {
+      CheckpointOptions co;
+      co.path = ck.path(task.index);
+      co.every_steps = ck.every_steps;
+      co.every_seconds = ck.every_seconds;
+      co.halt_after = ck.halt_after;
+      cp = std::make_unique<Checkpointer>(co, sc.resolved_toml(), backend->name());
+      if (resumed) cp->resumed_at(counter);
+      cp->set_extra([&](Archive& a) {
+        TaskMark m = mark;
+        m.checkpoints = written() + 1;
+        m.wall_seconds = wall();
+        m.cpu_seconds = cpu();
+        io(a, m);
+      });
+    }
     RunGuard guard(guards, sc.sample_interval(), sc.steps);
     ProtocolResult pres;
     if (sc.protocol.kind == Scene::Kind::Run) {
-      backend->rebuild(sys);
-      if (auto f = guard.check(sys)) throw GuardStop(*f);
-      for (std::uint64_t k = 0; k < sc.steps; ++k) {
+      if (!resumed) {
+        backend->rebuild(sys);
+        if (auto f = guard.check(sys)) throw GuardStop(*f);
+      }
+      while (sys.step < sc.steps) {
         backend->step(sys);
         if (auto f = guard.check(sys)) throw GuardStop(*f);
+        if (cp && cp->due(sys.step)) cp->save(sys.step, [&](Archive& a) { io_run_state(a, sys, ts); });
       }
       pres.steps_total = sc.steps;
       pres.relaxations = pres.relax_guard_hits = pres.relax_steps_total = 0;
     } else {
-      pres = run_protocol(sc, sys, *backend, ts, sc.sample_interval(), false, &guard);
+      pres = run_protocol(sc, sys, *backend, ts, sc.sample_interval(), false, &guard, cp.get(), resumed ? &bag : nullptr);
     }
     if (auto f = check_guards(sys, guards)) throw GuardStop(*f);
     fill_result(sc, pres, r);
@@ -549,6 +657,13 @@ TaskResult run_task(const TaskInfo& task, const std::string& backend_name, int t
     r.steps_total = static_cast<std::int64_t>(pres.steps_total);
     r.state_hash = hash_hex(state_hash(sys));
     r.status = TaskStatus::Ok;
+  } catch (const CheckpointHalt&) {  // the test hook: an interruption, the checkpoints kept
+    r = TaskResult{};
+    r.status = TaskStatus::Pending;
+    r.message = "halted after " + std::to_string(ck.halt_after) + " checkpoints (test hook)";
+    r.threads = threads;
+  } catch (const CheckpointError&) {
+    throw;
   } catch (const GuardStop& g) {
     r.status = TaskStatus::Failed;
     r.message = "guard (" + g.failure.kind + "): " + g.what();
@@ -565,9 +680,35 @@ TaskResult run_task(const TaskInfo& task, const std::string& backend_name, int t
     f.steps = static_cast<std::int64_t>(sys.step);
     r = std::move(f);
   }
-  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.thread_cpu_seconds = thread_cpu_seconds() - c0;
+  r.resumes = static_cast<std::int64_t>(mark.resumes);
+  r.resumed_from = mark.resumed_from;
+  r.checkpoints = static_cast<std::int64_t>(written());
+  r.wall_seconds = wall();
+  r.thread_cpu_seconds = cpu();
   return r;
+}
+
+}  // namespace
+
+TaskResult run_task(const TaskInfo& task, const std::string& backend_name, int threads, const GuardLimits& guards,
+                    const TaskCheckpoints& ck_in) {
+  TaskCheckpoints ck = ck_in;
+  bool resume = !ck.dir.empty();
+  // Each retry turns off what failed, so this ends: writes after a write failure, the
+  // resume after a checkpoint that passed its checks but could not be loaded.
+  for (;;) {
+    try {
+      return run_task_once(task, backend_name, threads, guards, ck, resume);
+    } catch (const CheckpointWriteError& e) {
+      task_note(task, std::string(e.what()) + "; the task goes on without writing checkpoints" +
+                          (resume ? ", from its last one" : ""));
+      ck.every_steps = 0;
+      ck.every_seconds = 0;
+    } catch (const CheckpointError& e) {
+      task_note(task, std::string("checkpoint not used: ") + e.what() + "; the task starts over");
+      resume = false;
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -575,8 +716,9 @@ TaskResult run_task(const TaskInfo& task, const std::string& backend_name, int t
 
 namespace sweep_detail {
 
-Coordinator::Coordinator(SweepPlan plan, SweepResult res, const SweepOptions& opt)
-    : plan_(std::move(plan)), res_(std::move(res)), opt_(opt) {
+Coordinator::Coordinator(SweepPlan plan, SweepResult res, const SweepOptions& opt, TaskCheckpoints ck)
+    : plan_(std::move(plan)), res_(std::move(res)), opt_(opt), ck_(std::move(ck)) {
+  remove_stale_checkpoints();
   for (std::size_t t = 0; t < res_.tasks.size(); ++t)
     if (res_.tasks[t].status == TaskStatus::Pending) {
       order_.push_back(t);
@@ -603,12 +745,17 @@ void Coordinator::complete(std::size_t task, TaskResult r) {
   std::lock_guard<std::mutex> lk(mu_);
   --running_;
   if (stopped_) return;  // interrupted: a task in flight is lost, as it would be
+  if (r.status == TaskStatus::Pending) {  // halted (halt_after_checkpoints): an interruption
+    stopped_ = true;
+    return;
+  }
   cost_done_ += plan_.tasks[task].cost;
   if (r.steps_total > 0 && r.n_particles > 0)
     particle_steps_ += static_cast<double>(r.steps_total) * static_cast<double>(r.n_particles);
   res_.tasks[task] = std::move(r);
   ++recorded_;
   write_locked();
+  if (!ck_.dir.empty()) remove_checkpoint(ck_.path(task));  // the result is on disk: no longer needed
   if (opt_.stop_after > 0 && recorded_ >= opt_.stop_after) stopped_ = true;
   const auto now = std::chrono::steady_clock::now();
   if (now - last_report_ >= std::chrono::seconds(5)) progress_locked(false);
@@ -622,7 +769,25 @@ void Coordinator::tick() {
 void Coordinator::finish() {
   std::lock_guard<std::mutex> lk(mu_);
   if (!written_) write_locked();
+  std::error_code ec;
+  if (!ck_.dir.empty() && fs::is_empty(ck_.dir, ec) && !ec) fs::remove(ck_.dir, ec);
   progress_locked(true);
+}
+
+// Checkpoints left beside tasks that are done (a kill between the result's write and the
+// removal) and files of this naming beyond the sweep's tasks.
+void Coordinator::remove_stale_checkpoints() {
+  std::error_code ec;
+  if (ck_.dir.empty() || !fs::is_directory(ck_.dir, ec)) return;
+  std::vector<std::size_t> stale;
+  for (const auto& e : fs::directory_iterator(ck_.dir, ec)) {
+    const std::string name = e.path().filename().string();
+    std::size_t task = 0;
+    const auto [end, err] = std::from_chars(name.data(), name.data() + name.size(), task);
+    if (err != std::errc() || end - name.data() < 6 || std::string(end).rfind(".h5", 0) != 0) continue;
+    if (task >= res_.tasks.size() || res_.tasks[task].status != TaskStatus::Pending) stale.push_back(task);
+  }
+  for (const std::size_t t : stale) remove_checkpoint(ck_.path(t));
 }
 
 void Coordinator::write_locked() {
@@ -658,7 +823,7 @@ WorkerPool::WorkerPool(Coordinator& coord, int workers, int threads, const Sweep
     pool_.emplace_back([&coord, &opt, this, w, threads, prefix] {
       try {
         while (auto t = coord.next()) {
-          TaskResult r = run_task(coord.plan().tasks[*t], opt.backend, threads, opt.guards);
+          TaskResult r = run_task(coord.plan().tasks[*t], opt.backend, threads, opt.guards, coord.checkpoints());
           r.worker = prefix + " " + std::to_string(w);
           coord.complete(*t, std::move(r));
         }
@@ -740,6 +905,32 @@ SweepResult initial_result(const SweepPlan& plan, const SweepOptions& opt) {
   return res;
 }
 
+TaskCheckpoints checkpoint_pace(const SweepPlan& plan, const SweepOptions& opt) {
+  TaskCheckpoints ck;
+  ck.identity = plan.identity;
+  ck.every_steps = opt.checkpoint_every_steps;
+  ck.every_seconds = opt.checkpoint_every_seconds > 0 ? opt.checkpoint_every_seconds : 0;
+  ck.halt_after = opt.halt_after_checkpoints;
+  ck.quiet = opt.quiet;
+  return ck;
+}
+
+TaskCheckpoints task_checkpoints(const SweepPlan& plan, const SweepOptions& opt) {
+  TaskCheckpoints ck = checkpoint_pace(plan, opt);
+  if (opt.out.empty()) return ck;
+  ck.dir = fs::absolute(task_checkpoint_dir(opt.out)).lexically_normal().string();
+  if (!ck.writes()) return ck;
+  std::error_code ec;
+  fs::create_directories(ck.dir, ec);
+  if (ec || ::access(ck.dir.c_str(), W_OK | X_OK) != 0) {
+    std::fprintf(stderr, "jamdem sweep: warning: cannot write task checkpoints in %s (%s): tasks run without them\n",
+                 ck.dir.c_str(), ec ? ec.message().c_str() : std::strerror(errno));
+    ck.every_steps = 0;
+    ck.every_seconds = 0;
+  }
+  return ck;
+}
+
 void choose_workers(const SweepPlan& plan, std::size_t pending, const SweepOptions& opt, int& workers,
                     int& threads) {
   const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
@@ -762,7 +953,8 @@ SweepResult run_sweep(const SweepSpec& spec, const SweepOptions& opt) {
   const std::size_t pending = res.tasks.size() - res.done();
   choose_workers(plan, pending, opt, workers, threads);
   make_backend(opt.backend, threads);  // a bad backend or thread count: an error now, not per task
-  Coordinator coord(std::move(plan), std::move(res), opt);
+  TaskCheckpoints ck = task_checkpoints(plan, opt);
+  Coordinator coord(std::move(plan), std::move(res), opt, std::move(ck));
   WorkerPool pool(coord, workers, threads, opt, "thread");
   while (pool.running()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));

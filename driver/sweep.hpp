@@ -85,10 +85,14 @@ struct TaskResult {
   std::string state_hash;
   std::vector<CurveRow> curve;
   std::vector<BiaxialRow> biaxial;
-  // /timing only: never compared, never part of the identity of a result.
+  // /timing only: never compared, never part of the identity of a result. A task resumed
+  // from its checkpoint counts the wall and CPU time of the runs that led to it.
   double wall_seconds = kNaN, thread_cpu_seconds = kNaN;
   std::int64_t threads = -1;
   std::string worker;
+  std::int64_t resumes = -1;       // times it continued from its checkpoint (0: ran in one go)
+  std::int64_t resumed_from = -1;  // the step counter the last resume continued from (-1: none)
+  std::int64_t checkpoints = -1;   // checkpoints written on the way, in every run of it
 };
 
 struct SweepResult {
@@ -120,6 +124,23 @@ struct SweepPlan {
 };
 SweepPlan plan_sweep(const SweepSpec& spec, bool force = false);
 
+// Checkpoints of running tasks (docs/sweep.md, "Resume within a task"): task t writes
+// dir/NNNNNN.h5 (t as six digits) at the pace below; a task with a checkpoint there that
+// belongs to it (this sweep's identity, its index and scene, this engine) continues from
+// it, else it starts over. Nothing without a dir.
+struct TaskCheckpoints {
+  std::string dir;                // the folder ("": no checkpoints and no resume)
+  std::string identity;           // of the sweep: stored in each checkpoint, checked on resume
+  std::uint64_t every_steps = 0;  // checkpoint when the step counter is a multiple of this
+  double every_seconds = 0;       // or when this much wall time has passed since the last
+  int halt_after = 0;             // tests: a task stops after this many checkpoints (a pending result)
+  bool quiet = false;             // no message on resume (refusals are always reported)
+  bool writes() const { return !dir.empty() && (every_steps > 0 || every_seconds > 0); }
+  std::string path(std::size_t task) const;
+};
+// Where the task checkpoints of the result file `out` are: out + ".tasks".
+std::string task_checkpoint_dir(const std::string& out);
+
 struct SweepOptions {
   std::string out;          // result file ("" : none, results only in memory)
   int workers = 0;          // 0: the rule of docs/sweep.md
@@ -132,6 +153,13 @@ struct SweepOptions {
   // would (tasks in flight are dropped, nothing more is handed out). 0: off.
   std::size_t stop_after = 0;
   int mpi_local_workers = 1;  // MPI: tasks rank 0 runs itself (--workers under mpirun)
+  // Checkpoints of running tasks, in task_checkpoint_dir(out) (none without out); both
+  // 0: none written (those there are still resumed from).
+  double checkpoint_every_seconds = 60;
+  std::uint64_t checkpoint_every_steps = 0;
+  // Test hook: a task stops after this many checkpoints, and the sweep with it, as an
+  // interruption would (its checkpoints are kept). 0: off.
+  int halt_after_checkpoints = 0;
 };
 
 // Runs the tasks still pending (all, or those opt.out lacks when it holds this sweep) and
@@ -139,8 +167,12 @@ struct SweepOptions {
 // different sweep; a failing task is a result with status Failed.
 SweepResult run_sweep(const SweepSpec& spec, const SweepOptions& opt);
 
-// One task on the calling thread (threads: of its backend).
-TaskResult run_task(const TaskInfo& task, const std::string& backend, int threads, const GuardLimits& guards);
+// One task on the calling thread (threads: of its backend); with ck.dir it continues from
+// its checkpoint there (else starts over) and, with a pace, writes checkpoints. A
+// checkpoint that cannot be written does not fail the task: it goes on without (from its
+// last checkpoint). Stopped by ck.halt_after: a result with status Pending.
+TaskResult run_task(const TaskInfo& task, const std::string& backend, int threads, const GuardLimits& guards,
+                    const TaskCheckpoints& ck = {});
 
 // The result file (docs/sweep.md). write_sweep_h5 writes path.tmp, fsyncs it and renames it
 // over path. read_sweep_h5 throws InputError when path is not a sweep result file.
@@ -155,7 +187,7 @@ std::string serialize_task(std::size_t index, const TaskResult& r);
 std::size_t deserialize_task(const std::string& bytes, TaskResult& r);
 
 // `jamdem sweep`: exit status 0 all tasks ok, 2 bad input or a refused resume, 3 some task
-// failed (the file is complete), 4 stopped by stop_after.
+// failed (the file is complete), 4 stopped by stop_after or halt_after_checkpoints.
 int sweep_command(const std::string& path, const SweepOptions& opt);
 
 }  // namespace jamdem

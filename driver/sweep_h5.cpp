@@ -306,12 +306,15 @@ void write_contents(hid_t f, const SweepResult& r) {
 
   Handle tm(make_group(f, "timing"), H5Gclose, "create group /timing");
   std::vector<double> wall(n), cpu(n), tcpu(n);
-  std::vector<std::int64_t> threads(n);
+  std::vector<std::int64_t> threads(n), resumes(n), resumed_from(n), checkpoints(n);
   std::vector<std::string> worker(n);
   for (std::size_t t = 0; t < n; ++t) {
     const TaskResult& tr = r.tasks[t];
     wall[t] = tr.wall_seconds;
     threads[t] = tr.threads;
+    resumes[t] = tr.resumes;
+    resumed_from[t] = tr.resumed_from;
+    checkpoints[t] = tr.checkpoints;
     cpu[t] = tr.threads > 0 ? tr.wall_seconds * static_cast<double>(tr.threads) : kNaN;
     tcpu[t] = tr.thread_cpu_seconds;
     worker[t] = tr.worker;
@@ -321,6 +324,9 @@ void write_contents(hid_t f, const SweepResult& r) {
   put(tm, "thread_cpu_seconds", tcpu);
   put(tm, "threads", threads);
   put_strings(tm, "worker", worker);
+  put(tm, "resumes", resumes);
+  put(tm, "resumed_from", resumed_from);
+  put(tm, "checkpoints", checkpoints);
 }
 
 }  // namespace
@@ -381,6 +387,12 @@ SweepResult read_sweep_h5(const std::string& path) {
     const auto wall = get<double>(tm, "wall_seconds"), tcpu = get<double>(tm, "thread_cpu_seconds");
     const auto threads = get<std::int64_t>(tm, "threads");
     const auto worker = get_strings(tm, "worker");
+    // written since task checkpoints (absent from older files: -1)
+    const auto optional = [&](const char* name) {
+      return has(tm, name) ? get<std::int64_t>(tm, name) : std::vector<std::int64_t>(n, -1);
+    };
+    const auto resumes = optional("resumes"), resumed_from = optional("resumed_from"),
+               checkpoints = optional("checkpoints");
     Handle tg(H5Gopen2(f, "tasks", H5P_DEFAULT), H5Gclose, "open /tasks");
     for (std::size_t t = 0; t < n; ++t) {
       TaskResult& tr = r.tasks[t];
@@ -391,6 +403,9 @@ SweepResult read_sweep_h5(const std::string& path) {
       tr.thread_cpu_seconds = tcpu[t];
       tr.threads = threads[t];
       tr.worker = worker[t];
+      tr.resumes = resumes.at(t);
+      tr.resumed_from = resumed_from.at(t);
+      tr.checkpoints = checkpoints.at(t);
       if (tr.status != TaskStatus::Ok || !has(tg, task_group(t))) continue;
       Handle g(H5Gopen2(tg, task_group(t).c_str(), H5P_DEFAULT), H5Gclose, "open a task group");
       if (has(g, "curve")) {
@@ -510,7 +525,7 @@ void in_row(In& in, Row& r, const RealField<Row> (&reals)[NR], const IntField<Ro
 
 std::string serialize_task(std::size_t index, const TaskResult& r) {
   Out o;
-  o.pod<std::uint32_t>(0x4a535731);  // "JSW1"
+  o.pod<std::uint32_t>(0x4a535732);  // "JSW2"
   o.pod<std::uint64_t>(index);
   o.pod<std::int32_t>(static_cast<std::int32_t>(r.status));
   o.str(r.message);
@@ -519,6 +534,9 @@ std::string serialize_task(std::size_t index, const TaskResult& r) {
   o.pod(r.wall_seconds);
   o.pod(r.thread_cpu_seconds);
   o.pod(r.threads);
+  o.pod(r.resumes);
+  o.pod(r.resumed_from);
+  o.pod(r.checkpoints);
   out_row(o, r, kTaskReals, kTaskInts);
   o.pod<std::uint64_t>(r.curve.size());
   for (const auto& c : r.curve) out_row(o, c, kCurveReals, kCurveInts);
@@ -529,7 +547,7 @@ std::string serialize_task(std::size_t index, const TaskResult& r) {
 
 std::size_t deserialize_task(const std::string& bytes, TaskResult& r) {
   In in{bytes};
-  if (in.pod<std::uint32_t>() != 0x4a535731) throw std::runtime_error("not a task result message");
+  if (in.pod<std::uint32_t>() != 0x4a535732) throw std::runtime_error("not a task result message");
   const auto index = in.pod<std::uint64_t>();
   r = TaskResult{};
   r.status = static_cast<TaskStatus>(in.pod<std::int32_t>());
@@ -539,6 +557,9 @@ std::size_t deserialize_task(const std::string& bytes, TaskResult& r) {
   r.wall_seconds = in.pod<double>();
   r.thread_cpu_seconds = in.pod<double>();
   r.threads = in.pod<std::int64_t>();
+  r.resumes = in.pod<std::int64_t>();
+  r.resumed_from = in.pod<std::int64_t>();
+  r.checkpoints = in.pod<std::int64_t>();
   in_row(in, r, kTaskReals, kTaskInts);
   r.curve.resize(in.pod<std::uint64_t>());
   for (auto& c : r.curve) in_row(in, c, kCurveReals, kCurveInts);

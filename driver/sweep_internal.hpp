@@ -89,12 +89,16 @@ inline constexpr IntField<BiaxialRow> kBiaxialInts[] = {
 // into the file (atomically, after each), and into the progress line. Thread-safe.
 class Coordinator {
  public:
-  // res: every task's slot (done ones already filled from a resumed file).
-  Coordinator(SweepPlan plan, SweepResult res, const SweepOptions& opt);
+  // res: every task's slot (done ones already filled from a resumed file); ck: the task
+  // checkpoints (task_checkpoints()): those of tasks done are removed, now and as each
+  // task is recorded.
+  Coordinator(SweepPlan plan, SweepResult res, const SweepOptions& opt, TaskCheckpoints ck = {});
   const SweepPlan& plan() const { return plan_; }
+  const TaskCheckpoints& checkpoints() const { return ck_; }
   // The next task to run, or none (all handed out, or stopped).
   std::optional<std::size_t> next();
-  // Records a finished task (ignored once stopped: an interruption loses tasks in flight).
+  // Records a finished task (ignored once stopped: an interruption loses tasks in flight;
+  // a Pending result, a task halted by its checkpoint hook, stops the sweep).
   void complete(std::size_t task, TaskResult r);
   bool stopped() const;
   // Writes the file when nothing has been written yet (a sweep with nothing left to do)
@@ -108,10 +112,12 @@ class Coordinator {
  private:
   void write_locked();
   void progress_locked(bool final);
+  void remove_stale_checkpoints();
 
   SweepPlan plan_;
   SweepResult res_;
   SweepOptions opt_;
+  TaskCheckpoints ck_;
   std::vector<std::size_t> order_;  // pending tasks, slowest first
   std::size_t handed_ = 0, recorded_ = 0, running_ = 0;
   bool stopped_ = false, written_ = false;
@@ -154,6 +160,12 @@ class OutLock {
 // Loads opt.out when it exists and holds this sweep (throws InputError when it holds
 // another), else a result with every task pending.
 SweepResult initial_result(const SweepPlan& plan, const SweepOptions& opt);
+
+// The task checkpoints of opt.out (none without it), their folder made when they are
+// written; a folder that cannot be made or written is reported and none are written.
+TaskCheckpoints task_checkpoints(const SweepPlan& plan, const SweepOptions& opt);
+// The same without a folder: the identity, pace and test hook.
+TaskCheckpoints checkpoint_pace(const SweepPlan& plan, const SweepOptions& opt);
 
 // Workers and threads per task by the rule of docs/sweep.md.
 void choose_workers(const SweepPlan& plan, std::size_t pending, const SweepOptions& opt, int& workers,

@@ -7,8 +7,10 @@
 #include <atomic>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <memory>
 #include <thread>
+#include <unistd.h>
 
 #include "driver/sweep.hpp"
 #include "driver/sweep_internal.hpp"
@@ -21,22 +23,44 @@ constexpr int kTagRequest = 1;  // worker -> 0: give me a task (no payload)
 constexpr int kTagResult = 2;   // worker -> 0: a serialised TaskResult, and give me the next
 constexpr int kTagTask = 3;     // 0 -> worker: int64 task index, -1: no more
 
-void worker_rank(const SweepPlan& plan, const SweepOptions& opt, int rank) {
+// A worker's task checkpoints: in rank 0's folder (dir, absolute), which must be the same
+// folder on every node (a shared file system) for a task to resume on another rank.
+TaskCheckpoints worker_checkpoints(const SweepPlan& plan, const SweepOptions& opt, const std::string& dir, int rank) {
+  TaskCheckpoints ck = checkpoint_pace(plan, opt);
+  if (dir.empty()) return ck;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) {
+    if (ck.writes())
+      std::fprintf(stderr, "jamdem sweep: warning (rank %d): the task checkpoint folder %s of rank 0 is not here (not "
+                           "a shared file system?): this rank's tasks run without checkpoints\n", rank, dir.c_str());
+    return ck;
+  }
+  ck.dir = dir;
+  if (ck.writes() && ::access(dir.c_str(), W_OK | X_OK) != 0) {
+    std::fprintf(stderr, "jamdem sweep: warning (rank %d): cannot write task checkpoints in %s: this rank's tasks "
+                         "run without writing them\n", rank, dir.c_str());
+    ck.every_steps = 0;
+    ck.every_seconds = 0;
+  }
+  return ck;
+}
+
+void worker_rank(const SweepPlan& plan, const SweepOptions& opt, int rank, const TaskCheckpoints& ck) {
   const int threads = opt.threads > 0 ? opt.threads : 1;
   MPI_Send(nullptr, 0, MPI_BYTE, 0, kTagRequest, MPI_COMM_WORLD);
   for (;;) {
     std::int64_t t = -1;
     MPI_Recv(&t, 1, MPI_INT64_T, 0, kTagTask, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
     if (t < 0) return;
-    TaskResult r = run_task(plan.tasks.at(static_cast<std::size_t>(t)), opt.backend, threads, opt.guards);
+    TaskResult r = run_task(plan.tasks.at(static_cast<std::size_t>(t)), opt.backend, threads, opt.guards, ck);
     r.worker = "rank " + std::to_string(rank);
     const std::string bytes = serialize_task(static_cast<std::size_t>(t), r);
     MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, 0, kTagResult, MPI_COMM_WORLD);
   }
 }
 
-int coordinator_rank(SweepPlan plan, SweepResult res, const SweepOptions& opt, int size) {
-  Coordinator coord(std::move(plan), std::move(res), opt);
+int coordinator_rank(SweepPlan plan, SweepResult res, const SweepOptions& opt, int size, TaskCheckpoints ck) {
+  Coordinator coord(std::move(plan), std::move(res), opt, std::move(ck));
   const int threads = opt.threads > 0 ? opt.threads : 1;
   WorkerPool pool(coord, std::max(0, opt.mpi_local_workers), threads, opt, "rank 0 thread");
   int active = size - 1;
@@ -82,6 +106,7 @@ int sweep_mpi_command(const SweepSpec& spec, const SweepOptions& opt) {
   SweepPlan plan;
   SweepResult res;
   std::unique_ptr<OutLock> lock;  // rank 0, the writer
+  TaskCheckpoints ck;             // rank 0: its folder made before the workers look for it
   int rc = 0;
   try {
     plan = plan_sweep(spec, opt.force);
@@ -106,6 +131,7 @@ int sweep_mpi_command(const SweepSpec& spec, const SweepOptions& opt) {
     if (go == 0) try {
         lock = std::make_unique<OutLock>(opt.out);
         res = initial_result(plan, opt);
+        ck = task_checkpoints(plan, opt);
       } catch (const std::exception& e) {
         std::fprintf(stderr, "jamdem: error: %s\n", e.what());
         go = 2;
@@ -116,15 +142,23 @@ int sweep_mpi_command(const SweepSpec& spec, const SweepOptions& opt) {
     MPI_Finalize();
     return go;
   }
+  // Every rank uses rank 0's checkpoint folder (an absolute path), so that rank 0, which
+  // removes a task's checkpoint once its result is written, and the rank that runs the
+  // task agree on it.
+  std::string dir = rank == 0 ? ck.dir : std::string();
+  std::uint64_t len = dir.size();
+  MPI_Bcast(&len, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  dir.resize(static_cast<std::size_t>(len));
+  MPI_Bcast(dir.data(), static_cast<int>(len), MPI_CHAR, 0, MPI_COMM_WORLD);
   if (rank == 0) {
     try {
-      rc = coordinator_rank(std::move(plan), std::move(res), opt, size);
+      rc = coordinator_rank(std::move(plan), std::move(res), opt, size, std::move(ck));
     } catch (const std::exception& e) {
       std::fprintf(stderr, "jamdem: error: %s\n", e.what());
       MPI_Abort(MPI_COMM_WORLD, 3);
     }
   } else {
-    worker_rank(plan, opt, rank);
+    worker_rank(plan, opt, rank, worker_checkpoints(plan, opt, dir, rank));
   }
   MPI_Bcast(&rc, 1, MPI_INT, 0, MPI_COMM_WORLD);
   MPI_Finalize();
