@@ -8,10 +8,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <functional>
 #include <set>
 #include <thread>
 
 #include "bin_util.hpp"
+#include "driver/checkpoint.hpp"
 #include "driver/setup.hpp"
 #include "driver/sweep.hpp"
 #include "driver/sweep_internal.hpp"
@@ -153,9 +156,9 @@ TEST(SweepSeeds, TaskEqualsJamdemRunWithItsOverrides) {
   EXPECT_NE(r.tasks[6].state_hash, r.tasks[7].state_hash);  // the samples differ
 }
 
-void expect_same_datasets(const std::string& a, const std::string& b) {
+void expect_same_datasets(const std::string& a, const std::string& b, std::size_t more_than = 40) {
   const auto ca = h5_dataset_contents(a), cb = h5_dataset_contents(b);
-  ASSERT_GT(ca.size(), 40u);
+  ASSERT_GT(ca.size(), more_than);
   ASSERT_EQ(ca.size(), cb.size());
   for (const auto& [k, v] : ca) {
     ASSERT_TRUE(cb.count(k)) << k;
@@ -414,6 +417,210 @@ TEST(SweepRun, Python3H5pyReadsTheFile) {
   EXPECT_NE(out.find("cpu True"), std::string::npos) << out;
 }
 
+// ---- resume within a task (docs/sweep.md, "Resume within a task") ----
+
+// Two tasks of 60 disks with three p(phi) forks (about 7400 steps each), and two plain
+// runs of 100 disks (3000 steps): several checkpoints each at kCkSteps.
+constexpr std::uint64_t kCkSteps = 700;
+std::string ck_curve_sweep() {
+  return "[sweep]\nscene = \"" + kCurveScene + "\"\n[set]\n\"particles.count\" = 60\n\"protocol.max_relax_steps\" = 500\n"
+         "\"protocol.phi_targets\" = [0.74, 0.78, 0.82]\n[grid]\ncontact.mu = [0.0, 0.4]\n";
+}
+std::string ck_run_sweep() {
+  return "[sweep]\nscene = \"" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml\"\n[set]\n\"particles.count\" = 100\n"
+         "\"run.steps\" = 3000\n\"run.dt\" = 0.01\n[grid]\ncontact.mu = [0.4, 0.2]\n";
+}
+
+// The task that has a checkpoint in the folder (exactly one, with its .prev).
+std::size_t checkpointed_task(const std::string& out, std::size_t tasks) {
+  TaskCheckpoints ck;
+  ck.dir = task_checkpoint_dir(out);
+  std::size_t found = tasks;
+  for (std::size_t t = 0; t < tasks; ++t)
+    if (std::filesystem::exists(ck.path(t))) {
+      EXPECT_EQ(found, tasks) << "more than one task has a checkpoint";
+      EXPECT_TRUE(std::filesystem::exists(ck.path(t) + ".prev")) << "fewer than two checkpoints of task " << t;
+      found = t;
+    }
+  return found;
+}
+
+// Runs spec uninterrupted into whole, and halted after 3 checkpoints of its first task into
+// part; returns the halted task.
+std::size_t halt_one_task(const SweepSpec& sp, SweepOptions& whole, SweepOptions& part) {
+  whole.quiet = part.quiet = true;
+  whole.workers = part.workers = 1;
+  whole.checkpoint_every_seconds = 0;  // no checkpoints at all
+  part.checkpoint_every_seconds = 0;
+  part.checkpoint_every_steps = kCkSteps;
+  run_sweep(sp, whole);
+  EXPECT_FALSE(std::filesystem::exists(task_checkpoint_dir(whole.out)));
+  part.halt_after_checkpoints = 3;
+  const SweepResult cut = run_sweep(sp, part);
+  part.halt_after_checkpoints = 0;
+  EXPECT_EQ(cut.done(), 0u);  // the halted task is lost, the sweep stopped with it
+  EXPECT_EQ(read_sweep_h5(part.out).done(), 0u);
+  return checkpointed_task(part.out, sp.tasks());
+}
+
+TEST(SweepCheckpoint, AHaltedTaskResumesFromItsCheckpointToTheUninterruptedResult) {
+  TempDir d("sweep_ck_halt");
+  for (const std::string& text : {ck_curve_sweep(), ck_run_sweep()}) {
+    const SweepSpec sp = parse_sweep(text, "a.toml");
+    SweepOptions whole, part;
+    whole.out = (d.path() / "whole.h5").string();
+    part.out = (d.path() / "part.h5").string();
+    std::filesystem::remove(whole.out);
+    std::filesystem::remove(part.out);
+    const std::size_t halted = halt_one_task(sp, whole, part);
+    ASSERT_LT(halted, 2u);
+    const SweepResult rest = run_sweep(sp, part);
+    ASSERT_EQ(rest.done(), 2u);
+    expect_same_datasets(whole.out, part.out, 30);  // plain runs: no /tasks groups
+    const SweepResult back = read_sweep_h5(part.out), ref = read_sweep_h5(whole.out);
+    for (std::size_t t = 0; t < 2; ++t) {
+      EXPECT_EQ(back.tasks[t].state_hash, ref.tasks[t].state_hash);
+      EXPECT_EQ(ref.tasks[t].resumes, 0);
+      EXPECT_EQ(ref.tasks[t].checkpoints, 0);
+      EXPECT_EQ(ref.tasks[t].resumed_from, -1);
+    }
+    // the halted task went on from its third checkpoint, a multiple of the pace; the other ran once
+    const TaskResult& h = back.tasks[halted];
+    EXPECT_EQ(h.resumes, 1);
+    EXPECT_GT(h.resumed_from, 0);
+    EXPECT_EQ(h.resumed_from % static_cast<std::int64_t>(kCkSteps), 0);
+    EXPECT_LT(h.resumed_from, h.steps_total);
+    EXPECT_GT(h.checkpoints, 3);  // the halted run's three and the resumed run's
+    const TaskResult& o = back.tasks[1 - halted];
+    EXPECT_EQ(o.resumes, 0);
+    EXPECT_EQ(o.resumed_from, -1);
+    EXPECT_GE(o.checkpoints, 4);
+    EXPECT_FALSE(std::filesystem::exists(task_checkpoint_dir(part.out)));  // removed with the results in
+  }
+}
+
+// A real SIGKILL of `jamdem sweep` after a task wrote two checkpoints, then the same command.
+TEST(SweepCheckpoint, AKilledTaskResumesFromItsCheckpointToTheUninterruptedResult) {
+  TempDir d("sweep_ck_kill");
+  // one task of 800 disks compacted slowly: about 1 s, 12 checkpoints at 5000 steps
+  d.file("k.toml", "[sweep]\nscene = \"" + kCurveScene + "\"\n[set]\n\"particles.count\" = 800\n"
+                   "\"protocol.max_relax_steps\" = 3000\n\"protocol.phi_targets\" = [0.74, 0.78, 0.82]\n"
+                   "\"protocol.strain_rate\" = 1e-4\n[grid]\ncontact.mu = [0.4]\n");
+  const std::string out = (d.path() / "k.h5").string();
+  const std::string ckpt = task_checkpoint_dir(out) + "/000000.h5";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (chdir(d.path().c_str()) != 0) _exit(127);
+    execl(JAMDEM_BIN, JAMDEM_BIN, "sweep", "k.toml", "--out", "k.h5", "--quiet", "--checkpoint-every-steps", "5000",
+          (char*)nullptr);
+    _exit(127);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!std::filesystem::exists(ckpt + ".prev") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the sweep ended before the kill";
+  ASSERT_TRUE(std::filesystem::exists(ckpt) || std::filesystem::exists(ckpt + ".prev"));
+  EXPECT_FALSE(std::filesystem::exists(out) && read_sweep_h5(out).done() > 0);  // killed mid-task
+  auto r = test::run_bin(d, "sweep k.toml --out k.h5 --checkpoint-every-steps 5000");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("task 0: resumes from its checkpoint " + ckpt), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(task_checkpoint_dir(out)));
+  auto w = test::run_bin(d, "sweep k.toml --out whole.h5 --quiet --checkpoint-every-seconds 0");
+  ASSERT_EQ(w.rc, 0) << w.err;
+  expect_same_datasets(out, (d.path() / "whole.h5").string());
+  const SweepResult res = read_sweep_h5(out);
+  EXPECT_EQ(res.tasks[0].resumes, 1);
+  EXPECT_GT(res.tasks[0].resumed_from, 0);
+  EXPECT_EQ(res.tasks[0].resumed_from % 5000, 0);
+  EXPECT_EQ(read_sweep_h5((d.path() / "whole.h5").string()).tasks[0].resumes, 0);
+  // --help tells of it
+  r = test::run_bin(d, "sweep --help");
+  EXPECT_NE(r.out.find("--checkpoint-every-seconds"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--checkpoint-every-steps"), std::string::npos) << r.out;
+}
+
+// A checkpoint that is corrupted, another task's or another sweep's is not used: .prev, or
+// the task starts over, with a message; the result is the uninterrupted one every time.
+TEST(SweepCheckpoint, ARefusedCheckpointFallsBackToPrevOrTheTaskStartsOver) {
+  TempDir d("sweep_ck_bad");
+  const SweepSpec sp = parse_sweep(ck_curve_sweep(), "a.toml");
+  SweepOptions whole, part;
+  whole.out = (d.path() / "whole.h5").string();
+  part.out = (d.path() / "part.h5").string();
+  const std::size_t halted = halt_one_task(sp, whole, part);
+  ASSERT_LT(halted, 2u);
+  const std::string dir = task_checkpoint_dir(part.out);
+  TaskCheckpoints ck;
+  ck.dir = dir;
+  const std::string file = ck.path(halted), prev = file + ".prev";
+  Bag file_bag = read_checkpoint_file(file), prev_bag = read_checkpoint_file(prev);
+  const std::uint64_t file_at = checkpoint_header(file_bag).counter, prev_at = checkpoint_header(prev_bag).counter;
+  ASSERT_LT(prev_at, file_at);
+  const std::filesystem::path saved = d.path() / "saved";
+  std::filesystem::copy(dir, saved);
+  auto corrupt = [](const std::string& path) {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(std::filesystem::file_size(path) / 2));
+    f.write("garbage!", 8);
+  };
+  struct Case {
+    std::string name;
+    std::function<void()> spoil;
+    std::string message;
+    std::int64_t resumed_from;  // of the halted task, -1 started over
+  };
+  const std::vector<Case> cases = {
+      {"corrupted", [&] { corrupt(file); }, "falling back to the previous checkpoint " + prev,
+       static_cast<std::int64_t>(prev_at)},
+      {"both corrupted", [&] { corrupt(file); corrupt(prev); }, "the task starts over", -1},
+      {"another task's",
+       [&] {
+         std::filesystem::rename(file, ck.path(1 - halted));
+         std::filesystem::rename(prev, ck.path(1 - halted) + ".prev");
+       },
+       "belongs to task " + std::to_string(halted), -1},
+      {"another sweep's",
+       [&] {
+         Bag b = read_checkpoint_file(file);
+         Bag::Entry& id = b.entries.at("sweep_task/identity");
+         id.bytes.assign(16, '0');
+         write_checkpoint_file(file, b, file_at);  // whole, with its checksum
+       },
+       "belongs to another sweep (identity 0000000000000000", -1},
+  };
+  for (const Case& c : cases) {
+    std::filesystem::remove_all(dir);
+    std::filesystem::copy(saved, dir);
+    c.spoil();
+    testing::internal::CaptureStderr();
+    const SweepResult res = run_sweep(sp, part);
+    const std::string err = testing::internal::GetCapturedStderr();
+    ASSERT_EQ(res.done(), 2u) << c.name;
+    EXPECT_NE(err.find(c.message), std::string::npos) << c.name << ":\n" << err;
+    EXPECT_EQ(res.tasks[halted].resumed_from, c.resumed_from) << c.name;
+    EXPECT_EQ(res.tasks[halted].resumes, c.resumed_from >= 0 ? 1 : 0) << c.name;
+    EXPECT_EQ(res.tasks[1 - halted].resumes, 0) << c.name;
+    expect_same_datasets(whole.out, part.out);
+    EXPECT_FALSE(std::filesystem::exists(dir)) << c.name;
+    std::filesystem::remove(part.out);  // the next case resumes the halted sweep again
+  }
+}
+
+#ifdef JAMDEM_HAVE_MPI
+// `jamdem sweep ARGS` under mpirun with np ranks in d; the exit status.
+int mpi_sweep(const TempDir& d, int np, const std::string& args) {
+  const std::string cmd = "cd '" + d.path().string() + "' && " + std::string(JAMDEM_MPIEXEC) +
+                          " --allow-run-as-root --oversubscribe -np " + std::to_string(np) + " '" JAMDEM_BIN "' sweep " +
+                          args + " >mpi.txt 2>&1";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+#endif
+
 // ctest runs this with mpirun when the build found MPI: 1 and 2 ranks against the threads.
 TEST(SweepMpi, OneAndTwoRanksGiveTheThreadPoolsDatasets) {
 #ifndef JAMDEM_HAVE_MPI
@@ -423,34 +630,56 @@ TEST(SweepMpi, OneAndTwoRanksGiveTheThreadPoolsDatasets) {
   d.file("p.toml", pressure_sweep());
   auto r = test::run_bin(d, "sweep p.toml --out threads.h5 --quiet --workers 2");
   ASSERT_EQ(r.rc, 0) << r.err;
-  const std::string mpirun = std::string(JAMDEM_MPIEXEC) + " --allow-run-as-root --oversubscribe -np ";
-  for (const char* np : {"1", "2"}) {
-    const std::string out = std::string("ranks") + np + ".h5";
-    const std::string cmd = "cd '" + d.path().string() + "' && " + mpirun + np + " '" JAMDEM_BIN "' sweep p.toml --out " +
-                            out + " >mpi.txt 2>&1";
-    const int status = std::system(cmd.c_str());
-    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << test::slurp(d.path() / "mpi.txt");
+  for (const int np : {1, 2}) {
+    const std::string out = "ranks" + std::to_string(np) + ".h5";
+    ASSERT_EQ(mpi_sweep(d, np, "p.toml --out " + out), 0) << test::slurp(d.path() / "mpi.txt");
     const std::string log = test::slurp(d.path() / "mpi.txt");
     EXPECT_NE(log.find("8 of 8 tasks done (8 ok, 0 failed)"), std::string::npos) << log;
     expect_same_datasets((d.path() / "threads.h5").string(), (d.path() / out).string());
     const SweepResult res = read_sweep_h5((d.path() / out).string());
     std::set<std::string> workers;
     for (const auto& t : res.tasks) workers.insert(t.worker);
-    if (std::string(np) == "2") {
+    if (np == 2) {
       EXPECT_TRUE(workers.count("rank 1")) << "rank 1 ran no task";
     } else {
       EXPECT_EQ(workers, std::set<std::string>{"rank 0 thread 0"});
     }
   }
   // interrupted under MPI, resumed by the thread pool: the same file again
-  const std::string cmd = "cd '" + d.path().string() + "' && " + mpirun +
-                          "2 '" JAMDEM_BIN "' sweep p.toml --out mixed.h5 --stop-after 3 >mpi.txt 2>&1";
-  const int status = std::system(cmd.c_str());
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 4) << test::slurp(d.path() / "mpi.txt");
+  EXPECT_EQ(mpi_sweep(d, 2, "p.toml --out mixed.h5 --stop-after 3"), 4) << test::slurp(d.path() / "mpi.txt");
   EXPECT_EQ(read_sweep_h5((d.path() / "mixed.h5").string()).done(), 3u);
   r = test::run_bin(d, "sweep p.toml --out mixed.h5 --quiet");
   ASSERT_EQ(r.rc, 0) << r.err;
   expect_same_datasets((d.path() / "threads.h5").string(), (d.path() / "mixed.h5").string());
+#endif
+}
+
+// Under MPI a task halted on rank 1 leaves its checkpoint in rank 0's folder, and the
+// resumed sweep continues it there (docs/sweep.md, MPI).
+TEST(SweepMpi, ATaskHaltedOnARankResumesFromItsCheckpoint) {
+#ifndef JAMDEM_HAVE_MPI
+  GTEST_SKIP() << "built without MPI (Debian libopenmpi-dev and openmpi-bin, then reconfigure)";
+#else
+  TempDir d("sweep_mpi_ck");
+  d.file("c.toml", ck_curve_sweep());
+  auto r = test::run_bin(d, "sweep c.toml --out threads.h5 --quiet --checkpoint-every-seconds 0");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  // --workers 0: rank 0 only hands out tasks, rank 1 runs them
+  const std::string args = "c.toml --out m.h5 --workers 0 --checkpoint-every-steps " + std::to_string(kCkSteps);
+  EXPECT_EQ(mpi_sweep(d, 2, args + " --halt-after-checkpoints 3"), 4) << test::slurp(d.path() / "mpi.txt");
+  const std::string out = (d.path() / "m.h5").string();
+  const std::size_t halted = checkpointed_task(out, 2);
+  ASSERT_LT(halted, 2u);
+  const int rc = mpi_sweep(d, 2, args);
+  const std::string log = test::slurp(d.path() / "mpi.txt");
+  ASSERT_EQ(rc, 0) << log;
+  EXPECT_NE(log.find("task " + std::to_string(halted) + ": resumes from its checkpoint"), std::string::npos) << log;
+  expect_same_datasets((d.path() / "threads.h5").string(), out);
+  const SweepResult res = read_sweep_h5(out);
+  EXPECT_EQ(res.tasks[halted].resumes, 1);
+  EXPECT_EQ(res.tasks[halted].worker, "rank 1");
+  EXPECT_EQ(res.tasks[1 - halted].resumes, 0);
+  EXPECT_FALSE(std::filesystem::exists(task_checkpoint_dir(out)));
 #endif
 }
 
