@@ -700,8 +700,8 @@ TaskResult run_task(const TaskInfo& task, const std::string& backend_name, int t
     try {
       return run_task_once(task, backend_name, threads, guards, ck, resume);
     } catch (const CheckpointWriteError& e) {
-      task_note(task, std::string(e.what()) + "; the task goes on without writing checkpoints" +
-                          (resume ? ", from its last one" : ""));
+      task_note(task, std::string(e.what()) + "; the task goes on without writing checkpoints, from its last one if "
+                                               "there is one");
       ck.every_steps = 0;
       ck.every_seconds = 0;
     } catch (const CheckpointError& e) {

@@ -610,6 +610,33 @@ TEST(SweepCheckpoint, ARefusedCheckpointFallsBackToPrevOrTheTaskStartsOver) {
   }
 }
 
+// A checkpoint that cannot be written (here its FILE.tmp is a folder that cannot be
+// removed) does not fail the task: it goes on without, to the same result.
+TEST(SweepCheckpoint, ACheckpointThatCannotBeWrittenDoesNotFailTheTask) {
+  TempDir d("sweep_ck_nowrite");
+  const SweepSpec sp = parse_sweep(ck_curve_sweep(), "a.toml");
+  SweepOptions whole, part;
+  whole.out = (d.path() / "whole.h5").string();
+  part.out = (d.path() / "part.h5").string();
+  whole.quiet = part.quiet = true;
+  whole.checkpoint_every_seconds = part.checkpoint_every_seconds = 0;
+  part.checkpoint_every_steps = kCkSteps;
+  run_sweep(sp, whole);
+  TaskCheckpoints ck;
+  ck.dir = task_checkpoint_dir(part.out);
+  std::filesystem::create_directories(ck.path(1) + ".tmp/blocked");
+  testing::internal::CaptureStderr();
+  const SweepResult res = run_sweep(sp, part);
+  const std::string err = testing::internal::GetCapturedStderr();
+  ASSERT_EQ(res.done(), 2u);
+  EXPECT_EQ(res.failed(), 0u);
+  EXPECT_NE(err.find("task 1: checkpoint not written"), std::string::npos) << err;
+  EXPECT_NE(err.find("the task goes on without writing checkpoints"), std::string::npos) << err;
+  EXPECT_EQ(res.tasks[1].checkpoints, 0);
+  EXPECT_GT(res.tasks[0].checkpoints, 3);
+  expect_same_datasets(whole.out, part.out);
+}
+
 #ifdef JAMDEM_HAVE_MPI
 // `jamdem sweep ARGS` under mpirun with np ranks in d; the exit status.
 int mpi_sweep(const TempDir& d, int np, const std::string& args) {
