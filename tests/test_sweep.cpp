@@ -445,14 +445,20 @@ std::size_t checkpointed_task(const std::string& out, std::size_t tasks) {
   return found;
 }
 
-// Runs spec uninterrupted into whole, and halted after 3 checkpoints of its first task into
-// part; returns the halted task.
-std::size_t halt_one_task(const SweepSpec& sp, SweepOptions& whole, SweepOptions& part) {
+// Options of two sweeps in d, one task at a time: whole.h5 without checkpoints, part.h5
+// with one every kCkSteps.
+void ck_options(const TempDir& d, SweepOptions& whole, SweepOptions& part) {
+  whole.out = (d.path() / "whole.h5").string();
+  part.out = (d.path() / "part.h5").string();
   whole.quiet = part.quiet = true;
   whole.workers = part.workers = 1;
-  whole.checkpoint_every_seconds = 0;  // no checkpoints at all
-  part.checkpoint_every_seconds = 0;
+  whole.checkpoint_every_seconds = part.checkpoint_every_seconds = 0;
   part.checkpoint_every_steps = kCkSteps;
+}
+
+// Runs spec uninterrupted into whole, and halted after 3 checkpoints of its first task into
+// part (ck_options); returns the halted task.
+std::size_t halt_one_task(const SweepSpec& sp, SweepOptions& whole, SweepOptions& part) {
   run_sweep(sp, whole);
   EXPECT_FALSE(std::filesystem::exists(task_checkpoint_dir(whole.out)));
   part.halt_after_checkpoints = 3;
@@ -468,8 +474,7 @@ TEST(SweepCheckpoint, AHaltedTaskResumesFromItsCheckpointToTheUninterruptedResul
   for (const std::string& text : {ck_curve_sweep(), ck_run_sweep()}) {
     const SweepSpec sp = parse_sweep(text, "a.toml");
     SweepOptions whole, part;
-    whole.out = (d.path() / "whole.h5").string();
-    part.out = (d.path() / "part.h5").string();
+    ck_options(d, whole, part);
     std::filesystem::remove(whole.out);
     std::filesystem::remove(part.out);
     const std::size_t halted = halt_one_task(sp, whole, part);
@@ -549,8 +554,7 @@ TEST(SweepCheckpoint, ARefusedCheckpointFallsBackToPrevOrTheTaskStartsOver) {
   TempDir d("sweep_ck_bad");
   const SweepSpec sp = parse_sweep(ck_curve_sweep(), "a.toml");
   SweepOptions whole, part;
-  whole.out = (d.path() / "whole.h5").string();
-  part.out = (d.path() / "part.h5").string();
+  ck_options(d, whole, part);
   const std::size_t halted = halt_one_task(sp, whole, part);
   ASSERT_LT(halted, 2u);
   const std::string dir = task_checkpoint_dir(part.out);
@@ -616,11 +620,7 @@ TEST(SweepCheckpoint, ACheckpointThatCannotBeWrittenDoesNotFailTheTask) {
   TempDir d("sweep_ck_nowrite");
   const SweepSpec sp = parse_sweep(ck_curve_sweep(), "a.toml");
   SweepOptions whole, part;
-  whole.out = (d.path() / "whole.h5").string();
-  part.out = (d.path() / "part.h5").string();
-  whole.quiet = part.quiet = true;
-  whole.checkpoint_every_seconds = part.checkpoint_every_seconds = 0;
-  part.checkpoint_every_steps = kCkSteps;
+  ck_options(d, whole, part);
   run_sweep(sp, whole);
   TaskCheckpoints ck;
   ck.dir = task_checkpoint_dir(part.out);
