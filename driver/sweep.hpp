@@ -4,6 +4,8 @@
 // index alone; tasks run in a thread pool (or over MPI ranks, driver/sweep_mpi.cpp) and
 // every finished task is written into one HDF5 result file atomically, so a sweep can be
 // interrupted and resumed and its datasets do not depend on how the tasks were spread.
+// Running tasks checkpoint themselves beside the file (TaskCheckpoints), so a resumed
+// sweep also continues the tasks that were in flight, with the same bits.
 #include <cstdint>
 #include <limits>
 #include <map>
