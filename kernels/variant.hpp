@@ -40,7 +40,10 @@ struct KernelVariant {
   std::string name() const {
     if (general()) return "general";
     std::string n;
-    auto add = [&n](const char* part) { n += (n.empty() ? "" : "-") + std::string(part); };
+    auto add = [&n](const char* part) {
+      if (!n.empty()) n += '-';
+      n += part;
+    };
     if (!friction) add("frictionless");
     if (!rotation) add("norotation");
     if (!damping) add("undamped");

@@ -178,8 +178,10 @@ TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
     const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), 450, &stops, [](const std::string&) {});
     ASSERT_EQ(res.status, 0);
     EXPECT_EQ(stops, 5);  // 450, 900, 1350, 1800 and the end (2000), resumed with nothing left to run
-    if (sets == lean) EXPECT_NE(full.summary_json.find("\"kernel\":\"frictionless-norotation-undamped-monodisperse\""),
-                                std::string::npos) << full.summary_json;
+    if (sets == lean) {
+      EXPECT_NE(full.summary_json.find("\"kernel\":\"frictionless-norotation-undamped-monodisperse\""),
+                std::string::npos) << full.summary_json;
+    }
     EXPECT_EQ(res.state_hash, full.state_hash) << c.backend << " " << (sets.empty() ? "" : sets[0]);
     EXPECT_EQ(without_timing(res.summary_json), without_timing(full.summary_json));
   }

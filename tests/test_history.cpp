@@ -354,7 +354,9 @@ TEST(ContactHistoryConcurrent, OverlappingBatchesFromManyThreads) {
   h.find_batch(keys.data(), keys.size(), got.data(), found.data());
   for (std::size_t n = 0; n < keys.size(); ++n) {
     ASSERT_EQ(found[n], n < covered ? 1 : 0) << n;
-    if (n < covered) ASSERT_EQ(got[n], value_of(keys[n], 0)) << n;
+    if (n < covered) {
+      ASSERT_EQ(got[n], value_of(keys[n], 0)) << n;
+    }
   }
 }
 

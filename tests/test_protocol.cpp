@@ -147,7 +147,9 @@ TEST(Protocol, PressureTargetStopsAtTheFirstJumpWhoseRelaxedPressureReachesIt) {
   EXPECT_EQ(r.res.final.pressure, chosen->r.pressure);
   bool below_next_to_it = false;
   for (const auto& p : r.res.probes) {
-    if (p.jump < chosen->jump) EXPECT_LT(p.r.pressure, target) << "jump " << p.jump;  // monotone here
+    if (p.jump < chosen->jump) {
+      EXPECT_LT(p.r.pressure, target) << "jump " << p.jump;  // monotone here
+    }
     if (p.jump + 1 == chosen->jump) below_next_to_it = p.r.pressure < target;
   }
   EXPECT_TRUE(below_next_to_it);
