@@ -13,6 +13,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "driver/h5.hpp"
 #include "driver/hdf5_out.hpp"
 #include "driver/scene.hpp"
 
@@ -340,14 +341,6 @@ void write_entries(hid_t f, const Bag& bag) {
   H5Pclose(lcpl);
 }
 
-// Flushes a directory, so that the renames in it are on disk too (best effort).
-void fsync_dir(const std::string& dir) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return;
-  ::fsync(fd);
-  ::close(fd);
-}
-
 // The file is built in memory (HDF5's core driver, no backing store) and written with
 // plain POSIX calls, so a full disk is one failed write() with its errno: HDF5 never sees
 // an I/O error (a file it cannot flush stays open in the library and breaks its exit).
@@ -454,7 +447,7 @@ void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_
   if (ec)
     throw CheckpointWriteError("checkpoint not written: cannot rename " + tmp + " to " + path + ": " + ec.message() +
                           "; the last checkpoint is " + prev);
-  fsync_dir(fs::absolute(path).parent_path().string());
+  h5::fsync_dir(fs::absolute(path).parent_path().string());
 }
 
 namespace {

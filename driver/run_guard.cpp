@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "driver/check.hpp"
+#include "driver/h5.hpp"
 #include "kernels/state_hash.hpp"
 
 namespace jamdem {
@@ -45,24 +46,6 @@ int RunGuard::abort(const std::string& kind, const std::string& message, std::ui
   return 3;
 }
 
-namespace {
-
-void set_string_attr(hid_t loc, const char* name, const std::string& value) {
-  if (H5Aexists(loc, name) > 0) H5Adelete(loc, name);
-  const hid_t type = H5Tcopy(H5T_C_S1);
-  H5Tset_size(type, H5T_VARIABLE);
-  H5Tset_cset(type, H5T_CSET_UTF8);
-  const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t a = H5Acreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT);
-  const char* p = value.c_str();
-  const bool ok = a >= 0 && H5Awrite(a, type, &p) >= 0;
-  if (a >= 0) H5Aclose(a);
-  H5Sclose(space);
-  H5Tclose(type);
-  if (!ok) throw std::runtime_error(std::string("HDF5: cannot write attribute ") + name);
-}
-
-}  // namespace
 
 void write_aborted_h5(const std::string& path, const Scene& scene, const System& good,
                       const TimeSeries& ts, const std::string& kind, const std::string& reason,
@@ -75,9 +58,9 @@ void write_aborted_h5(const std::string& path, const Scene& scene, const System&
   const hid_t f = H5Fopen(tmp.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   if (f < 0) throw std::runtime_error(tmp + ": cannot reopen to mark it aborted");
   try {
-    set_string_attr(f, "status", "aborted");
-    set_string_attr(f, "abort_kind", kind);
-    set_string_attr(f, "abort_reason", reason);
+    h5::put_attr(f, "status", "aborted");
+    h5::put_attr(f, "abort_kind", kind);
+    h5::put_attr(f, "abort_reason", reason);
     const hid_t space = H5Screate(H5S_SCALAR);
     const hid_t a = H5Acreate2(f, "abort_step", H5T_NATIVE_UINT64, space, H5P_DEFAULT, H5P_DEFAULT);
     if (a < 0 || H5Awrite(a, H5T_NATIVE_UINT64, &abort_step) < 0)

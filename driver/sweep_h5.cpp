@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "driver/h5.hpp"
 #include "driver/sweep.hpp"
 #include "driver/sweep_internal.hpp"
 
@@ -22,44 +23,14 @@ namespace {
 constexpr std::int64_t kSweepSchema = 1;
 constexpr const char* kFormat = "jamdem-sweep";
 
-struct H5Fail : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using h5::Handle;
+using h5::native;
+using h5::put_attr;
+using h5::string_type;
+using H5Fail = h5::Error;
 
-// An HDF5 handle closed on scope exit.
-class Handle {
- public:
-  Handle(hid_t id, herr_t (*close)(hid_t), const std::string& what) : id_(id), close_(close) {
-    if (id_ < 0) throw H5Fail("HDF5: cannot " + what);
-  }
-  Handle(Handle&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
-  Handle(const Handle&) = delete;
-  Handle& operator=(const Handle&) = delete;
-  ~Handle() {
-    if (id_ >= 0) close_(id_);
-  }
-  operator hid_t() const { return id_; }
-
- private:
-  hid_t id_;
-  herr_t (*close_)(hid_t);
-};
-
-template <class T>
-hid_t native();
-template <>
-hid_t native<double>() { return H5T_NATIVE_DOUBLE; }
-template <>
-hid_t native<std::int64_t>() { return H5T_NATIVE_INT64; }
-
-Handle string_type() {
-  Handle t(H5Tcopy(H5T_C_S1), H5Tclose, "copy a string type");
-  H5Tset_size(t, H5T_VARIABLE);
-  H5Tset_cset(t, H5T_CSET_UTF8);
-  return t;
-}
-
-// Object creation without modification times, so that equal results make equal files.
+// Object creation without modification times, so that equal results make equal files
+// (the *_untracked writers).
 Handle dataset_props() {
   Handle p(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties");
   H5Pset_obj_track_times(p, 0);
@@ -73,40 +44,12 @@ hid_t make_group(hid_t loc, const std::string& name) {
 }
 
 template <class T>
-void put(hid_t loc, const std::string& name, const std::vector<T>& v) {
-  const hsize_t dims[1] = {v.size()};
-  Handle space(H5Screate_simple(1, dims, nullptr), H5Sclose, "create a dataspace");
-  Handle ds(H5Dcreate2(loc, name.c_str(), native<T>(), space, H5P_DEFAULT, dataset_props(), H5P_DEFAULT), H5Dclose,
-            "create dataset " + name);
-  if (!v.empty() && H5Dwrite(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
-    throw H5Fail("HDF5: cannot write " + name);
+void put_untracked(hid_t loc, const std::string& name, const std::vector<T>& v) {
+  h5::put(loc, name, v, dataset_props());
 }
 
-void put_strings(hid_t loc, const std::string& name, const std::vector<std::string>& v, bool scalar = false) {
-  const hsize_t dims[1] = {v.size()};
-  Handle space(scalar ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, dims, nullptr), H5Sclose, "create a dataspace");
-  Handle type = string_type();
-  Handle ds(H5Dcreate2(loc, name.c_str(), type, space, H5P_DEFAULT, dataset_props(), H5P_DEFAULT), H5Dclose,
-            "create dataset " + name);
-  std::vector<const char*> p;
-  for (const auto& s : v) p.push_back(s.c_str());
-  if (!p.empty() && H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data()) < 0)
-    throw H5Fail("HDF5: cannot write " + name);
-}
-
-void put_attr(hid_t loc, const char* name, const std::string& value) {
-  Handle type = string_type();
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose, "create a dataspace");
-  Handle a(H5Acreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose, std::string("create attribute ") + name);
-  const char* p = value.c_str();
-  H5Awrite(a, type, &p);
-}
-
-void put_attr(hid_t loc, const char* name, std::int64_t value) {
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose, "create a dataspace");
-  Handle a(H5Acreate2(loc, name, H5T_NATIVE_INT64, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
-           std::string("create attribute ") + name);
-  H5Awrite(a, H5T_NATIVE_INT64, &value);
+void put_strings_untracked(hid_t loc, const std::string& name, const std::vector<std::string>& v, bool scalar = false) {
+  h5::put_strings(loc, name, v, scalar, dataset_props());
 }
 
 bool has(hid_t loc, const std::string& name) { return H5Lexists(loc, name.c_str(), H5P_DEFAULT) > 0; }
@@ -169,12 +112,12 @@ void put_rows(hid_t g, const std::vector<Row>& rows, const RealField<Row> (&real
   for (const auto& f : reals) {
     std::vector<double> v;
     for (const Row& r : rows) v.push_back(r.*f.p);
-    put(g, f.name, v);
+    put_untracked(g, f.name, v);
   }
   for (const auto& f : ints) {
     std::vector<std::int64_t> v;
     for (const Row& r : rows) v.push_back(r.*f.p);
-    put(g, f.name, v);
+    put_untracked(g, f.name, v);
   }
 }
 
@@ -206,15 +149,12 @@ std::string task_group(std::size_t t) {
   return b;
 }
 
-void fsync_path(const std::string& path, bool dir) {
-  const int fd = ::open(path.c_str(), dir ? O_RDONLY | O_DIRECTORY : O_RDONLY);
-  if (fd < 0) {
-    if (dir) return;  // not every file system lets a folder be opened; the rename still is atomic
-    throw H5Fail("cannot reopen " + path + " to sync it: " + std::strerror(errno));
-  }
+void fsync_file(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw H5Fail("cannot reopen " + path + " to sync it: " + std::strerror(errno));
   const int rc = ::fsync(fd);
   ::close(fd);
-  if (rc != 0 && !dir) throw H5Fail("cannot sync " + path + ": " + std::strerror(errno));
+  if (rc != 0) throw H5Fail("cannot sync " + path + ": " + std::strerror(errno));
 }
 
 void write_contents(hid_t f, const SweepResult& r) {
@@ -230,18 +170,18 @@ void write_contents(hid_t f, const SweepResult& r) {
 
   {
     Handle g(make_group(f, "sweep"), H5Gclose, "create group /sweep");
-    put_strings(g, "definition", {sp.definition()}, true);
-    put_strings(g, "scene", {sp.scene_text}, true);
+    put_strings_untracked(g, "definition", {sp.definition()}, true);
+    put_strings_untracked(g, "scene", {sp.scene_text}, true);
     std::vector<std::string> keys;
     for (const auto& a : sp.axes) keys.push_back(a.key);
-    put_strings(g, "keys", keys);
+    put_strings_untracked(g, "keys", keys);
     put_attr(g, "samples", static_cast<std::int64_t>(sp.samples));
     put_attr(g, "points", static_cast<std::int64_t>(sp.points()));
     Handle ax(make_group(g, "axes"), H5Gclose, "create group /sweep/axes");
     for (const auto& a : sp.axes) {
-      if (a.type == GridAxis::Type::Real) put(ax, a.key, a.reals);
-      else if (a.type == GridAxis::Type::Integer || a.type == GridAxis::Type::Boolean) put(ax, a.key, a.integers);
-      else put_strings(ax, a.key, a.strings);
+      if (a.type == GridAxis::Type::Real) put_untracked(ax, a.key, a.reals);
+      else if (a.type == GridAxis::Type::Integer || a.type == GridAxis::Type::Boolean) put_untracked(ax, a.key, a.integers);
+      else put_strings_untracked(ax, a.key, a.strings);
     }
   }
 
@@ -263,31 +203,31 @@ void write_contents(hid_t f, const SweepResult& r) {
     seed[t] = r.seeds.empty() ? -1 : r.seeds[t];
     set[t] = r.sets.empty() ? "" : r.sets[t];
   }
-  put(s, "task", task);
-  put(s, "point", point);
-  put(s, "sample", sample);
-  put(s, "seed", seed);
+  put_untracked(s, "task", task);
+  put_untracked(s, "point", point);
+  put_untracked(s, "sample", sample);
+  put_untracked(s, "seed", seed);
   for (std::size_t a = 0; a < sp.axes.size(); ++a) {
     const GridAxis& ax = sp.axes[a];
     if (ax.type == GridAxis::Type::Real) {
       std::vector<double> v;
       for (std::size_t t = 0; t < n; ++t) v.push_back(ax.reals[levels[t][a]]);
-      put(s, ax.key, v);
+      put_untracked(s, ax.key, v);
     } else if (ax.type == GridAxis::Type::Integer || ax.type == GridAxis::Type::Boolean) {
       std::vector<std::int64_t> v;
       for (std::size_t t = 0; t < n; ++t) v.push_back(ax.integers[levels[t][a]]);
-      put(s, ax.key, v);
+      put_untracked(s, ax.key, v);
     } else {
       std::vector<std::string> v;
       for (std::size_t t = 0; t < n; ++t) v.push_back(ax.strings[levels[t][a]]);
-      put_strings(s, ax.key, v);
+      put_strings_untracked(s, ax.key, v);
     }
   }
-  put_strings(s, "set", set);
-  put_strings(s, "status", status);
-  put_strings(s, "message", message);
+  put_strings_untracked(s, "set", set);
+  put_strings_untracked(s, "status", status);
+  put_strings_untracked(s, "message", message);
   put_rows(s, r.tasks, kTaskReals, kTaskInts);
-  put_strings(s, "state_hash", hash);
+  put_strings_untracked(s, "state_hash", hash);
 
   Handle tg(make_group(f, "tasks"), H5Gclose, "create group /tasks");
   for (std::size_t t = 0; t < n; ++t) {
@@ -319,14 +259,14 @@ void write_contents(hid_t f, const SweepResult& r) {
     tcpu[t] = tr.thread_cpu_seconds;
     worker[t] = tr.worker;
   }
-  put(tm, "wall_seconds", wall);
-  put(tm, "cpu_seconds", cpu);
-  put(tm, "thread_cpu_seconds", tcpu);
-  put(tm, "threads", threads);
-  put_strings(tm, "worker", worker);
-  put(tm, "resumes", resumes);
-  put(tm, "resumed_from", resumed_from);
-  put(tm, "checkpoints", checkpoints);
+  put_untracked(tm, "wall_seconds", wall);
+  put_untracked(tm, "cpu_seconds", cpu);
+  put_untracked(tm, "thread_cpu_seconds", tcpu);
+  put_untracked(tm, "threads", threads);
+  put_strings_untracked(tm, "worker", worker);
+  put_untracked(tm, "resumes", resumes);
+  put_untracked(tm, "resumed_from", resumed_from);
+  put_untracked(tm, "checkpoints", checkpoints);
 }
 
 }  // namespace
@@ -342,12 +282,12 @@ void write_sweep_h5(const std::string& path, const SweepResult& r) {
     fs::remove(tmp, ec);
     throw std::runtime_error(std::string("cannot write the sweep result ") + path + ": " + e.what());
   }
-  fsync_path(tmp, false);
+  fsync_file(tmp);
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
   const auto dir = fs::path(path).parent_path();
-  fsync_path(dir.empty() ? "." : dir.string(), true);
+  h5::fsync_dir(dir.empty() ? "." : dir.string());
 }
 
 SweepResult read_sweep_h5(const std::string& path) {
