@@ -182,6 +182,22 @@ std::optional<std::string> dt_refusal(const Scene& scene, const SceneStability& 
          " (jamdem check SCENE prints every limit), or --force to run anyway";
 }
 
+Throughput measure_throughput(Backend& backend, const System& sys, std::uint64_t warm, std::uint64_t max_steps,
+                              double seconds) {
+  System probe = sys;
+  for (std::uint64_t k = 0; k < warm; ++k) backend.step(probe);
+  const auto t0 = std::chrono::steady_clock::now();
+  Throughput t;
+  double el = 0;
+  while (t.steps < max_steps && el < seconds) {
+    backend.step(probe);
+    ++t.steps;
+    el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  t.rate = el > 0 ? static_cast<double>(t.steps) * static_cast<double>(sys.p.n) / el : 0;
+  return t;
+}
+
 int check_command(const CheckOptions& opt) {
   Scene scene;
   System sys;
@@ -241,20 +257,10 @@ int check_command(const CheckOptions& opt) {
   double rate = opt.throughput;
   std::string how = "stated";
   if (!(rate > 0) && sys.p.n > 0 && scene.steps > 0) {
-    System probe = sys;
-    const std::uint64_t warm = std::min<std::uint64_t>(20, scene.steps);
     try {
-      for (std::uint64_t k = 0; k < warm; ++k) backend->step(probe);
-      const auto t0 = std::chrono::steady_clock::now();
-      std::uint64_t k = 0;
-      double el = 0;
-      while (k < scene.steps && el < 0.5) {
-        backend->step(probe);
-        ++k;
-        el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      }
-      rate = el > 0 ? static_cast<double>(k) * static_cast<double>(sys.p.n) / el : 0;
-      how = "measured on " + std::to_string(k) + " steps of this scene, backend " + backend->name();
+      const Throughput t = measure_throughput(*backend, sys, std::min<std::uint64_t>(20, scene.steps), scene.steps, 0.5);
+      rate = t.rate;
+      how = "measured on " + std::to_string(t.steps) + " steps of this scene, backend " + backend->name();
     } catch (const std::exception& e) {
       how = std::string("not measured: ") + e.what();
     }

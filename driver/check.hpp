@@ -1,6 +1,7 @@
 #pragma once
 // `jamdem check SCENE`: the derived physics of a scene and the stability limit of each
 // integrator (docs/stability.md); the dt refusal shared with `jamdem run`.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -63,6 +64,17 @@ SceneStability scene_stability(const Scene& scene, const System& initial, bool o
 // The message `jamdem run` and `jamdem check` print when dt is above the scene's limit
 // (or when the integrator has no stable dt for it); nothing when dt is below it.
 std::optional<std::string> dt_refusal(const Scene& scene, const SceneStability& st);
+
+class Backend;  // backends/backend.hpp
+
+// Particle-steps per second of backend stepping a copy of sys: `warm` untimed steps, then
+// steps until `seconds` have passed or max_steps were timed. steps: how many were timed.
+struct Throughput {
+  double rate = 0;
+  std::uint64_t steps = 0;
+};
+Throughput measure_throughput(Backend& backend, const System& sys, std::uint64_t warm, std::uint64_t max_steps,
+                              double seconds);
 
 struct CheckOptions {
   std::string scene_path;

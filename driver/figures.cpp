@@ -15,10 +15,12 @@
 #include <thread>
 
 #include "backends/backend.hpp"
+#include "driver/check.hpp"
 #include "driver/protocol.hpp"
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
 #include "driver/sweep.hpp"
+#include "driver/sweep_internal.hpp"
 
 namespace jamdem {
 
@@ -156,34 +158,18 @@ double measure_throughput(const FiguresProfile& p, const std::string& backend) {
   System s;
   build_system(parse_scene(text, "<figures throughput>", {}), s);
   auto b = make_backend(backend, 1);
-  for (int k = 0; k < 50; ++k) b->step(s);
-  const auto t0 = std::chrono::steady_clock::now();
-  std::uint64_t k = 0;
-  double el = 0;
-  while (el < 0.5) {
-    b->step(s);
-    ++k;
-    el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  }
-  return static_cast<double>(k) * static_cast<double>(s.p.n) / el;
+  return measure_throughput(*b, s, 50, ~std::uint64_t{0}, 0.5).rate;
 }
 
-// Tasks of the sweep not yet recorded in out (all when out is absent or unreadable:
-// run_sweep then says why).
-std::vector<std::size_t> pending_tasks(const SweepSpec& spec, const fs::path& out) {
+// Tasks of the sweep not yet recorded in out, by the sweep's own resume rule (throws
+// InputError when out holds another sweep).
+std::vector<std::size_t> pending_tasks(const SweepPlan& plan, const fs::path& out) {
+  SweepOptions so;
+  so.out = out.string();
+  const SweepResult r = sweep_detail::initial_result(plan, so);
   std::vector<std::size_t> todo;
-  std::vector<bool> done(spec.tasks(), false);
-  if (fs::exists(out)) {
-    try {
-      const SweepResult r = read_sweep_h5(out.string());
-      if (r.spec.definition() == spec.definition())
-        for (std::size_t t = 0; t < r.tasks.size() && t < done.size(); ++t)
-          done[t] = r.tasks[t].status != TaskStatus::Pending;
-    } catch (const std::exception&) {
-    }
-  }
-  for (std::size_t t = 0; t < done.size(); ++t)
-    if (!done[t]) todo.push_back(t);
+  for (std::size_t t = 0; t < r.tasks.size(); ++t)
+    if (r.tasks[t].status == TaskStatus::Pending) todo.push_back(t);
   return todo;
 }
 
@@ -242,13 +228,14 @@ int figures_command(const FiguresOptions& opt) {
                 prof.samples_moduli, prof.max_relax_steps);
     for (std::size_t k = 0; k < specs.size(); ++k) {
       SweepPlan plan;
+      std::vector<std::size_t> todo;
       try {
         plan = plan_sweep(specs[k]);
+        todo = pending_tasks(plan, dir / (sweeps[k].name + ".h5"));
       } catch (const std::exception& e) {
         std::fprintf(stderr, "jamdem: error: %s\n", e.what());
         return 2;
       }
-      const auto todo = pending_tasks(specs[k], dir / (sweeps[k].name + ".h5"));
       double ps = 0;
       for (auto t : todo) ps += projected_particle_steps(plan.tasks[t].scene);
       std::printf("  %-12s %4zu tasks, %4zu to run, %.3g particle-steps\n", sweeps[k].name.c_str(),
