@@ -11,6 +11,7 @@ add_library(jamdem_driver
   run_guard.cpp
   scene.cpp
   setup.cpp
+  spawn.cpp
   sweep.cpp
   sweep_h5.cpp)
 target_link_libraries(jamdem_driver PUBLIC jamdem_backends toml11::toml11 hdf5::hdf5 Threads::Threads)

@@ -18,6 +18,7 @@
 #include "backends/backend.hpp"
 #include "driver/check.hpp"
 #include "driver/hdf5_out.hpp"
+#include "driver/spawn.hpp"
 #include "driver/protocol.hpp"
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
@@ -586,9 +587,9 @@ int accuracy_command(const AccuracyOptions& opt) {
     std::fprintf(stderr, "jamdem: no plots: needs /usr/bin/python3 and %s\n", script.c_str());
     return 0;
   }
-  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + opt.out + "'";
-  if (std::system(cmd.c_str()) != 0) {
-    std::fprintf(stderr, "jamdem: the plot script failed: %s\n", cmd.c_str());
+  const std::vector<std::string> argv{"/usr/bin/python3", script, opt.out};
+  if (!run_child(argv).ok()) {
+    std::fprintf(stderr, "jamdem: the plot script failed: %s\n", shell_quoted(argv).c_str());
     return 3;
   }
   return 0;

@@ -17,6 +17,7 @@
 #include "backends/backend.hpp"
 #include "driver/check.hpp"
 #include "driver/protocol.hpp"
+#include "driver/spawn.hpp"
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
 #include "driver/sweep.hpp"
@@ -278,9 +279,9 @@ int figures_command(const FiguresOptions& opt) {
     std::fprintf(stderr, "jamdem: error: no figures: needs /usr/bin/python3 and %s\n", script.c_str());
     return 4;
   }
-  const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + dir.string() + "'";
-  if (std::system(cmd.c_str()) != 0) {
-    std::fprintf(stderr, "jamdem: error: the plot script failed: %s\n", cmd.c_str());
+  const std::vector<std::string> argv{"/usr/bin/python3", script.string(), dir.string()};
+  if (!run_child(argv).ok()) {
+    std::fprintf(stderr, "jamdem: error: the plot script failed: %s\n", shell_quoted(argv).c_str());
     return 4;
   }
   return status;

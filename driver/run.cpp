@@ -12,6 +12,7 @@
 
 #include "backends/backend.hpp"
 #include "driver/hdf5_out.hpp"
+#include "driver/spawn.hpp"
 #include "driver/protocol.hpp"
 #include "driver/run_guard.hpp"
 #include "driver/setup.hpp"
@@ -82,11 +83,11 @@ std::string draw_packing(const std::string& h5, const std::string& png) {
     std::fprintf(stderr, "jamdem: warning: no PNG: the plot script %s is missing\n", script.c_str());
     return "not written (plot script missing)";
   }
-  const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + h5 + "' '" + png + "'";
-  const int rc = std::system(cmd.c_str());
-  if (rc != 0) {
-    std::fprintf(stderr, "jamdem: warning: no PNG: `%s` failed (matplotlib and h5py for /usr/bin/python3: .ci/setup installs them)\n",
-                 cmd.c_str());
+  const std::vector<std::string> argv{"/usr/bin/python3", script.string(), h5, png};
+  const ChildResult rc = run_child(argv);
+  if (!rc.ok()) {
+    std::fprintf(stderr, "jamdem: warning: no PNG: `%s` failed%s%s (matplotlib and h5py for /usr/bin/python3: .ci/setup installs them)\n",
+                 shell_quoted(argv).c_str(), rc.started ? "" : ": ", rc.error.c_str());
     return "not written (plot script failed)";
   }
   return "";

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "driver/figures.hpp"
+#include "driver/spawn.hpp"
 #include "tests/bin_util.hpp"
 
 using namespace jamdem;
@@ -54,11 +55,17 @@ TEST(Figures, DryRunPrintsTheProjectionAndRunsNothing) {
   EXPECT_NE(r.out.find(" 640 tasks"), std::string::npos) << r.out;
 }
 
+// The folder's name has quotes, `$()`, `;`, a newline and non-ASCII: the plot script gets
+// it as it is spelt (no shell), and nothing named INJECTED appears.
 TEST(Figures, SmokeProfileDrawsEveryFigureAndReusesItsResults) {
   const TempDir d("figures_smoke");
-  const auto r = run_bin(d, "figures --profile smoke --out out --quiet");
+  const std::string name = "o'u\"t $(touch INJECTED) ;touch INJECTED; \xc3\xbc\nx";
+  const std::string arg = jamdem::shell_quoted({name});
+  const auto r = run_bin(d, "figures --profile smoke --out " + arg + " --quiet");
   ASSERT_EQ(r.rc, 0) << r.out << r.err;
-  const fs::path out = d.path() / "out";
+  const fs::path out = d.path() / name;
+  for (const auto& e : fs::recursive_directory_iterator(d.path()))
+    EXPECT_NE(e.path().filename().string(), "INJECTED") << e.path();
   for (const char* f : {"fig2_p_phi", "fig3_phi_c", "fig4_moduli", "fig5_psi6", "error_vs_time"})
     for (const char* ext : {".png", ".svg"}) EXPECT_GT(fs::file_size(out / (std::string(f) + ext)), 1000u) << f << ext;
   for (const char* f : {"curves_mu0.h5", "curves_mu04.h5", "moduli.h5", "results.csv", "results.md"})
@@ -73,7 +80,7 @@ TEST(Figures, SmokeProfileDrawsEveryFigureAndReusesItsResults) {
   EXPECT_TRUE(std::isfinite(table_value(md, "psi_6", "slip literal"))) << md;
   EXPECT_NE(md.find("## Error vs run time"), std::string::npos) << md;
   // again: every task is in the result files, nothing runs, the tables are the same
-  const auto again = run_bin(d, "figures --profile smoke --out out --quiet");
+  const auto again = run_bin(d, "figures --profile smoke --out " + arg + " --quiet");
   ASSERT_EQ(again.rc, 0) << again.err;
   EXPECT_NE(again.out.find("0 to run"), std::string::npos) << again.out;
   const std::string md2 = slurp(out / "results.md");
