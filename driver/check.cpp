@@ -8,6 +8,8 @@
 #include <limits>
 #include <numbers>
 
+#include <Eigen/Dense>
+
 #include "backends/backend.hpp"
 #include "driver/setup.hpp"
 
@@ -106,15 +108,67 @@ SceneStability analyse_stability(const ContactParams& law, const std::vector<dou
     }
     if (net && net->lambda_n > 0) {
       const double dn = critical_dt(me, {law.kn * net->lambda_n, law.eta_n * net->lambda_n, false});
-      if (dn < lim.dt_crit) lim = {me, dn, "normal, dense packing"};
+      if (dn < lim.dt_crit) lim = {me, dn, "normal, collective"};
       const bool tang = law.mu > 0 && (law.kt > 0 || law.eta_t > 0) && net->lambda_t > 0;
       const double dtt = tang ? critical_dt(me, {law.kt * net->lambda_t, law.eta_t * net->lambda_t, true}) : 0;
-      if (tang && dtt < lim.dt_crit) lim = {me, dtt, "tangential, dense packing"};
+      if (tang && dtt < lim.dt_crit) lim = {me, dtt, "tangential, collective"};
     }
     st.limits.push_back(lim);
     if (mine) st.scene = lim;
   }
   return st;
+}
+
+namespace {
+
+// Largest eigenvalues of the per-disk matrices of the local bound (docs/stability.md,
+// "A bound for any packing") for a disk of mass mi and diameter di with k neighbours of mass
+// mj, placed in two arcs (c of them centred on angle 0, k - c on angle pi) at the smallest
+// angular spacing delta that equal neighbours allow: the arrangement that loads one
+// direction most. Normal: lambda_max(sum w n n^T) / mi; tangential with rotation:
+// lambda_max(sum w h h^T) with h = (t / sqrt(mi), -(di/2) / sqrt(Ii)); w = 1 + sqrt(mi/mj).
+std::pair<double, double> local_bound(double mi, double mj, int k, int c, double delta) {
+  const double w = 1.0 + std::sqrt(mi / mj);
+  Eigen::Matrix2d nn = Eigen::Matrix2d::Zero();
+  Eigen::Matrix3d hh = Eigen::Matrix3d::Zero();
+  auto add = [&](double th) {
+    const Eigen::Vector2d n(std::cos(th), std::sin(th));
+    nn += w * n * n.transpose();
+    const Eigen::Vector3d h(-n.y(), n.x(), -std::numbers::sqrt2);  // units of 1/sqrt(mi); (di/2)^2/Ii = 2/mi
+    hh += w * h * h.transpose();
+  };
+  for (int a = 0; a < c; ++a) add((a - 0.5 * (c - 1)) * delta);
+  for (int a = 0; a < k - c; ++a) add(std::numbers::pi + (a - 0.5 * (k - c - 1)) * delta);
+  const double ln = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(nn).eigenvalues().maxCoeff();
+  const double lt = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(hh).eigenvalues().maxCoeff();
+  return {ln / mi, lt / mi};
+}
+
+}  // namespace
+
+NetworkStiffness neighbourhood_bound(const std::vector<double>& diameters, double density) {
+  NetworkStiffness b;
+  for (double di : diameters)
+    for (double dj : diameters) {
+      const double mi = disk_mass(di, density), mj = disk_mass(dj, density);
+      // Equal disks of diameter dj touching disk i and each other: angular spacing delta.
+      const double delta = 2.0 * std::asin(std::min(1.0, dj / (di + dj)));
+      const int zmax = static_cast<int>(std::floor(2.0 * std::numbers::pi / delta + 1e-9));
+      for (int k = 1; k <= zmax; ++k)
+        for (int c = 0; c <= k; ++c) {
+          // the two arcs must not overlap: each spans (count - 1) delta, and they are pi apart
+          const int big = std::max(c, k - c), small = std::min(c, k - c);
+          if (small > 0 && 0.5 * (big - 1) * delta + 0.5 * (small - 1) * delta + delta > std::numbers::pi + 1e-12) continue;
+          if (small == 0 && (big - 1) * delta > 2.0 * std::numbers::pi - delta + 1e-12) continue;
+          const auto [ln, lt] = local_bound(mi, mj, k, c, delta);
+          if (ln > b.lambda_n) {
+            b.lambda_n = ln;
+            b.mean_z = k;
+          }
+          b.lambda_t = std::max(b.lambda_t, lt);
+        }
+    }
+  return b;
 }
 
 NetworkStiffness dense_reference(const Scene& scene, const System& initial) {
@@ -160,9 +214,20 @@ NetworkStiffness dense_reference(const Scene& scene, const System& initial) {
 }
 
 SceneStability scene_stability(const Scene& scene, const System& initial, bool only_scene_method) {
-  const NetworkStiffness net = dense_reference(scene, initial);
-  return analyse_stability(scene.law, distinct_diameters(initial), scene.density, scene.integrator,
-                           scene.adams_order, &net, only_scene_method);
+  const std::vector<double> diam = distinct_diameters(initial);
+  const NetworkStiffness ref = dense_reference(scene, initial);
+  const NetworkStiffness bound = neighbourhood_bound(diam, scene.density);
+  NetworkStiffness net = ref;  // the enforced limit: the bound, or a packing beyond it
+  net.lambda_n = std::max(ref.lambda_n, bound.lambda_n);
+  net.lambda_t = std::max(ref.lambda_t, bound.lambda_t);
+  SceneStability st = analyse_stability(scene.law, diam, scene.density, scene.integrator, scene.adams_order, &net,
+                                        only_scene_method);
+  st.bound = bound;
+  st.reference = ref;
+  st.reference_limits =
+      analyse_stability(scene.law, diam, scene.density, scene.integrator, scene.adams_order, &ref, only_scene_method)
+          .limits;
+  return st;
 }
 
 std::optional<std::string> dt_refusal(const Scene& scene, const SceneStability& st) {
@@ -233,24 +298,32 @@ int check_command(const CheckOptions& opt) {
   std::printf("  (zeta: damping ratio, > 1 overdamped; zeta_t: the tangential mode with rotation,"
               " meff/3, while sticking;\n   tunnel speed: head-on approach speed at which the"
               " centres meet (pairs) or the centre reaches the wall)\n");
-  if (st.network.contacts > 0) {
-    double pair_n = 0, pair_t = 0;
-    for (const auto& p : st.pairs) {
-      pair_n = std::max(pair_n, p.normal.k_over_m / scene.law.kn);
-      pair_t = std::max(pair_t, 3.0 / p.meff);
-    }
-    std::printf("\n  dense packing (256 disks of these sizes at phi 0.85, relaxed; %zu contacts, z = %.2f):\n"
+  double pair_n = 0, pair_t = 0;
+  for (const auto& p : st.pairs) {
+    pair_n = std::max(pair_n, p.normal.k_over_m / scene.law.kn);
+    pair_t = std::max(pair_t, 3.0 / p.meff);
+  }
+  if (st.bound.lambda_n > 0)
+    std::printf("\n  any packing of these disks (bound, docs/stability.md; %g neighbours at most):\n"
+                "  largest eigenvalue of M^-1 G at most: normal %.4g (%.2f x the stiffest pair), tangential"
+                " with rotation %.4g (%.2f x)\n",
+                st.bound.mean_z, st.bound.lambda_n, st.bound.lambda_n / pair_n, st.bound.lambda_t,
+                st.bound.lambda_t / pair_t);
+  if (st.reference.contacts > 0)
+    std::printf("  reference packing (256 disks of these sizes at phi 0.85, relaxed%s; %zu contacts, z = %.2f):\n"
                 "  largest eigenvalue of M^-1 G: normal %.4g (%.2f x the stiffest pair), tangential"
                 " with rotation %.4g (%.2f x)\n",
-                st.network.contacts, st.network.mean_z, st.network.lambda_n,
-                st.network.lambda_n / pair_n, st.network.lambda_t, st.network.lambda_t / pair_t);
-  }
+                sys.nl.size() > 0 ? ", or the scene's own contacts" : "", st.reference.contacts, st.reference.mean_z,
+                st.reference.lambda_n, st.reference.lambda_n / pair_n, st.reference.lambda_t,
+                st.reference.lambda_t / pair_t);
   std::printf("\n  critical time step (linear stability of the stiffest mode; docs/stability.md)\n");
-  std::printf("  integrator  dt_crit      dt/dt_crit  stiffest mode\n");
-  for (const auto& l : st.limits) {
+  std::printf("  integrator  dt_crit      dt/dt_crit  reference   stiffest mode (any packing)\n");
+  for (std::size_t k = 0; k < st.limits.size(); ++k) {
+    const auto& l = st.limits[k];
     const bool mine = l.method.kind == st.scene.method.kind && l.method.order == st.scene.method.order;
-    std::printf("  %-11s %-12s %-11s %s%s\n", l.method.name().c_str(), g(l.dt_crit, 6).c_str(),
-                l.dt_crit > 0 ? g(scene.dt / l.dt_crit, 3).c_str() : "inf", l.mode.c_str(),
+    const double ref = k < st.reference_limits.size() ? st.reference_limits[k].dt_crit : l.dt_crit;
+    std::printf("  %-11s %-12s %-11s %-11s %s%s\n", l.method.name().c_str(), g(l.dt_crit, 6).c_str(),
+                l.dt_crit > 0 ? g(scene.dt / l.dt_crit, 3).c_str() : "inf", g(ref, 4).c_str(), l.mode.c_str(),
                 mine ? "   <- this scene" : "");
   }
   // Projected cost.

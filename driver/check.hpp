@@ -36,9 +36,13 @@ struct ModeLimit {
 
 struct SceneStability {
   std::vector<PairPhysics> pairs;
-  NetworkStiffness network;       // the dense packing used for the collective modes
+  NetworkStiffness network;       // the collective modes used (scene_stability: the larger of bound and reference)
   std::vector<ModeLimit> limits;  // verlet, adams-1 .. adams-5
   ModeLimit scene;                // the scene's integrator
+  // scene_stability only: the bound for any packing of these disks, the reference packing
+  // (and the scene's own initial contacts), and the limits of that reference alone.
+  NetworkStiffness bound, reference;
+  std::vector<ModeLimit> reference_limits;
 };
 
 // Distinct diameters of the particles (sorted; for more than 8 sizes: the 4 smallest and
@@ -58,7 +62,15 @@ SceneStability analyse_stability(const ContactParams& law, const std::vector<dou
 // state when it has contacts. The larger eigenvalues of the two.
 NetworkStiffness dense_reference(const Scene& scene, const System& initial);
 
-// Both together: what `jamdem check` prints and what `jamdem run` enforces.
+// A bound on the collective modes of any packing of disks of these diameters (no
+// overlap between neighbours): the largest eigenvalues of M^-1 G_n and M^-1 G_t are at most
+// the largest over disks of a per-disk matrix of its contacts (docs/stability.md, "A bound
+// for any packing"), maximised over the neighbourhoods these sizes allow. For one size it
+// is attained by the triangular crystal (normal 6/m, tangential with rotation 24/m).
+NetworkStiffness neighbourhood_bound(const std::vector<double>& diameters, double density);
+
+// The limits over the pairs and the larger of neighbourhood_bound and dense_reference:
+// what `jamdem check` prints and what `jamdem run` enforces.
 SceneStability scene_stability(const Scene& scene, const System& initial, bool only_scene_method = false);
 
 // The message `jamdem run` and `jamdem check` print when dt is above the scene's limit

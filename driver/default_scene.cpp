@@ -32,7 +32,7 @@ kind = "compact"
 strain_rate = 1.42e-3
 pressure_target = 0.025
 ke_threshold = 1e-14
-max_relax_steps = 100000
+max_relax_steps = 200000
 
 [biaxial]
 enabled = true

@@ -75,10 +75,31 @@ void write_relaxed(hid_t g, const std::vector<const Relaxed*>& rs) {
   h5::put(g, "relax_steps", ucol([](const Relaxed& r) { return r.relax.steps; }));
   h5::put(g, "static", ucol([](const Relaxed& r) -> std::uint64_t { return r.relax.reached ? 1 : 0; }));
   h5::put(g, "pressure_drift", col([](const Relaxed& r) { return r.relax.pressure_drift; }));
+  h5::put(g, "static_literal", ucol([](const Relaxed& r) -> std::uint64_t { return r.relax.literal_static ? 1 : 0; }));
+  h5::put(g, "force_imbalance", col([](const Relaxed& r) { return r.relax.force_imbalance; }));
+  h5::put(g, "torque_imbalance", col([](const Relaxed& r) { return r.relax.torque_imbalance; }));
+  h5::put(g, "kinetic_energy_network", col([](const Relaxed& r) { return r.relax.ke_network; }));
+  h5::put(g, "kinetic_energy_rattlers", col([](const Relaxed& r) { return r.relax.ke_rattlers; }));
+  h5::put(g, "unjammed", ucol([](const Relaxed& r) -> std::uint64_t { return r.relax.unjammed ? 1 : 0; }));
+  h5::put(g, "dt_crit", col([](const Relaxed& r) { return r.dt_crit; }));
+  h5::put(g, "dt_over_limit", col([](const Relaxed& r) { return r.dt_over_limit; }));
 }
 
 void write_protocol(hid_t f, const Scene& scene, const ProtocolResult& r) {
   h5::put_attr(f, "protocol", kind_name(scene.protocol.kind));
+  {
+    const hid_t g = group(f, "relaxations");
+    h5::put(g, "steps", r.relax_steps);
+    const StepStats st = step_stats(r.relax_steps);
+    h5::put_attr<std::int64_t>(g, "steps_min", static_cast<std::int64_t>(st.min));
+    h5::put_attr<std::int64_t>(g, "steps_median", static_cast<std::int64_t>(st.median));
+    h5::put_attr<std::int64_t>(g, "steps_max", static_cast<std::int64_t>(st.max));
+    h5::put_attr<std::int64_t>(g, "guard_hits", static_cast<std::int64_t>(r.relax_guard_hits));
+    h5::put_attr<std::int64_t>(g, "static_literal", static_cast<std::int64_t>(r.literal_static));
+    h5::put_attr<std::int64_t>(g, "unjammed", static_cast<std::int64_t>(r.unjammed));
+    h5::put_attr<double>(g, "dt_over_limit", r.dt_over_limit);
+    H5Gclose(g);
+  }
   if (r.has_final) {
     const hid_t g = group(f, "measurements");
     write_relaxed(g, {&r.final});

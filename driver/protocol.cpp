@@ -2,6 +2,7 @@
 
 #include "driver/run_guard.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -9,9 +10,12 @@
 #include <map>
 #include <memory>
 
+#include "driver/check.hpp"
 #include "driver/checkpoint.hpp"
 #include "driver/setup.hpp"
+#include "kernels/stability.hpp"
 #include "kernels/state_hash.hpp"
+#include "kernels/step_kernels.hpp"
 
 namespace jamdem {
 
@@ -217,7 +221,12 @@ class Runner {
   struct RelaxFrame {      // the relaxation that is running
     bool active = false;
     std::uint64_t steps = 0;
-    double p_tenth = std::numeric_limits<double>::quiet_NaN(), ke_start = 0;
+    double ke_start = 0;
+    std::vector<double> p_hist;  // judged pressure at the last judgements (every 100 steps), oldest first
+    std::uint64_t judged_at = std::numeric_limits<std::uint64_t>::max();  // relaxation step of the last one
+    double measure_start = 0;    // the criterion's measure at the start (for the ETA)
+    // relaxation step since which no judgement found a load-bearing network (max: it has one)
+    std::uint64_t unjammed_since = std::numeric_limits<std::uint64_t>::max();
   } rf_;
   struct CompactFrame {    // the compaction that is running
     bool active = false, in_after = false;  // in_after: deciding after jump k (forks relax there)
@@ -279,70 +288,176 @@ class Runner {
                      "; run.dt = " + std::to_string(sc_.dt) + " may be too large for this scene");
   }
 
-  // Steps until the kinetic energy (translational + rotational) is below ke_threshold, or
-  // max_relax_steps have run (reported as not reached, never as static).
+  // Relaxation to a static state (protocol.static_criterion, docs/scenes.md): steps until
+  // the state is static or max_relax_steps have run (reported as not reached, never as
+  // static). Every kJudgeEvery steps (after min_relax_steps) the network balance and the
+  // judged pressure are taken; the "ke" criterion is judged after every step as before.
+  // A state with no load-bearing network at every judgement over kUnjammedWindow steps is
+  // unjammed: its static pressure is 0 and the relaxation ends (a gas of rattlers would
+  // take far longer than the guard to come to rest, and nothing it does carries load).
+  static constexpr std::uint64_t kJudgeEvery = 100, kDriftWindow = 1000, kUnjammedWindow = 10000;
+  static constexpr std::size_t kHist = kDriftWindow / kJudgeEvery + 1;
+
   double relax_ke(const System& s) const {
     return pr_.ke_without_free_spin ? kinetic_energy_without_free_spin(s) : kinetic_energy(s);
   }
 
+  struct Judgement {
+    bool is_static = false;
+    bool unjammed = false;  // no network for kUnjammedWindow steps
+    NetworkBalance nb;
+    double drift = std::numeric_limits<double>::quiet_NaN();
+  };
+
+  // The network criterion on s after `steps` steps of relaxation; records the pressure.
+  Judgement judge(const System& s, std::uint64_t steps) {
+    Judgement j;
+    j.nb = network_balance(s, sc_.measure);
+    const double p = judged(measure(s, sc_.measure, false));
+    if (!std::isfinite(p) || !std::isfinite(j.nb.ke_network + j.nb.ke_rattlers)) nonfinite(s);
+    if (rf_.judged_at != steps) {  // a resumed relaxation judges its first state again without recording it twice
+      rf_.p_hist.push_back(p);
+      if (rf_.p_hist.size() > kHist) rf_.p_hist.erase(rf_.p_hist.begin());
+      rf_.judged_at = steps;
+    }
+    if (rf_.p_hist.size() == kHist) j.drift = std::fabs(p - rf_.p_hist.front()) / std::fabs(p);
+    if (j.nb.rattlers == s.p.n) {  // no network to balance
+      if (rf_.unjammed_since == std::numeric_limits<std::uint64_t>::max()) rf_.unjammed_since = steps;
+      j.unjammed = steps - rf_.unjammed_since >= kUnjammedWindow;
+      j.is_static = kinetic_energy(s) < pr_.ke_threshold;
+      return j;
+    }
+    rf_.unjammed_since = std::numeric_limits<std::uint64_t>::max();
+    j.is_static = j.nb.force_imbalance < pr_.force_tolerance && j.nb.torque_imbalance < pr_.force_tolerance &&
+                  j.nb.ke_network < pr_.ke_threshold && j.drift < pr_.drift_tolerance;
+    return j;
+  }
+
+  // What the ETA follows: the largest of the network's three ratios to their tolerances.
+  double progress_measure(const Judgement& j) const {
+    if (!pr_.static_network) return 0;
+    return std::max({j.nb.force_imbalance / pr_.force_tolerance, j.nb.torque_imbalance / pr_.force_tolerance,
+                     j.nb.ke_network / pr_.ke_threshold});
+  }
+
   RelaxResult relax(System& s, const char* what, bool main) {
     RelaxResult r;
-    double ke = relax_ke(s);  // a function of the state: the same after a resume
     if (resume_) {
       r.steps = rf_.steps;
       resume_ = false;
     } else {
-      rf_ = RelaxFrame{true, 0, std::numeric_limits<double>::quiet_NaN(), ke};
+      rf_ = RelaxFrame{true, 0, relax_ke(s), {}, std::numeric_limits<std::uint64_t>::max(), 0,
+                       std::numeric_limits<std::uint64_t>::max()};
     }
-    const double ke_start = rf_.ke_start;
     const auto t_start = Clock::now();
     const std::uint64_t steps_start = r.steps;
-    const std::uint64_t tenth_left = pr_.max_relax_steps - pr_.max_relax_steps / 10;
-    while ((r.steps < pr_.min_relax_steps || !(ke < pr_.ke_threshold)) && r.steps < pr_.max_relax_steps) {
+    Judgement last;
+    bool have_last = false;
+    auto done = [&]() {
+      const bool due = r.steps % kJudgeEvery == 0 || r.steps == pr_.max_relax_steps;
+      if (due) {
+        last = judge(s, r.steps);
+        have_last = true;
+        if (r.steps == 0) rf_.measure_start = progress_measure(last);
+      }
+      if (r.steps < pr_.min_relax_steps) return false;
+      if (!pr_.static_network) {
+        const double ke = relax_ke(s);
+        if (!std::isfinite(ke)) nonfinite(s);
+        return ke < pr_.ke_threshold;
+      }
+      return due && (last.is_static || last.unjammed);
+    };
+    while (!done() && r.steps < pr_.max_relax_steps) {
       rf_.steps = r.steps;
       step(s, main);
       ++r.steps;
-      if (r.steps == tenth_left && pr_.max_relax_steps >= 10) rf_.p_tenth = judged(measure(s, sc_.measure));
-      ke = relax_ke(s);
-      if (!std::isfinite(ke)) nonfinite(s);
       if (report_due()) {
-        // ETA from the mean decay rate of log KE so far, capped by the guard.
+        // ETA from the mean decay rate so far of what the criterion waits for, capped by the guard.
         const double el = std::chrono::duration<double>(Clock::now() - t_start).count();
         const double per_step = el / static_cast<double>(r.steps - steps_start);
-        const double rate = (std::log(ke_start) - std::log(ke)) / static_cast<double>(r.steps);
+        const double ke = relax_ke(s);
+        const double now = pr_.static_network && have_last ? progress_measure(last) : ke / pr_.ke_threshold;
+        const double then = pr_.static_network ? rf_.measure_start : rf_.ke_start / pr_.ke_threshold;
+        const double rate = (std::log(then) - std::log(now)) / static_cast<double>(r.steps);
         double left = static_cast<double>(pr_.max_relax_steps - r.steps);
-        if (rate > 0) left = std::min(left, (std::log(ke) - std::log(pr_.ke_threshold)) / rate);
-        std::fprintf(stderr, "jamdem: %s: step %llu of at most %llu, KE %.3e (target %.1e), ETA %s (elapsed %s)\n",
-                     what, static_cast<unsigned long long>(r.steps),
-                     static_cast<unsigned long long>(pr_.max_relax_steps), ke, pr_.ke_threshold,
-                     fmt_seconds(left * per_step).c_str(), fmt_seconds(elapsed()).c_str());
+        if (rate > 0 && now > 1) left = std::min(left, std::log(now) / rate);
+        if (pr_.static_network && have_last)
+          std::fprintf(stderr, "jamdem: %s: step %llu of at most %llu, network force imbalance %.2e, torque %.2e (tolerance %.0e), network KE %.2e, ETA %s (elapsed %s)\n",
+                       what, static_cast<unsigned long long>(r.steps), static_cast<unsigned long long>(pr_.max_relax_steps),
+                       last.nb.force_imbalance, last.nb.torque_imbalance, pr_.force_tolerance, last.nb.ke_network,
+                       fmt_seconds(left * per_step).c_str(), fmt_seconds(elapsed()).c_str());
+        else
+          std::fprintf(stderr, "jamdem: %s: step %llu of at most %llu, KE %.3e (target %.1e), ETA %s (elapsed %s)\n",
+                       what, static_cast<unsigned long long>(r.steps),
+                       static_cast<unsigned long long>(pr_.max_relax_steps), ke, pr_.ke_threshold,
+                       fmt_seconds(left * per_step).c_str(), fmt_seconds(elapsed()).c_str());
       }
     }
-    const double p_tenth = rf_.p_tenth;
+    if (!have_last || rf_.judged_at != r.steps) last = judge(s, r.steps);
     rf_.active = false;
-    r.reached = ke < pr_.ke_threshold;
-    r.kinetic_energy = ke;
-    if (!r.reached && std::isfinite(p_tenth)) {
-      const double p_end = judged(measure(s, sc_.measure));
-      r.pressure_drift = (p_end - p_tenth) / p_end;
+    r.reached = pr_.static_network ? (r.steps >= pr_.min_relax_steps && last.is_static)
+                                   : relax_ke(s) < pr_.ke_threshold;
+    r.kinetic_energy = kinetic_energy(s);
+    if (!std::isfinite(r.kinetic_energy)) nonfinite(s);
+    r.pressure_drift = last.drift;
+    r.force_imbalance = last.nb.force_imbalance;
+    r.torque_imbalance = last.nb.torque_imbalance;
+    r.ke_network = last.nb.ke_network;
+    r.ke_rattlers = last.nb.ke_rattlers;
+    r.unjammed = pr_.static_network && last.unjammed && !last.is_static;
+    if (r.reached && pr_.zero_rattlers) {
+      zero_rattlers(s);
+      r.kinetic_energy = kinetic_energy(s);
+      r.ke_rattlers = 0;
     }
+    r.literal_static = r.kinetic_energy < pr_.ke_threshold;
     ++res_.relaxations;
     res_.relax_steps_total += r.steps;
-    if (!r.reached) {
+    res_.relax_steps.push_back(r.steps);
+    res_.literal_static += r.literal_static;
+    if (r.unjammed) ++res_.unjammed;
+    if (!r.reached && !r.unjammed) {
       ++res_.relax_guard_hits;
-      if (progress_)
-        std::fprintf(stderr, "jamdem: %s: max_relax_steps = %llu reached with KE %.3e >= %.1e: NOT a static state (pressure drift over the last tenth %.1e)\n",
-                     what, static_cast<unsigned long long>(pr_.max_relax_steps), ke, pr_.ke_threshold, r.pressure_drift);
+      if (progress_) {
+        if (pr_.static_network)
+          std::fprintf(stderr, "jamdem: %s: max_relax_steps = %llu reached: NOT a static state (network force imbalance %.2e, torque %.2e, tolerance %.0e; network KE %.2e; pressure drift over 1000 steps %.1e, tolerance %.0e%s)\n",
+                       what, static_cast<unsigned long long>(pr_.max_relax_steps), r.force_imbalance,
+                       r.torque_imbalance, pr_.force_tolerance, r.ke_network, r.pressure_drift, pr_.drift_tolerance,
+                       last.nb.rattlers == s.p.n ? "; no load-bearing network, judged by the total KE" : "");
+        else
+          std::fprintf(stderr, "jamdem: %s: max_relax_steps = %llu reached with KE %.3e >= %.1e: NOT a static state (pressure drift over 1000 steps %.1e)\n",
+                       what, static_cast<unsigned long long>(pr_.max_relax_steps), relax_ke(s), pr_.ke_threshold, r.pressure_drift);
+      }
     }
     return r;
+  }
+
+  // protocol.rattlers = "zero": the rattlers of a static packing are stopped (velocity and
+  // spin), so that the total KE is the network's.
+  void zero_rattlers(System& s) const {
+    const auto& p = s.p;
+    const auto rattler = rattler_flags(s, sc_.measure);
+    for (std::size_t i = 0; i < p.n; ++i)
+      if (rattler[i]) s.p.vx[i] = s.p.vy[i] = s.p.omega[i] = 0.0;
+    s.integ.restart();
   }
 
   Relaxed relax_measure(System& s, const char* what, bool main) {
     Relaxed out;
     out.relax = relax(s, what, main);
     out.m = measure(s, sc_.measure);
-    out.pressure = judged(out.m);
+    out.pressure = out.relax.unjammed ? 0.0 : judged(out.m);  // unjammed: no static stress
     out.hash = state_hash(s);
+    const NetworkStiffness net = network_stiffness(s);
+    const SceneStability st = analyse_stability(sc_.law, distinct_diameters(s), sc_.density, sc_.integrator,
+                                                sc_.adams_order, &net, true);
+    out.dt_crit = st.scene.dt_crit;
+    out.dt_over_limit = out.dt_crit > 0 ? sc_.dt / out.dt_crit : std::numeric_limits<double>::infinity();
+    res_.dt_over_limit = std::max(res_.dt_over_limit, out.dt_over_limit);
+    if (out.dt_over_limit > 1 && progress_)
+      std::fprintf(stderr, "jamdem: warning: dt %g is %.2fx the stability limit %.4g of this packing (%s, %s): the integrator is unstable on it (docs/stability.md)\n",
+                   sc_.dt, out.dt_over_limit, out.dt_crit, st.scene.method.name().c_str(), st.scene.mode.c_str());
     return out;
   }
 
@@ -632,8 +747,16 @@ void io(Archive& a, Relaxed& r) {
   a.val("relax_reached", r.relax.reached);
   a.f64("relax_kinetic_energy", r.relax.kinetic_energy);
   a.f64("relax_pressure_drift", r.relax.pressure_drift);
+  a.val("relax_literal_static", r.relax.literal_static);
+  a.f64("relax_force_imbalance", r.relax.force_imbalance);
+  a.f64("relax_torque_imbalance", r.relax.torque_imbalance);
+  a.f64("relax_ke_network", r.relax.ke_network);
+  a.f64("relax_ke_rattlers", r.relax.ke_rattlers);
+  a.val("relax_unjammed", r.relax.unjammed);
   a.f64("pressure", r.pressure);
   a.u64("hash", r.hash);
+  a.f64("dt_crit", r.dt_crit);
+  a.f64("dt_over_limit", r.dt_over_limit);
 }
 
 void io(Archive& a, PhiC& c) {
@@ -689,6 +812,20 @@ void io(Archive& a, ProtocolResult& r) {
   a.u64("relaxations", r.relaxations);
   a.u64("relax_steps_total", r.relax_steps_total);
   a.u64("steps_total", r.steps_total);
+  a.arr("relax_steps", r.relax_steps);
+  a.u64("literal_static", r.literal_static);
+  a.u64("unjammed", r.unjammed);
+  a.f64("dt_over_limit", r.dt_over_limit);
+}
+
+StepStats step_stats(std::vector<std::uint64_t> steps) {
+  StepStats st;
+  if (steps.empty()) return st;
+  std::sort(steps.begin(), steps.end());
+  st.min = steps.front();
+  st.median = steps[(steps.size() - 1) / 2];
+  st.max = steps.back();
+  return st;
 }
 
 // A shared_ptr<System> that may be empty.
@@ -712,8 +849,11 @@ void Runner::io(Archive& a) {
   a.push("relax");
   a.val("active", rf_.active);
   a.u64("steps", rf_.steps);
-  a.f64("p_tenth", rf_.p_tenth);
   a.f64("ke_start", rf_.ke_start);
+  a.arr("p_hist", rf_.p_hist);
+  a.u64("judged_at", rf_.judged_at);
+  a.f64("measure_start", rf_.measure_start);
+  a.u64("unjammed_since", rf_.unjammed_since);
   a.pop();
   a.push("compact");
   a.val("active", cf_.active);

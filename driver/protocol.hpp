@@ -35,20 +35,32 @@ void affine_jump(System& s, double sx, double sy);
 
 struct RelaxResult {
   std::uint64_t steps = 0;  // steps spent relaxing
-  bool reached = false;     // KE < ke_threshold; false: the max_relax_steps guard was hit
-  double kinetic_energy = 0;
-  // With the guard hit: the relative change of the judged pressure over the last tenth of
-  // the relaxation, (p_end - p_0.9) / p_end, a measure of how far from rest it still was
-  // (NaN when KE < ke_threshold was reached, or with fewer than 10 steps).
+  // Static by the scene's criterion (protocol.static_criterion; false: the
+  // max_relax_steps guard was hit first).
+  bool reached = false;
+  double kinetic_energy = 0;  // total (translational + rotational), at the end
+  // The relative change of the judged pressure over the last 1000 steps, |p - p_1000| / p
+  // (NaN with fewer than 1000 steps).
   double pressure_drift = std::numeric_limits<double>::quiet_NaN();
+  // The paper's literal criterion at the end, always reported: total KE < ke_threshold.
+  bool literal_static = false;
+  // The load-bearing network at the end (kernels/measure.hpp, NetworkBalance).
+  double force_imbalance = 0, torque_imbalance = 0, ke_network = 0, ke_rattlers = 0;
+  // No load-bearing network at every judgement over 10,000 steps: the relaxation ended
+  // there, not static (disks may move) but without static stress (Relaxed::pressure = 0).
+  bool unjammed = false;
 };
 
 // A measured, relaxed state.
 struct Relaxed {
   Measurement m;
   RelaxResult relax;
-  double pressure = 0;  // the pressure the protocol judges by (wall mean or virial)
+  double pressure = 0;  // the pressure the protocol judges by (wall mean or virial); 0 when unjammed
   std::uint64_t hash = 0;  // state_hash of the relaxed state
+  // The stability limit of the scene's integrator on this packing's own contact network
+  // (and its isolated contact types), docs/stability.md; dt_over_limit = run.dt / dt_crit.
+  double dt_crit = std::numeric_limits<double>::infinity();
+  double dt_over_limit = 0;
 };
 
 struct CompactionSample {
@@ -113,7 +125,17 @@ struct ProtocolResult {
   std::uint64_t relaxations = 0;
   std::uint64_t relax_steps_total = 0;  // on the main path and in forks
   std::uint64_t steps_total = 0;        // every step run, main path and forks
+  std::vector<std::uint64_t> relax_steps;  // steps of each relaxation, in the order run
+  std::uint64_t literal_static = 0;        // relaxations that also met total KE < ke_threshold
+  std::uint64_t unjammed = 0;              // relaxations that ended unjammed (not guard hits)
+  double dt_over_limit = 0;                // the largest over every measured packing
 };
+
+// min, median (the lower middle one), max of the steps of the relaxations; zeros when none.
+struct StepStats {
+  std::uint64_t min = 0, median = 0, max = 0;
+};
+StepStats step_stats(std::vector<std::uint64_t> steps);
 
 class RunGuard;      // driver/run_guard.hpp
 class Checkpointer;  // driver/checkpoint.hpp

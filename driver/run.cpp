@@ -36,13 +36,17 @@ void print_relaxed(const char* label, const Relaxed& r) {
   std::printf("  %-16s phi %.4f, p %.4e (wall %.4e, virial %.4e), Z %.3f (%.3f without %.1f%% rattlers), psi_6 %.4f\n",
               label, m.phi, r.pressure, m.pressure_wall, m.pressure_virial, m.z, m.z_no_rattlers,
               100.0 * m.rattler_fraction, m.psi6);
-  if (r.relax.reached)
-    std::printf("  %-16s static: KE %.3e after %llu relaxation steps\n", "", r.relax.kinetic_energy,
-                static_cast<unsigned long long>(r.relax.steps));
-  else
-    std::printf("  %-16s NOT static: the max_relax_steps guard stopped relaxation after %llu steps at KE %.3e\n"
-                "  %-16s (p changed by %.1e of itself over the last tenth of it)\n",
-                "", static_cast<unsigned long long>(r.relax.steps), r.relax.kinetic_energy, "", r.relax.pressure_drift);
+  const RelaxResult& x = r.relax;
+  std::printf("  %-16s %s after %llu relaxation steps: network force imbalance %.1e, torque %.1e, KE %.1e;"
+              " pressure drift %.1e\n",
+              "", x.reached ? "static" : x.unjammed ? "unjammed (no load-bearing network: static pressure 0)" : "NOT static (the max_relax_steps guard stopped it)",
+              static_cast<unsigned long long>(x.steps), x.force_imbalance, x.torque_imbalance, x.ke_network,
+              x.pressure_drift);
+  std::printf("  %-16s rattlers' KE %.1e; total KE %.3e: %s by the paper's criterion (KE < ke_threshold)%s\n", "",
+              x.ke_rattlers, x.kinetic_energy, x.literal_static ? "static" : "NOT static",
+              "");
+  std::printf("  %-16s dt is %.2f of the stability limit %.4g of this packing%s\n", "", r.dt_over_limit, r.dt_crit,
+              r.dt_over_limit > 1 ? ": UNSTABLE on it (docs/stability.md)" : "");
 }
 
 void print_protocol(const Scene& sc, const ProtocolResult& r) {
@@ -68,9 +72,16 @@ void print_protocol(const Scene& sc, const ProtocolResult& r) {
   if (!r.biaxial.empty())
     std::printf("  biaxial          eps_yy %g in %d increments (%s stress): E %.4f, nu %.4f\n", sc.biaxial.strain,
                 sc.biaxial.increments, sc.biaxial.virial_stress ? "virial" : "wall", r.E, r.nu);
-  std::printf("  relaxations      %llu, %llu steps in all, %llu stopped by the guard\n",
+  const StepStats st = step_stats(r.relax_steps);
+  std::printf("  relaxations      %llu, %llu steps in all (min %llu, median %llu, max %llu), %llu stopped by the guard,"
+              " %llu unjammed; %llu static by the paper's KE criterion too\n",
               static_cast<unsigned long long>(r.relaxations), static_cast<unsigned long long>(r.relax_steps_total),
-              static_cast<unsigned long long>(r.relax_guard_hits));
+              static_cast<unsigned long long>(st.min), static_cast<unsigned long long>(st.median),
+              static_cast<unsigned long long>(st.max), static_cast<unsigned long long>(r.relax_guard_hits),
+              static_cast<unsigned long long>(r.unjammed), static_cast<unsigned long long>(r.literal_static));
+  std::printf("  stability        dt/dt_crit at most %.2f over the %llu measured packings%s\n", r.dt_over_limit,
+              static_cast<unsigned long long>(r.relaxations),
+              r.dt_over_limit > 1 ? ": a packing was past the limit of its integrator (docs/stability.md)" : "");
 }
 
 // Draws the packing and its contact forces with the plot script next to the binary
@@ -312,7 +323,12 @@ RunOutcome run_scene(const RunOptions& opt) {
          << ",\"rattler_fraction\":" << json_num(fm.rattler_fraction) << ",\"psi6\":" << json_num(fm.psi6)
          << ",\"static\":" << (pres.final.relax.reached ? "true" : "false")
          << ",\"relax_steps\":" << pres.final.relax.steps
-         << ",\"pressure_drift\":" << json_num(pres.final.relax.pressure_drift);
+         << ",\"pressure_drift\":" << json_num(pres.final.relax.pressure_drift)
+         << ",\"static_literal\":" << (pres.final.relax.literal_static ? "true" : "false")
+         << ",\"force_imbalance\":" << json_num(pres.final.relax.force_imbalance)
+         << ",\"torque_imbalance\":" << json_num(pres.final.relax.torque_imbalance)
+         << ",\"kinetic_energy_network\":" << json_num(pres.final.relax.ke_network)
+         << ",\"kinetic_energy_rattlers\":" << json_num(pres.final.relax.ke_rattlers);
     if (scene.protocol.kind == Scene::Kind::Compact && scene.protocol.pressure_target > 0)
       js << ",\"pressure_target\":" << json_num(scene.protocol.pressure_target)
          << ",\"pressure_bracketed\":" << (pres.pressure_bracketed ? "true" : "false");
@@ -323,6 +339,11 @@ RunOutcome run_scene(const RunOptions& opt) {
          << ",\"phi_c_threshold_error\":" << json_num(pres.phi_c.threshold_error);
     js << ",\"relaxations\":" << pres.relaxations << ",\"relax_guard_hits\":" << pres.relax_guard_hits
        << ",\"relax_steps_total\":" << pres.relax_steps_total;
+    const StepStats st = step_stats(pres.relax_steps);
+    js << ",\"relax_steps_min\":" << st.min << ",\"relax_steps_median\":" << st.median
+       << ",\"relax_steps_max\":" << st.max << ",\"relax_static_literal\":" << pres.literal_static
+       << ",\"relax_unjammed\":" << pres.unjammed
+       << ",\"dt_over_limit\":" << json_num(pres.dt_over_limit);
   }
   js << ",\"state_hash\":\"" << hash << "\"}";
 

@@ -22,8 +22,10 @@ class RunGuard {
   // Checks at steps that are multiples of lim.every or of sample_every, and at last_step.
   RunGuard(const GuardLimits& lim, std::uint64_t sample_every, std::uint64_t last_step)
       : lim_(lim), sample_(sample_every), last_(last_step) {}
-  std::optional<GuardFailure> check(const System& s) const {
+  std::optional<GuardFailure> check(const System& s) {
     const std::uint64_t k = s.step;
+    if (lim_.enabled)
+      if (auto f = osc_.observe(s)) return f;
     if (k % lim_.every != 0 && k % sample_ != 0 && k != last_) return std::nullopt;
     return check_guards(s, lim_);
   }
@@ -38,6 +40,7 @@ class RunGuard {
   GuardLimits lim_;
   std::uint64_t sample_, last_;
   System good_;
+  OscillationWatch osc_;
   bool have_good_ = false;
 };
 

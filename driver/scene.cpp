@@ -63,7 +63,8 @@ const std::map<std::string, std::set<std::string>>& schema() {
       {"protocol",
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
         "phi_targets", "ke_threshold", "max_relax_steps", "probe_every", "keep_states", "phi_max",
-        "phi_c_threshold", "phi_c_fit_max_pressure", "pressure", "ke_criterion", "min_relax_steps", "samples"}},
+        "phi_c_threshold", "phi_c_fit_max_pressure", "pressure", "ke_criterion", "min_relax_steps", "samples",
+        "static_criterion", "force_tolerance", "drift_tolerance", "rattlers"}},
       {"biaxial", {"enabled", "strain", "increments", "stress", "strain_measure"}},
       {"measure", {"window", "rattler_min_contacts"}},
       {"output", {"hdf5", "png"}},
@@ -250,15 +251,15 @@ void parse_protocol(const Reader& r, Scene& s) {
   // Keys each kind uses; any other [protocol] key is an error for that kind.
   static const std::map<Kind, std::set<std::string>> uses = {
       {Kind::Run, {"kind"}},
-      {Kind::Relax, {"kind", "ke_threshold", "ke_criterion", "max_relax_steps", "min_relax_steps"}},
+      {Kind::Relax, {"kind", "ke_threshold", "ke_criterion", "max_relax_steps", "min_relax_steps", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers"}},
       {Kind::Compact,
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
         "ke_threshold", "ke_criterion", "max_relax_steps", "min_relax_steps", "probe_every",
-        "keep_states", "phi_max", "pressure"}},
+        "keep_states", "phi_max", "pressure", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers"}},
       {Kind::PressureCurve,
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_targets", "ke_threshold", "ke_criterion",
         "max_relax_steps", "min_relax_steps", "phi_max", "phi_c_threshold", "phi_c_fit_max_pressure", "pressure",
-        "samples"}},
+        "samples", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers"}},
   };
   for (const auto& key : schema().at("protocol"))
     if (const auto* v = r.get("protocol", key); v && !uses.at(pr.kind).count(key))
@@ -320,6 +321,10 @@ void parse_protocol(const Reader& r, Scene& s) {
   r.real("protocol", "ke_threshold", kPositive, pr.ke_threshold);
   if (r.choice("protocol", "ke_criterion", {"total", "no_free_spin"}, sv))
     pr.ke_without_free_spin = sv == "no_free_spin";
+  if (r.choice("protocol", "static_criterion", {"network", "ke"}, sv)) pr.static_network = sv == "network";
+  r.real("protocol", "force_tolerance", Range{0.0, 1.0, true, true}, pr.force_tolerance);
+  r.real("protocol", "drift_tolerance", Range{0.0, 1.0, true, true}, pr.drift_tolerance);
+  if (r.choice("protocol", "rattlers", {"keep", "zero"}, sv)) pr.zero_rattlers = sv == "zero";
   if (r.integer("protocol", "max_relax_steps", 1, std::numeric_limits<std::int64_t>::max(), iv))
     pr.max_relax_steps = static_cast<std::uint64_t>(iv);
   if (r.integer("protocol", "min_relax_steps", 0, std::numeric_limits<std::int64_t>::max(), iv))
@@ -560,7 +565,10 @@ std::string Scene::resolved_toml() const {
   }
   if (pr.kind != Kind::Run)
     os << "ke_threshold = " << pr.ke_threshold << "\nke_criterion = \""
-       << (pr.ke_without_free_spin ? "no_free_spin" : "total") << "\"\nmax_relax_steps = " << pr.max_relax_steps << "\nmin_relax_steps = " << pr.min_relax_steps << "\n";
+       << (pr.ke_without_free_spin ? "no_free_spin" : "total") << "\"\nmax_relax_steps = " << pr.max_relax_steps << "\nmin_relax_steps = " << pr.min_relax_steps
+       << "\nstatic_criterion = \"" << (pr.static_network ? "network" : "ke") << "\"\nforce_tolerance = "
+       << pr.force_tolerance << "\ndrift_tolerance = " << pr.drift_tolerance << "\nrattlers = \""
+       << (pr.zero_rattlers ? "zero" : "keep") << "\"\n";
   os << "\n[biaxial]\nenabled = " << (biaxial.enabled ? "true" : "false") << "\nstrain = "
      << biaxial.strain << "\nincrements = " << biaxial.increments << "\nstress = \""
      << (biaxial.virial_stress ? "virial" : "wall") << "\"\nstrain_measure = \""

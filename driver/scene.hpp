@@ -43,7 +43,7 @@ struct Scene {
   // [run]
   double dt = 0.022;
   IntegratorKind integrator = IntegratorKind::Adams;
-  int adams_order = 3;
+  int adams_order = 1;
   std::uint64_t steps = 10000;
   double skin = 0.3;
   int reorder_every = 1;
@@ -66,6 +66,15 @@ struct Scene {
     bool ke_without_free_spin = false;      // ke_criterion = "total" or "no_free_spin"
     std::uint64_t max_relax_steps = 200000;
     std::uint64_t min_relax_steps = 100;    // KE is judged only after these (a jump leaves KE as it was)
+    // static_criterion = "network" (default): static when the load-bearing network (after
+    // rattler removal) has net force and torque per disk below force_tolerance of the mean
+    // contact force, its kinetic energy below ke_threshold and the judged pressure changed
+    // by less than drift_tolerance of itself over the last 1000 steps (judged every 100
+    // steps). "ke": the paper's literal criterion, total KE (or ke_criterion) < ke_threshold.
+    bool static_network = true;
+    double force_tolerance = 1e-6;
+    double drift_tolerance = 1e-6;
+    bool zero_rattlers = false;             // rattlers = "zero": rattlers stopped once static
     std::uint64_t probe_every = 4;          // pressure_target: jumps between relaxed probes
     std::uint64_t keep_states = 64;         // pressure_target: stored jump states to bisect on
     double phi_max = 0.95;                  // compaction gives up beyond this interior phi

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -197,5 +198,56 @@ bool any_failure(const System& s, const GuardLimits& lim) {
 }
 
 }  // namespace
+
+std::optional<GuardFailure> OscillationWatch::observe(const System& s) {
+  const std::uint64_t phase = s.step % kOscillationEvery;
+  if (phase >= kOscillationWindow) {
+    sys_ = nullptr;
+    return std::nullopt;
+  }
+  const Particles& p = s.p;
+  const bool fresh = sys_ != &s || s.step != last_step_ + 1 || phase == 0;
+  sys_ = &s;
+  last_step_ = s.step;
+  std::uint32_t max_id = 0;
+  for (std::size_t i = 0; i < p.n; ++i) max_id = std::max(max_id, p.id[i]);
+  const std::size_t need = 3 * (static_cast<std::size_t>(max_id) + 1);
+  if (fresh || prev_.size() != need) {
+    prev_.assign(need, 0.0);
+    run_.assign(need, 0);
+  }
+  const double* q[3] = {p.vx.data(), p.vy.data(), p.omega.data()};
+  std::size_t flipping = 0;
+  std::uint32_t first = kNoId;
+  int first_q = 0;
+  for (std::size_t i = 0; i < p.n; ++i)
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t at = 3 * static_cast<std::size_t>(p.id[i]) + static_cast<std::size_t>(k);
+      const double v = q[k][i], pv = prev_[at];
+      run_[at] = (v * pv < 0 && std::fabs(v) >= 0.99 * std::fabs(pv)) ? run_[at] + 1 : 0;
+      prev_[at] = v;
+      if (run_[at] >= kOscillationSteps) {
+        ++flipping;
+        if (p.id[i] < first) {
+          first = p.id[i];
+          first_q = k;
+        }
+      }
+    }
+  if (flipping == 0) return std::nullopt;
+  static const char* const names[] = {"vx", "vy", "omega"};
+  GuardFailure f;
+  f.kind = "oscillation";
+  f.step = s.step;
+  f.id = first;
+  f.quantity = names[first_q];
+  f.message = "period-2 oscillation at step " + std::to_string(s.step) + " (time " + g(s.time()) + "): " +
+              std::to_string(flipping) + " velocity components or spins flipped sign at each of the last " +
+              std::to_string(kOscillationSteps) + " steps without decaying (first: particle id " +
+              std::to_string(first) + ", " + names[first_q] +
+              "): run.dt is past the stability limit of this packing's contact network; use a smaller run.dt or "
+              "another integrator (jamdem check on the packing lists the limits)";
+  return f;
+}
 
 }  // namespace jamdem

@@ -19,9 +19,15 @@
 //               end between two force evaluations
 //   history     the contact-history hash larger than max_history_bytes (its next doubling
 //               would be refused)
+//   oscillation (OscillationWatch, stateful) a period-2 oscillation: a velocity component
+//               or spin that flips its sign at every step for kOscillationSteps steps in a
+//               row without decaying by more than 1% per step. A stable integrator damps
+//               every mode near the Nyquist frequency; one past its limit on the stiffest
+//               mode of the contact network grows or keeps it there (docs/stability.md).
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "kernels/system.hpp"
 
@@ -51,5 +57,21 @@ std::size_t history_limit(const GuardLimits& lim);
 // The first failed guard in the order of the list above; within one guard the particle
 // with the smallest id (so the report does not depend on storage order).
 std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim);
+
+// The oscillation guard. It watches windows of kOscillationWindow consecutive steps that
+// begin at multiples of kOscillationEvery (a few percent of the steps, so its cost stays
+// small) and must see every step of a window: observe() after each step. A change of the
+// system watched (a fork) or a gap in the steps starts the count afresh.
+constexpr std::uint64_t kOscillationEvery = 1000, kOscillationWindow = 80, kOscillationSteps = 50;
+class OscillationWatch {
+ public:
+  std::optional<GuardFailure> observe(const System& s);
+
+ private:
+  const System* sys_ = nullptr;
+  std::uint64_t last_step_ = 0;
+  std::vector<double> prev_;      // by particle id: vx, vy, omega at the last step
+  std::vector<std::uint32_t> run_;  // consecutive undamped sign flips, same layout
+};
 
 }  // namespace jamdem

@@ -126,7 +126,141 @@ double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
   return count ? std::sqrt(re * re + im * im) / static_cast<double>(count) : 0.0;
 }
 
-Measurement measure(const System& s, const MeasureOptions& opt) {
+std::vector<std::uint8_t> find_rattlers(std::size_t n, const std::vector<std::uint32_t>& ca,
+                                        const std::vector<std::uint32_t>& cb, std::vector<int> contacts,
+                                        int min_contacts) {
+  // Partners per disk (CSR), then a work list: removing a rattler lowers its partners'
+  // counts, which may make them rattlers. The final set does not depend on the order.
+  std::vector<std::uint32_t> first(n + 1, 0), partner(2 * ca.size());
+  for (std::size_t k = 0; k < ca.size(); ++k) {
+    ++first[ca[k] + 1];
+    ++first[cb[k] + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) first[i + 1] += first[i];
+  {
+    std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+    for (std::size_t k = 0; k < ca.size(); ++k) {
+      partner[fill[ca[k]]++] = cb[k];
+      partner[fill[cb[k]]++] = ca[k];
+    }
+  }
+  std::vector<std::uint8_t> rattler(n, 0);
+  std::vector<std::uint32_t> work;
+  for (std::size_t i = 0; i < n; ++i)
+    if (contacts[i] < min_contacts) {
+      rattler[i] = 1;
+      work.push_back(static_cast<std::uint32_t>(i));
+    }
+  while (!work.empty()) {
+    const std::uint32_t i = work.back();
+    work.pop_back();
+    for (std::uint32_t k = first[i]; k < first[i + 1]; ++k) {
+      const std::uint32_t j = partner[k];
+      if (rattler[j]) continue;
+      if (--contacts[j] < min_contacts) {
+        rattler[j] = 1;
+        work.push_back(j);
+      }
+    }
+  }
+  return rattler;
+}
+
+std::vector<std::uint8_t> rattler_flags(const System& s, const MeasureOptions& opt) {
+  const Particles& p = s.p;
+  std::vector<std::uint32_t> ca, cb;
+  std::vector<int> contacts(p.n, 0);
+  LawResult<double> r;
+  for (std::size_t k = 0; k < s.nl.size(); ++k) {
+    if (!kernels::observe_pair(s, k, r)) continue;
+    ca.push_back(s.nl.i[k]);
+    cb.push_back(s.nl.j[k]);
+    ++contacts[s.nl.i[k]];
+    ++contacts[s.nl.j[k]];
+  }
+  for (int w = 0; w < kNumWalls; ++w)
+    for (std::size_t i = 0; i < p.n; ++i) contacts[i] += kernels::observe_wall(s, i, w, r);
+  return find_rattlers(p.n, ca, cb, contacts, opt.rattler_min_contacts);
+}
+
+NetworkBalance network_balance(const System& s, const MeasureOptions& opt) {
+  const Particles& p = s.p;
+  NetworkBalance b;
+  std::vector<double> fx(p.n, 0.0), fy(p.n, 0.0), tq(p.n, 0.0);
+  std::vector<std::uint32_t> ca, cb;
+  std::vector<double> cf;  // |force| per disk-disk contact, list order
+  std::vector<int> contacts(p.n, 0);
+  LawResult<double> r;
+  for (std::size_t k = 0; k < s.nl.size(); ++k) {
+    if (!kernels::observe_pair(s, k, r)) continue;
+    const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
+    ca.push_back(i);
+    cb.push_back(j);
+    cf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
+    fx[i] += r.fx;
+    fy[i] += r.fy;
+    fx[j] -= r.fx;
+    fy[j] -= r.fy;
+    tq[i] += r.ti;
+    tq[j] += r.tj;
+    ++contacts[i];
+    ++contacts[j];
+  }
+  std::vector<std::uint32_t> wi;
+  std::vector<double> wf;
+  for (int wl = 0; wl < kNumWalls; ++wl)
+    for (std::size_t i = 0; i < p.n; ++i) {
+      if (!kernels::observe_wall(s, i, wl, r)) continue;
+      wi.push_back(static_cast<std::uint32_t>(i));
+      wf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
+      fx[i] += r.fx;
+      fy[i] += r.fy;
+      tq[i] += r.ti;
+      ++contacts[i];
+    }
+  const std::vector<std::uint8_t> rattler = find_rattlers(p.n, ca, cb, contacts, opt.rattler_min_contacts);
+  double sum_f = 0;
+  std::size_t nf = 0;
+  for (std::size_t k = 0; k < ca.size(); ++k)
+    if (!rattler[ca[k]] && !rattler[cb[k]]) {
+      sum_f += cf[k];
+      ++nf;
+    }
+  for (std::size_t k = 0; k < wi.size(); ++k)
+    if (!rattler[wi[k]]) {
+      sum_f += wf[k];
+      ++nf;
+    }
+  b.mean_contact_force = nf ? sum_f / static_cast<double>(nf) : 0.0;
+  b.network_contacts = nf;
+  double ke_net = 0, ke_rat = 0, fmax = 0, tmax = 0;
+  for (std::size_t i = 0; i < p.n; ++i) {
+    const double ke = 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]) +
+                      0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]);
+    if (rattler[i]) {
+      ke_rat += ke;
+      ++b.rattlers;
+      continue;
+    }
+    ke_net += ke;
+    const double f = std::sqrt(fx[i] * fx[i] + fy[i] * fy[i]);
+    const double t = std::fabs(tq[i]) / (0.5 * p.diameter[i]);
+    if (f > fmax || (f == fmax && b.worst_force_id < 0)) {
+      fmax = f;
+      b.worst_force_id = p.id[i];
+    }
+    tmax = std::max(tmax, t);
+  }
+  b.ke_network = ke_net;
+  b.ke_rattlers = ke_rat;
+  if (b.mean_contact_force > 0) {
+    b.force_imbalance = fmax / b.mean_contact_force;
+    b.torque_imbalance = tmax / b.mean_contact_force;
+  }
+  return b;
+}
+
+Measurement measure(const System& s, const MeasureOptions& opt, bool with_psi6) {
   const Particles& p = s.p;
   Measurement m;
   m.time = s.time();
@@ -195,40 +329,7 @@ Measurement measure(const System& s, const MeasureOptions& opt) {
     ++contacts[ca[k]];
     ++contacts[cb[k]];
   }
-  // Partners per disk (CSR), then a work list: removing a rattler lowers its partners'
-  // counts, which may make them rattlers. The final set does not depend on the order.
-  std::vector<std::uint32_t> first(p.n + 1, 0), partner(2 * ca.size());
-  for (std::size_t k = 0; k < ca.size(); ++k) {
-    ++first[ca[k] + 1];
-    ++first[cb[k] + 1];
-  }
-  for (std::size_t i = 0; i < p.n; ++i) first[i + 1] += first[i];
-  {
-    std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
-    for (std::size_t k = 0; k < ca.size(); ++k) {
-      partner[fill[ca[k]]++] = cb[k];
-      partner[fill[cb[k]]++] = ca[k];
-    }
-  }
-  std::vector<std::uint8_t> rattler(p.n, 0);
-  std::vector<std::uint32_t> work;
-  for (std::size_t i = 0; i < p.n; ++i)
-    if (contacts[i] < opt.rattler_min_contacts) {
-      rattler[i] = 1;
-      work.push_back(static_cast<std::uint32_t>(i));
-    }
-  while (!work.empty()) {
-    const std::uint32_t i = work.back();
-    work.pop_back();
-    for (std::uint32_t k = first[i]; k < first[i + 1]; ++k) {
-      const std::uint32_t j = partner[k];
-      if (rattler[j]) continue;
-      if (--contacts[j] < opt.rattler_min_contacts) {
-        rattler[j] = 1;
-        work.push_back(j);
-      }
-    }
-  }
+  const std::vector<std::uint8_t> rattler = find_rattlers(p.n, ca, cb, contacts, opt.rattler_min_contacts);
   std::size_t n_r = 0, c_nr = 0;
   for (std::size_t i = 0; i < p.n; ++i) n_r += rattler[i];
   for (std::size_t k = 0; k < ca.size(); ++k) c_nr += !rattler[ca[k]] && !rattler[cb[k]];
@@ -237,7 +338,7 @@ Measurement measure(const System& s, const MeasureOptions& opt) {
     m.rattler_fraction = static_cast<double>(n_r) / static_cast<double>(p.n);
   }
   if (p.n > n_r) m.z_no_rattlers = 2.0 * static_cast<double>(c_nr) / static_cast<double>(p.n - n_r);
-  m.psi6 = psi6_from_bonds(s, ca, cb, &m.n_bond_angles);
+  if (with_psi6) m.psi6 = psi6_from_bonds(s, ca, cb, &m.n_bond_angles);
   return m;
 }
 

@@ -23,6 +23,8 @@
 //   number of angles summed. Wall contacts are not bonds.
 #include <array>
 #include <cstddef>
+#include <cstdint>
+#include <vector>
 
 #include "kernels/system.hpp"
 
@@ -72,6 +74,32 @@ double kinetic_energy_without_free_spin(const System& s);
 double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
                        const std::vector<std::uint32_t>& b, std::size_t* n_angles = nullptr);
 
-Measurement measure(const System& s, const MeasureOptions& opt = {});
+Measurement measure(const System& s, const MeasureOptions& opt = {}, bool with_psi6 = true);
+
+// Rattlers by iterative removal (see above): contacts[i] counts disk i's contacts (walls
+// included), ca/cb the disk-disk contacts. 1 for a rattler.
+std::vector<std::uint8_t> find_rattlers(std::size_t n, const std::vector<std::uint32_t>& ca,
+                                        const std::vector<std::uint32_t>& cb, std::vector<int> contacts,
+                                        int min_contacts);
+
+// The rattlers of the state's contacts (as in measure()), 1 per rattler, by slot.
+std::vector<std::uint8_t> rattler_flags(const System& s, const MeasureOptions& opt = {});
+
+// Force and torque balance of the load-bearing network (the disks left after rattler
+// removal), from the forces of the contacts as in measure(): for each non-rattler its net
+// force |sum F| and net torque |sum T| / (d_i / 2) over its contacts (disk-disk and wall),
+// both relative to the mean contact force |F| over the contacts between non-rattlers (and
+// their wall contacts). Their largest values are force_imbalance and torque_imbalance.
+// Kinetic energy (translational + rotational) of the network and of the rattlers apart.
+// Storage-order loops, sums in list order: the same bits on every backend.
+struct NetworkBalance {
+  double force_imbalance = 0;   // max over the network of |F_net| / mean contact force
+  double torque_imbalance = 0;  // max over the network of |T_net| / (d_i/2) / mean contact force
+  double mean_contact_force = 0;
+  double ke_network = 0, ke_rattlers = 0;
+  std::size_t rattlers = 0, network_contacts = 0;
+  std::int64_t worst_force_id = -1;  // the disk with the largest net force
+};
+NetworkBalance network_balance(const System& s, const MeasureOptions& opt = {});
 
 }  // namespace jamdem

@@ -37,6 +37,8 @@ eta_n = 0.0
 eta_t = 0.0
 mu = 0.0
 )";
+  // "adams" is adams-3 here (what these energy checks document), unless extra names an order
+  if (integrator == "adams") extra.insert(extra.begin(), "run.adams_order=3");
   extra.push_back("run.integrator=\"" + integrator + "\"");
   extra.push_back("run.dt=" + dt);
   const Scene scene = parse_scene(text, "energy-gas", extra);

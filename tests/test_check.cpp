@@ -54,9 +54,9 @@ TEST(Check, DefaultSceneReportsPhysicsAndLimits) {
   const auto r = run_bin(d, "check '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --throughput 1e7");
   ASSERT_EQ(r.rc, 0) << r.err;
   expect_has(r.out, {"restitution", "contact time", "steps/contact", "1-1", "0.401", "0.7143-wall",
-                     "dense packing", "verlet", "adams-1", "adams-5", "<- this scene",
+                     "any packing of these disks (bound", "reference packing", "verlet", "adams-1", "adams-5", "<- this scene",
                      "particle-steps", "2 s at 1e+07", "stable"});
-  EXPECT_NE(r.out.find("tangential, dense packing   <- this scene"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("tangential, collective   <- this scene"), std::string::npos) << r.out;
 }
 
 // check and run --json name the kernel variant; --kernel general forces the general one
@@ -80,7 +80,7 @@ TEST(Check, ReportsTheKernelVariant) {
   // every part left out: no friction, spin, damping or per-disk diameter
   const std::string lean_all = "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set contact.mu=0 "
                                "--set contact.eta_n=0 --set 'particles.diameters=[0.85]' --set 'particles.fractions=[1.0]' "
-                               "--set particles.speed=0.1 --set run.steps=2000 --json --quiet";
+                               "--set particles.speed=0.1 --set run.steps=2000 --set run.adams_order=2 --json --quiet";
   const auto ra = run_bin(d, lean_all);
   const auto rag = run_bin(d, lean_all + " --kernel general");
   ASSERT_EQ(ra.rc, 0) << ra.err;
@@ -104,9 +104,9 @@ TEST(Check, RefusesDtAboveTheLimitUnlessForced) {
   const auto f = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.adams_order=5 --set run.steps=10 --quiet --force");
   EXPECT_EQ(f.rc, 0) << f.err;
   expect_has(f.err, {"warning", "stability limit"});
-  // a dt just below the adams-3 limit runs, just above is refused
-  EXPECT_EQ(run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.0235 --set run.steps=10 --quiet").rc, 0);
-  EXPECT_EQ(run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.0245 --set run.steps=10 --quiet").rc, 2);
+  // a dt just below the enforced adams-1 limit (0.0474, the bound for any packing) runs, just above is refused
+  EXPECT_EQ(run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.0470 --set run.steps=10 --quiet").rc, 0);
+  EXPECT_EQ(run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.0478 --set run.steps=10 --quiet").rc, 2);
 }
 
 TEST(Check, GuardsDoNotChangeTheBits) {
@@ -217,8 +217,10 @@ TEST(Accuracy, QuickCollisionsTableConverges) {
   }
   ASSERT_EQ(err.size(), 6u);
   for (const auto& [m, v] : err) {
-    ASSERT_GE(v.size(), 4u) << m;
-    EXPECT_LT(v.front().second, 0.25 * v.back().second) << m << ": smallest dt first";
+    ASSERT_GE(v.size(), 3u) << m;  // adams-5's bound limit 0.0042 leaves dt0/16, dt0/8 and 0.9 x limit
+    // at least first-order convergence (the law is not smooth), over the dt range there is
+    const double span = v.front().first / v.back().first;
+    EXPECT_LT(v.front().second, std::max(0.25, 1.5 * span) * v.back().second) << m << ": smallest dt first";
   }
   EXPECT_TRUE(fs::exists(d.path() / "acc" / "accuracy.md"));
 }

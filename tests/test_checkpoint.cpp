@@ -168,7 +168,7 @@ TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
   // frictional Adams, Verlet, the frictionless variant (no u^t, no spin integration) and
   // the leanest one (also undamped and monodisperse): the variant is carried, not re-chosen
   const std::vector<std::string> lean{"contact.mu=0", "contact.eta_n=0", "particles.diameters=[1.0]",
-                                      "particles.fractions=[1.0]", "particles.speed=0.1"};
+                                      "particles.fractions=[1.0]", "particles.speed=0.1", "run.adams_order=2"};
   for (const std::vector<std::string>& sets :
        {std::vector<std::string>{}, {"run.integrator=\"verlet\""}, {"contact.mu=0"}, lean}) {
     const RunOptions o = options(scene, sets, c.backend, c.threads);

@@ -453,7 +453,7 @@ TEST(InputBinary, InputErrorWithOutWritesNoFile) {
 TEST(InputBinary, BlownUpRunIsRefusedOrAbortedWithTheLastGoodState) {
   const TempDir d("blowup");
   const std::string scene =
-      "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.3 --set particles.count=50 "
+      "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.3 --set run.adams_order=3 --set particles.count=50 "
       "--set particles.speed=0.2 --set run.steps=200 --out result.h5 --quiet";
   const auto refused = run_bin(d, scene);
   EXPECT_EQ(refused.rc, 2) << refused.err;

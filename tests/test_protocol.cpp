@@ -216,7 +216,7 @@ allow_overlap = true
 mu = 0.0
 [protocol]
 kind = "relax"
-max_relax_steps = 100000
+max_relax_steps = 200000
 [biaxial]
 enabled = true
 strain = 0.002
@@ -230,7 +230,13 @@ strain_measure = "interior"
     std::printf("[crystal] eps_yy %.5f sigma_xx %.6e sigma_yy %.6e KE %.1e static %d steps %llu psi6 %.6f\n", bp.eps_yy,
                 bp.sigma_xx, bp.sigma_yy, bp.r.m.kinetic_energy, bp.r.relax.reached ? 1 : 0,
                 static_cast<unsigned long long>(bp.r.relax.steps), bp.r.m.psi6);
+    std::printf("[crystal] network force imbalance %.2e, torque %.2e, KE %.2e, rattlers' KE %.2e, drift %.2e\n",
+                bp.r.relax.force_imbalance, bp.r.relax.torque_imbalance, bp.r.relax.ke_network, bp.r.relax.ke_rattlers,
+                bp.r.relax.pressure_drift);
     EXPECT_TRUE(bp.r.relax.reached);  // a crystal has no rattlers: it comes to rest
+    EXPECT_LT(bp.r.relax.force_imbalance, 1e-6);
+    EXPECT_EQ(bp.r.relax.ke_rattlers, 0.0);
+    EXPECT_TRUE(bp.r.relax.literal_static);  // no rattlers: the paper's criterion is met too
     EXPECT_NEAR(bp.r.m.psi6, 1.0, 1e-3);
   }
   std::printf("[crystal] E %.5f (lattice %.5f), nu %.5f (lattice 0.33333)\n", r.res.E, 2.0 / std::sqrt(3.0), r.res.nu);

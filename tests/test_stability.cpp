@@ -360,14 +360,15 @@ TEST(Extreme, KtEqualsKnTangentialModeSetsTheLimit) {
   double normal_only = 1e300;
   for (const auto& p : st.pairs) normal_only = std::min(normal_only, critical_dt(kAdams3, p.normal));
   EXPECT_LT(st.scene.dt_crit, normal_only);
-  const std::string text = "[particles]\ncount = 256\nphi = 0.85\nplacement = \"lattice\"\n[contact]\nkt = 1.0\nmu = 10.0\n";
+  const std::string text = "[particles]\ncount = 256\nphi = 0.85\nplacement = \"lattice\"\n[contact]\nkt = 1.0\nmu = 10.0\n"
+                           "[run]\nadams_order = 3\n";
   System pair = from_scene(text, {"run.dt=" + std::to_string(0.9 * st.scene.dt_crit)});
   EXPECT_TRUE(run_guarded(pair, 3000)) << "0.9 x the pair limit: the collective mode grows";
   const Scene sc = parse_scene(text, "case", {});
   System s0;
   build_system(sc, s0);
   const SceneStability dense = scene_stability(sc, s0);
-  EXPECT_EQ(dense.scene.mode, "tangential, dense packing");
+  EXPECT_EQ(dense.scene.mode, "tangential, collective");
   EXPECT_LT(dense.scene.dt_crit, 0.8 * st.scene.dt_crit);
   System s = from_scene(text, {"run.dt=" + std::to_string(0.9 * dense.scene.dt_crit)});
   auto b = make_backend("scalar", 1);

@@ -1,6 +1,7 @@
 // jamdem sweep (docs/sweep.md): the sweep file, task seeds, identical results whatever the
 // worker count, rank count or interruption, resume and its refusal, the result file.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -566,9 +567,35 @@ TEST(SweepCheckpoint, ARefusedCheckpointFallsBackToPrevOrTheTaskStartsOver) {
   ASSERT_LT(prev_at, file_at);
   const std::filesystem::path saved = d.path() / "saved";
   std::filesystem::copy(dir, saved);
+  // Garbage in the middle of the raw data of the largest dataset (the checksum covers the
+  // contents; bytes elsewhere, in unused space, may change nothing the reader sees).
   auto corrupt = [](const std::string& path) {
+    haddr_t at = HADDR_UNDEF;
+    {
+      const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+      ASSERT_GE(f, 0) << path;
+      struct Best {
+        hsize_t size = 0;
+        haddr_t offset = HADDR_UNDEF;
+      } best;
+      H5Ovisit(f, H5_INDEX_NAME, H5_ITER_NATIVE,
+               [](hid_t root, const char* name, const H5O_info_t* info, void* data) -> herr_t {
+                 if (info->type != H5O_TYPE_DATASET) return 0;
+                 const hid_t ds = H5Dopen2(root, name, H5P_DEFAULT);
+                 const hsize_t size = H5Dget_storage_size(ds);
+                 const haddr_t off = H5Dget_offset(ds);
+                 auto* b = static_cast<Best*>(data);
+                 if (off != HADDR_UNDEF && size > b->size) *b = {size, off + size / 2};
+                 H5Dclose(ds);
+                 return 0;
+               },
+               &best);
+      H5Fclose(f);
+      at = best.offset;
+    }
+    ASSERT_NE(at, HADDR_UNDEF) << path;
     std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
-    f.seekp(static_cast<std::streamoff>(std::filesystem::file_size(path) / 2));
+    f.seekp(static_cast<std::streamoff>(at));
     f.write("garbage!", 8);
   };
   struct Case {
