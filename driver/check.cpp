@@ -310,10 +310,11 @@ int check_command(const CheckOptions& opt) {
                 st.bound.mean_z, st.bound.lambda_n, st.bound.lambda_n / pair_n, st.bound.lambda_t,
                 st.bound.lambda_t / pair_t);
   if (st.reference.contacts > 0)
-    std::printf("  reference packing (256 disks of these sizes at phi 0.85, relaxed%s; %zu contacts, z = %.2f):\n"
+    std::printf("  reference packing (256 disks of these sizes at phi 0.85, relaxed, or the scene's own contacts where"
+                " stiffer%s; %zu contacts, z = %.2f):\n"
                 "  largest eigenvalue of M^-1 G: normal %.4g (%.2f x the stiffest pair), tangential"
                 " with rotation %.4g (%.2f x)\n",
-                sys.nl.size() > 0 ? ", or the scene's own contacts" : "", st.reference.contacts, st.reference.mean_z,
+                "", st.reference.contacts, st.reference.mean_z,
                 st.reference.lambda_n, st.reference.lambda_n / pair_n, st.reference.lambda_t,
                 st.reference.lambda_t / pair_t);
   std::printf("\n  critical time step (linear stability of the stiffest mode; docs/stability.md)\n");

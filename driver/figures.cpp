@@ -38,13 +38,13 @@ FiguresProfile figures_profile(const std::string& name) {
     p.rates = {1e-2, 1.42e-3, 3.56e-4, 1.78e-4, 4.45e-5, 1.1e-5};
     p.samples_curves = 4;
     p.samples_moduli = 4;
-    p.max_relax_steps = 20000;
+    p.max_relax_steps = 200000;
   } else if (name == "paper") {
     // the paper's sample counts (20 for Fig. 2, 40 for Fig. 4) and rates down to 1e-6
     p.rates = {1e-2, 1.42e-3, 3.56e-4, 1.78e-4, 4.45e-5, 1e-5, 3.16e-6, 1e-6};
     p.samples_curves = 20;
     p.samples_moduli = 40;
-    p.max_relax_steps = 100000;
+    p.max_relax_steps = 200000;
     p.phi_targets = {0.76, 0.78, 0.79, 0.80, 0.805, 0.81, 0.815, 0.82, 0.825, 0.83, 0.835,
                      0.8375, 0.84, 0.8425, 0.845, 0.85, 0.855, 0.86, 0.87};
   } else if (name == "smoke") {  // the test suite's: 150 disks, seconds
@@ -131,22 +131,27 @@ void write_file(const fs::path& path, const std::string& text) {
 }
 
 // Particle-steps a task will take: the compaction to its last goal plus its relaxations,
-// each taken at its full budget (relaxations of these scenes stop at the guard:
-// docs/scenes.md, [protocol]). A compaction to a static pressure relaxes about 8 forks
-// (probes and bisection) before the biaxial increments.
+// each at the length measured for the network criterion (docs/scenes.md, [protocol]), capped
+// by the guard: a jammed packing of the paper's disks takes about 75,000 steps (the default
+// job, adams-1: median 72,500 of 9, 42,900 to 99,700), a fork below jamming ends unjammed
+// after its 10,000-step window. A compaction to a static pressure relaxes about 8 forks
+// (probes and bisection) before the biaxial increments; a p(phi) fork is below jamming
+// under phi 0.80 (mu > 0) or 0.84 (mu = 0).
 double projected_particle_steps(const Scene& sc) {
+  constexpr double kJammed = 75000, kUnjammed = 10100;
   const auto& pr = sc.protocol;
   const double phi0 = sc.phi > 0 ? sc.phi : 0.5;
-  double goal = 0.87, relaxations = 0;
+  const double cap = static_cast<double>(pr.max_relax_steps);
+  double goal = 0.87, relax_steps = 0;
   if (pr.kind == Scene::Kind::PressureCurve) {
     goal = pr.phi_targets.empty() ? goal : pr.phi_targets.back();
-    relaxations = static_cast<double>(pr.phi_targets.size());
+    const double phi_j = sc.law.mu > 0 ? 0.80 : 0.84;
+    for (double t : pr.phi_targets) relax_steps += std::min(cap, t < phi_j ? kUnjammed : kJammed);
   } else {
-    relaxations = 8.0 + (sc.biaxial.enabled ? sc.biaxial.increments : 0);
+    relax_steps = (8.0 + (sc.biaxial.enabled ? sc.biaxial.increments : 0)) * std::min(cap, kJammed);
   }
   const double compaction = std::max(0.0, 1.0 - std::sqrt(phi0 / goal)) / (pr.strain_rate * sc.dt);
-  return static_cast<double>(sc.count) *
-         (compaction + relaxations * static_cast<double>(pr.max_relax_steps));
+  return static_cast<double>(sc.count) * (compaction + relax_steps);
 }
 
 // Particle-steps per second of one task's backend on a dense packing of the profile's

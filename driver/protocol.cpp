@@ -13,6 +13,7 @@
 #include "driver/check.hpp"
 #include "driver/checkpoint.hpp"
 #include "driver/setup.hpp"
+#include "kernels/reduction.hpp"
 #include "kernels/stability.hpp"
 #include "kernels/state_hash.hpp"
 #include "kernels/step_kernels.hpp"
@@ -227,6 +228,8 @@ class Runner {
     double measure_start = 0;    // the criterion's measure at the start (for the ETA)
     // relaxation step since which no judgement found a load-bearing network (max: it has one)
     std::uint64_t unjammed_since = std::numeric_limits<std::uint64_t>::max();
+    double fire_alpha = kFireAlpha0;  // protocol.relaxation = "fire": the mixing, and the
+    std::uint64_t fire_downhill = 0;  // steps since the power F.v was last <= 0
   } rf_;
   struct CompactFrame {    // the compaction that is running
     bool active = false, in_after = false;  // in_after: deciding after jump k (forks relax there)
@@ -296,6 +299,38 @@ class Runner {
   // unjammed: its static pressure is 0 and the relaxation ends (a gas of rattlers would
   // take far longer than the guard to come to rest, and nothing it does carries load).
   static constexpr std::uint64_t kJudgeEvery = 100, kDriftWindow = 1000, kUnjammedWindow = 10000;
+  // FIRE at the scene's dt (Bitzek et al. 2006, without the dt adaptation): after each
+  // velocity-Verlet step, with P = F.v + T.omega, the velocities are mixed toward the force
+  // direction, v <- (1 - a) v + a |v| F/|F| (translation and rotation apart), while P > 0,
+  // a shrinking by kFireAlphaShrink after kFireDelay such steps in a row; where P <= 0
+  // every velocity and spin is set to 0 and a restarts at kFireAlpha0.
+  static constexpr double kFireAlpha0 = 0.1, kFireAlphaShrink = 0.99;
+  static constexpr std::uint64_t kFireDelay = 5;
+
+  void fire_update(System& s) {
+    auto& p = s.p;
+    const std::size_t n = p.n;
+    const double power = fixed_order_sum(n, [&](std::size_t i) { return p.fx[i] * p.vx[i] + p.fy[i] * p.vy[i]; }) +
+                         fixed_order_sum(n, [&](std::size_t i) { return p.tq[i] * p.omega[i]; });
+    if (!(power > 0)) {
+      for (std::size_t i = 0; i < n; ++i) p.vx[i] = p.vy[i] = p.omega[i] = 0.0;
+      rf_.fire_alpha = kFireAlpha0;
+      rf_.fire_downhill = 0;
+      return;
+    }
+    const double a = rf_.fire_alpha;
+    const double v2 = fixed_order_sum(n, [&](std::size_t i) { return p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]; });
+    const double f2 = fixed_order_sum(n, [&](std::size_t i) { return p.fx[i] * p.fx[i] + p.fy[i] * p.fy[i]; });
+    const double w2 = fixed_order_sum(n, [&](std::size_t i) { return p.omega[i] * p.omega[i]; });
+    const double t2 = fixed_order_sum(n, [&](std::size_t i) { return p.tq[i] * p.tq[i]; });
+    const double cv = f2 > 0 ? a * std::sqrt(v2) / std::sqrt(f2) : 0.0, cw = t2 > 0 ? a * std::sqrt(w2) / std::sqrt(t2) : 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      p.vx[i] = (1.0 - a) * p.vx[i] + cv * p.fx[i];
+      p.vy[i] = (1.0 - a) * p.vy[i] + cv * p.fy[i];
+      p.omega[i] = (1.0 - a) * p.omega[i] + cw * p.tq[i];
+    }
+    if (++rf_.fire_downhill > kFireDelay) rf_.fire_alpha *= kFireAlphaShrink;
+  }
   static constexpr std::size_t kHist = kDriftWindow / kJudgeEvery + 1;
 
   double relax_ke(const System& s) const {
@@ -347,7 +382,8 @@ class Runner {
       resume_ = false;
     } else {
       rf_ = RelaxFrame{true, 0, relax_ke(s), {}, std::numeric_limits<std::uint64_t>::max(), 0,
-                       std::numeric_limits<std::uint64_t>::max()};
+                       std::numeric_limits<std::uint64_t>::max(), kFireAlpha0, 0};
+      if (pr_.fire) s.integ.kind = IntegratorKind::Verlet;  // FIRE steps with velocity Verlet (a resumed one already does)
     }
     const auto t_start = Clock::now();
     const std::uint64_t steps_start = r.steps;
@@ -372,6 +408,7 @@ class Runner {
       rf_.steps = r.steps;
       step(s, main);
       ++r.steps;
+      if (pr_.fire) fire_update(s);
       if (report_due()) {
         // ETA from the mean decay rate so far of what the criterion waits for, capped by the guard.
         const double el = std::chrono::duration<double>(Clock::now() - t_start).count();
@@ -396,6 +433,10 @@ class Runner {
     }
     if (!have_last || rf_.judged_at != r.steps) last = judge(s, r.steps);
     rf_.active = false;
+    if (pr_.fire) {  // back to the scene's integrator, whose history starts afresh
+      s.integ.kind = sc_.integrator;
+      s.integ.restart();
+    }
     r.reached = pr_.static_network ? (r.steps >= pr_.min_relax_steps && last.is_static)
                                    : relax_ke(s) < pr_.ke_threshold;
     r.kinetic_energy = kinetic_energy(s);
@@ -854,6 +895,8 @@ void Runner::io(Archive& a) {
   a.u64("judged_at", rf_.judged_at);
   a.f64("measure_start", rf_.measure_start);
   a.u64("unjammed_since", rf_.unjammed_since);
+  a.f64("fire_alpha", rf_.fire_alpha);
+  a.u64("fire_downhill", rf_.fire_downhill);
   a.pop();
   a.push("compact");
   a.val("active", cf_.active);

@@ -64,7 +64,7 @@ const std::map<std::string, std::set<std::string>>& schema() {
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
         "phi_targets", "ke_threshold", "max_relax_steps", "probe_every", "keep_states", "phi_max",
         "phi_c_threshold", "phi_c_fit_max_pressure", "pressure", "ke_criterion", "min_relax_steps", "samples",
-        "static_criterion", "force_tolerance", "drift_tolerance", "rattlers"}},
+        "static_criterion", "force_tolerance", "drift_tolerance", "rattlers", "relaxation"}},
       {"biaxial", {"enabled", "strain", "increments", "stress", "strain_measure"}},
       {"measure", {"window", "rattler_min_contacts"}},
       {"output", {"hdf5", "png"}},
@@ -251,15 +251,15 @@ void parse_protocol(const Reader& r, Scene& s) {
   // Keys each kind uses; any other [protocol] key is an error for that kind.
   static const std::map<Kind, std::set<std::string>> uses = {
       {Kind::Run, {"kind"}},
-      {Kind::Relax, {"kind", "ke_threshold", "ke_criterion", "max_relax_steps", "min_relax_steps", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers"}},
+      {Kind::Relax, {"kind", "ke_threshold", "ke_criterion", "max_relax_steps", "min_relax_steps", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers", "relaxation"}},
       {Kind::Compact,
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_target", "pressure_target",
         "ke_threshold", "ke_criterion", "max_relax_steps", "min_relax_steps", "probe_every",
-        "keep_states", "phi_max", "pressure", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers"}},
+        "keep_states", "phi_max", "pressure", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers", "relaxation"}},
       {Kind::PressureCurve,
        {"kind", "strain_rate", "delta_tau", "delta_w", "phi_targets", "ke_threshold", "ke_criterion",
         "max_relax_steps", "min_relax_steps", "phi_max", "phi_c_threshold", "phi_c_fit_max_pressure", "pressure",
-        "samples", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers"}},
+        "samples", "static_criterion", "force_tolerance", "drift_tolerance", "rattlers", "relaxation"}},
   };
   for (const auto& key : schema().at("protocol"))
     if (const auto* v = r.get("protocol", key); v && !uses.at(pr.kind).count(key))
@@ -325,6 +325,7 @@ void parse_protocol(const Reader& r, Scene& s) {
   r.real("protocol", "force_tolerance", Range{0.0, 1.0, true, true}, pr.force_tolerance);
   r.real("protocol", "drift_tolerance", Range{0.0, 1.0, true, true}, pr.drift_tolerance);
   if (r.choice("protocol", "rattlers", {"keep", "zero"}, sv)) pr.zero_rattlers = sv == "zero";
+  if (r.choice("protocol", "relaxation", {"plain", "fire"}, sv)) pr.fire = sv == "fire";
   if (r.integer("protocol", "max_relax_steps", 1, std::numeric_limits<std::int64_t>::max(), iv))
     pr.max_relax_steps = static_cast<std::uint64_t>(iv);
   if (r.integer("protocol", "min_relax_steps", 0, std::numeric_limits<std::int64_t>::max(), iv))
@@ -568,7 +569,7 @@ std::string Scene::resolved_toml() const {
        << (pr.ke_without_free_spin ? "no_free_spin" : "total") << "\"\nmax_relax_steps = " << pr.max_relax_steps << "\nmin_relax_steps = " << pr.min_relax_steps
        << "\nstatic_criterion = \"" << (pr.static_network ? "network" : "ke") << "\"\nforce_tolerance = "
        << pr.force_tolerance << "\ndrift_tolerance = " << pr.drift_tolerance << "\nrattlers = \""
-       << (pr.zero_rattlers ? "zero" : "keep") << "\"\n";
+       << (pr.zero_rattlers ? "zero" : "keep") << "\"\nrelaxation = \"" << (pr.fire ? "fire" : "plain") << "\"\n";
   os << "\n[biaxial]\nenabled = " << (biaxial.enabled ? "true" : "false") << "\nstrain = "
      << biaxial.strain << "\nincrements = " << biaxial.increments << "\nstress = \""
      << (biaxial.virial_stress ? "virial" : "wall") << "\"\nstrain_measure = \""

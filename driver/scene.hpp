@@ -75,6 +75,7 @@ struct Scene {
     double force_tolerance = 1e-6;
     double drift_tolerance = 1e-6;
     bool zero_rattlers = false;             // rattlers = "zero": rattlers stopped once static
+    bool fire = false;                      // relaxation = "fire": FIRE instead of plain dynamics
     std::uint64_t probe_every = 4;          // pressure_target: jumps between relaxed probes
     std::uint64_t keep_states = 64;         // pressure_target: stored jump states to bisect on
     double phi_max = 0.95;                  // compaction gives up beyond this interior phi

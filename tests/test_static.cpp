@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <string>
 
@@ -224,4 +225,65 @@ TEST(Static, ZeroedRattlersMeetThePapersCriterion) {
   const double ke_r = std::stod(m[1]);
   ASSERT_TRUE(std::regex_search(keep, m, lit)) << keep;
   EXPECT_EQ(m[1] == "true", ke_r < 1e-14) << keep;  // with rattlers moving, literal static only if they are slow
+}
+
+// The default job itself (1000 disks, p = 0.025, biaxial test): every relaxation ends
+// static before the guard, with the network balanced, every measured packing below its
+// limit, and the same bits on the scalar reference, the SIMD lanes and two threads.
+TEST(Static, DefaultJobRelaxationsEndStaticOnEveryBackend) {
+  const test::TempDir d("static_default");
+  std::string hash;
+  for (const char* backend : {"scalar --threads 1", "simd --threads 1", "omp-simd --threads 2"}) {
+    const auto r = test::run_bin(d, std::string("run --quiet --json --out job.h5 --backend ") + backend);
+    ASSERT_EQ(r.rc, 0) << r.err;
+    auto num = [&](const std::string& key) {
+      const std::regex re("\"" + key + "\":([-+0-9.eE]+|true|false|\"[0-9a-f]+\")");
+      std::smatch m;
+      EXPECT_TRUE(std::regex_search(r.out, m, re)) << key << " in " << r.out;
+      return m.size() > 1 ? std::string(m[1]) : std::string();
+    };
+    EXPECT_EQ(num("relax_guard_hits"), "0") << backend;
+    EXPECT_EQ(num("relax_unjammed"), "0") << backend;
+    EXPECT_EQ(num("static"), "true") << backend;
+    EXPECT_LT(std::stod(num("force_imbalance")), 1e-6) << backend;
+    EXPECT_LT(std::stod(num("torque_imbalance")), 1e-6) << backend;
+    EXPECT_LT(std::stod(num("kinetic_energy_network")), 1e-14) << backend;
+    EXPECT_LT(std::stod(num("relax_steps_max")), 200000.0) << backend;
+    EXPECT_LT(std::stod(num("dt_over_limit")), 1.0) << backend;
+    EXPECT_EQ(num("relaxations"), "9") << backend;
+    if (hash.empty()) hash = num("state_hash");
+    EXPECT_EQ(num("state_hash"), hash) << backend;
+  }
+}
+
+// relaxation = "fire": the packing written out (its tangential springs u^t are not in the
+// CSV, so it is out of balance and relaxes again) comes to rest in fewer steps than with
+// plain dynamics, static by the same criterion, with the same bits on the scalar and the
+// SIMD backend.
+TEST(Static, FireRelaxesInFewerStepsWithTheSameBitsOnEveryBackend) {
+  const Packing& p = packing();
+  const test::TempDir d("static_fire");
+  write_packing(d, p.sys);
+  auto relax = [&](const std::string& how, const std::string& backend) {
+    const auto r = test::run_bin(d, "run packing.toml --json --quiet --backend " + backend +
+                                        " --set protocol.relaxation=" + how);
+    EXPECT_EQ(r.rc, 0) << r.err;
+    std::smatch m;
+    std::map<std::string, std::string> v;
+    for (const char* key : {"relax_steps", "static", "state_hash", "force_imbalance"}) {
+      const std::regex re(std::string("\"") + key + "\":(\"[0-9a-f]+\"|[-+0-9.eE]+|true|false)");
+      EXPECT_TRUE(std::regex_search(r.out, m, re)) << key << " in " << r.out;
+      v[key] = m.size() > 1 ? std::string(m[1]) : "";
+    }
+    return v;
+  };
+  const auto plain = relax("'\"plain\"'", "scalar");
+  const auto fire = relax("'\"fire\"'", "scalar");
+  const auto fire_simd = relax("'\"fire\"'", "simd");
+  EXPECT_EQ(plain.at("static"), "true");
+  EXPECT_EQ(fire.at("static"), "true");
+  EXPECT_LT(std::stod(fire.at("force_imbalance")), 1e-6);
+  EXPECT_LT(std::stoull(fire.at("relax_steps")), std::stoull(plain.at("relax_steps")));
+  EXPECT_EQ(fire.at("state_hash"), fire_simd.at("state_hash"));
+  EXPECT_NE(fire.at("state_hash"), plain.at("state_hash"));
 }
