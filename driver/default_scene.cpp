@@ -5,8 +5,9 @@ namespace jamdem {
 // The paper in miniature (docs/scenes.md): 1000 bidisperse frictional disks (mu = 0.4)
 // scattered at phi = 0.5, compacted by jumps at strain rate 1.42e-3 until the static wall
 // pressure of relaxed forks reaches 0.025, relaxed, then the biaxial test (eps_yy = 0.01 in
-// 5 increments). Relaxation stops at KE < 1e-14 or after 100,000 steps, which is reported
-// (a spinning rattler keeps its energy: see docs/scenes.md, [protocol]).
+// 5 increments), with adams-1 (the default order) at dt 0.022. Each relaxation stops when
+// the load-bearing network is static (docs/scenes.md, [protocol]); the 200,000-step guard
+// is twice the longest relaxation measured on this job.
 const char* const kDefaultScene = R"(# jamdem default scene: the paper in miniature
 [particles]
 count = 1000
