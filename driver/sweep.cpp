@@ -486,6 +486,11 @@ void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r) {
   r.relaxations = static_cast<std::int64_t>(pres.relaxations);
   r.relax_guard_hits = static_cast<std::int64_t>(pres.relax_guard_hits);
   r.relax_steps_total = static_cast<std::int64_t>(pres.relax_steps_total);
+  r.relax_unjammed = static_cast<std::int64_t>(pres.unjammed);
+  const StepStats st = step_stats(pres.relax_steps);
+  r.relax_steps_median = static_cast<std::int64_t>(st.median);
+  r.relax_steps_max = static_cast<std::int64_t>(st.max);
+  r.dt_over_limit = pres.relaxations > 0 ? pres.dt_over_limit : kNaN;
   for (const CurvePoint& c : pres.curve) {
     CurveRow row;
     row.phi_target = c.phi_target;
@@ -499,6 +504,9 @@ void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r) {
     row.psi6 = c.r.m.psi6;
     row.is_static = c.r.relax.reached ? 1 : 0;
     row.relax_steps = static_cast<std::int64_t>(c.r.relax.steps);
+    row.unjammed = c.r.relax.unjammed ? 1 : 0;
+    row.force_imbalance = c.r.relax.force_imbalance;
+    row.dt_over_limit = c.r.dt_over_limit;
     r.curve.push_back(row);
   }
   for (const BiaxialPoint& b : pres.biaxial) {
@@ -513,6 +521,9 @@ void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r) {
     row.z = b.r.m.z;
     row.psi6 = b.r.m.psi6;
     row.is_static = b.r.relax.reached ? 1 : 0;
+    row.relax_steps = static_cast<std::int64_t>(b.r.relax.steps);
+    row.force_imbalance = b.r.relax.force_imbalance;
+    row.dt_over_limit = b.r.dt_over_limit;
     r.biaxial.push_back(row);
   }
 }

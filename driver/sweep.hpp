@@ -63,13 +63,15 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct CurveRow {  // one relaxed fork of a pressure_curve task
   double phi_target = kNaN, phi = kNaN, pressure = kNaN, pressure_wall = kNaN, pressure_virial = kNaN;
   double z = kNaN, z_no_rattlers = kNaN, psi6 = kNaN;
-  std::int64_t jump = -1, is_static = -1, relax_steps = -1;
+  double force_imbalance = kNaN, dt_over_limit = kNaN;
+  std::int64_t jump = -1, is_static = -1, relax_steps = -1, unjammed = -1;
 };
 
 struct BiaxialRow {  // one increment of the biaxial test (row 0: the start)
   double eps_yy = kNaN, sigma_xx = kNaN, sigma_yy = kNaN, eps_xx_interior = kNaN, eps_yy_interior = kNaN;
   double phi = kNaN, pressure = kNaN, z = kNaN, psi6 = kNaN;
-  std::int64_t is_static = -1;
+  double force_imbalance = kNaN, dt_over_limit = kNaN;
+  std::int64_t is_static = -1, relax_steps = -1;
 };
 
 // What one task recorded (docs/sweep.md, /summary and /tasks/<t>). Pending: NaN and -1.
@@ -84,6 +86,8 @@ struct TaskResult {
   double phi_c_fit = kNaN, phi_c_fit_error = kNaN, phi_c_threshold = kNaN, phi_c_threshold_error = kNaN;
   std::int64_t phi_c_fit_points = -1;
   std::int64_t relaxations = -1, relax_guard_hits = -1, relax_steps_total = -1, steps = -1, steps_total = -1;
+  std::int64_t relax_unjammed = -1, relax_steps_median = -1, relax_steps_max = -1;
+  double dt_over_limit = kNaN;  // the largest over the task's measured packings
   std::string state_hash;
   std::vector<CurveRow> curve;
   std::vector<BiaxialRow> biaxial;

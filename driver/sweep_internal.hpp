@@ -43,6 +43,7 @@ inline constexpr RealField<TaskResult> kTaskReals[] = {
     {"phi_c_fit_error", &TaskResult::phi_c_fit_error},
     {"phi_c_threshold", &TaskResult::phi_c_threshold},
     {"phi_c_threshold_error", &TaskResult::phi_c_threshold_error},
+    {"dt_over_limit", &TaskResult::dt_over_limit},
 };
 inline constexpr IntField<TaskResult> kTaskInts[] = {
     {"n_particles", &TaskResult::n_particles},
@@ -52,6 +53,9 @@ inline constexpr IntField<TaskResult> kTaskInts[] = {
     {"relaxations", &TaskResult::relaxations},
     {"relax_guard_hits", &TaskResult::relax_guard_hits},
     {"relax_steps_total", &TaskResult::relax_steps_total},
+    {"relax_unjammed", &TaskResult::relax_unjammed},
+    {"relax_steps_median", &TaskResult::relax_steps_median},
+    {"relax_steps_max", &TaskResult::relax_steps_max},
     {"steps", &TaskResult::steps},
     {"steps_total", &TaskResult::steps_total},
 };
@@ -64,11 +68,14 @@ inline constexpr RealField<CurveRow> kCurveReals[] = {
     {"z", &CurveRow::z},
     {"z_no_rattlers", &CurveRow::z_no_rattlers},
     {"psi6", &CurveRow::psi6},
+    {"force_imbalance", &CurveRow::force_imbalance},
+    {"dt_over_limit", &CurveRow::dt_over_limit},
 };
 inline constexpr IntField<CurveRow> kCurveInts[] = {
     {"jump", &CurveRow::jump},
     {"static", &CurveRow::is_static},
     {"relax_steps", &CurveRow::relax_steps},
+    {"unjammed", &CurveRow::unjammed},
 };
 inline constexpr RealField<BiaxialRow> kBiaxialReals[] = {
     {"eps_yy", &BiaxialRow::eps_yy},
@@ -80,9 +87,12 @@ inline constexpr RealField<BiaxialRow> kBiaxialReals[] = {
     {"pressure", &BiaxialRow::pressure},
     {"z", &BiaxialRow::z},
     {"psi6", &BiaxialRow::psi6},
+    {"force_imbalance", &BiaxialRow::force_imbalance},
+    {"dt_over_limit", &BiaxialRow::dt_over_limit},
 };
 inline constexpr IntField<BiaxialRow> kBiaxialInts[] = {
     {"static", &BiaxialRow::is_static},
+    {"relax_steps", &BiaxialRow::relax_steps},
 };
 
 // Hands out the pending tasks (slowest first) and records finished ones: into the result,
