@@ -98,7 +98,29 @@ int main(int argc, char** argv) {
   auto* scene = app.add_subcommand("default-scene", "Print the embedded default scene");
   (void)show_scene;
 
-  CLI11_PARSE(app, argc, argv);
+  // Command-line errors are bad input: exit 2 (README's exit-code table), not CLI11's own
+  // codes (105-109); --help and --version still exit 0 with their text.
+  if (argc > 1 && argv[1][0] != '-') {
+    bool known = false;
+    std::string names;
+    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+      known = known || sub->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!known) {
+      std::cerr << "jamdem: error: unknown subcommand '" << argv[1] << "'; one of: " << names
+                << " (jamdem --help)\n";
+      return 2;
+    }
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "jamdem: error: " << e.what() << " (jamdem " << (argc > 1 && argv[1][0] != '-' ? argv[1] : "")
+              << (argc > 1 && argv[1][0] != '-' ? " " : "") << "--help)\n";
+    return 2;
+  }
 
   if (*run) {
     const bool pace = ro.checkpoint.every_steps > 0 || ro.checkpoint.every_seconds > 0;

@@ -452,3 +452,26 @@ TEST(CliProtocol, DefaultJobPrintsTheValuesAndDrawsThePicture) {
 
 }  // namespace
 
+
+// Command-line errors are bad input for every subcommand: exit 2 and a message that names
+// the problem, never CLI11's own codes (105-109); --help still exits 0.
+TEST(CliExit, CommandLineErrorsExitTwoInEverySubcommand) {
+  const TempDir d("cli_exit");
+  const auto unknown = run_bin(d, "nonsense");
+  EXPECT_EQ(unknown.rc, 2);
+  EXPECT_NE(unknown.err.find("unknown subcommand 'nonsense'"), std::string::npos) << unknown.err;
+  EXPECT_NE(unknown.err.find("run, check"), std::string::npos) << unknown.err;
+  EXPECT_EQ(run_bin(d, "").rc, 2);
+  for (const char* sub : {"run", "check", "accuracy", "figures", "sweep s.toml", "backends", "default-scene"}) {
+    const auto r = run_bin(d, std::string(sub) + " --no-such-option");
+    EXPECT_EQ(r.rc, 2) << sub << ": " << r.err;
+    EXPECT_NE(r.err.find("--no-such-option"), std::string::npos) << sub << ": " << r.err;
+    EXPECT_EQ(run_bin(d, std::string(sub) + " --help").rc, 0) << sub;
+  }
+  const auto missing = run_bin(d, "sweep");  // its file is required
+  EXPECT_EQ(missing.rc, 2);
+  EXPECT_NE(missing.err.find("required"), std::string::npos) << missing.err;
+  const auto range = run_bin(d, "run --threads 0");
+  EXPECT_EQ(range.rc, 2);
+  EXPECT_NE(range.err.find("--threads"), std::string::npos) << range.err;
+}
