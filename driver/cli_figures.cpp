@@ -1,3 +1,4 @@
+#include "driver/cli_checks.hpp"
 #include "driver/cli_figures.hpp"
 
 #include <memory>
@@ -18,7 +19,7 @@ void add_figures_cli(CLI::App& app) {
       ->capture_default_str()->check(CLI::IsMember({"quick", "paper", "smoke"}));
   fig->add_option("--out", fo->out, "Folder for the scenes, sweeps, result files (HDF5), figures and tables")
       ->capture_default_str();
-  fig->add_option("--workers", fo->workers, "Tasks at once (default: one per core)")->check(CLI::Range(1, 4096));
+  fig->add_option("--workers", fo->workers, "Tasks at once (default: one per core)")->check(CLI::Range(1, 4096) & jamdem::cli::kFinite);
   fig->add_option("--backend", fo->backend, "Backend of each task (see `jamdem backends`)")->capture_default_str();
   fig->add_flag("--quiet", fo->quiet, "No sweep progress on stderr");
   fig->add_flag("--dry-run", fo->dry_run, "Write the scenes and sweeps, print the projected run time, run nothing");

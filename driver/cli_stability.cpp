@@ -1,3 +1,4 @@
+#include "driver/cli_checks.hpp"
 #include "driver/cli_stability.hpp"
 
 #include <memory>
@@ -26,15 +27,15 @@ void add_stability_cli(CLI::App& app, CLI::App& run, RunOptions& ro) {
   run.add_flag("--force", ro.force, "Run even when run.dt is above the stability limit (see `jamdem check`)");
   run.add_option("--max-overlap", ro.guards.max_overlap_fraction,
                  "Guard: stop when an overlap exceeds this fraction of the smaller radius")
-      ->capture_default_str()->check(CLI::Range(1e-6, 3.0));
+      ->capture_default_str()->check(CLI::Range(1e-6, 3.0) & jamdem::cli::kFinite);
   run.add_option("--max-step", ro.guards.max_step_fraction,
                  "Guard: stop when a disk moves more than this fraction of the skin in one step")
-      ->capture_default_str()->check(CLI::Range(1e-6, 100.0));
+      ->capture_default_str()->check(CLI::Range(1e-6, 100.0) & jamdem::cli::kFinite);
   run.add_option("--max-history-mib", gc->max_history_mib,
                  "Guard: stop when the contact-history hash exceeds this many MiB (0: half the memory)")
-      ->capture_default_str()->check(CLI::Range(0.0, 1e9));
+      ->capture_default_str()->check(CLI::Range(0.0, 1e9) & jamdem::cli::kFinite);
   run.add_option("--guard-every", ro.guards.every, "Check the guards every N steps (and at every sample)")
-      ->capture_default_str()->check(CLI::Range(1, 1000000));
+      ->capture_default_str()->check(CLI::Range(1, 1000000) & jamdem::cli::kFinite);
   run.add_flag("--no-guards", gc->no_guards, "Disable the runtime guards (non-finite, overlap, box, step, history)");
   run.parse_complete_callback([gc, &ro] {
     ro.guards.enabled = !gc->no_guards;
@@ -50,10 +51,10 @@ void add_stability_cli(CLI::App& app, CLI::App& run, RunOptions& ro) {
       ->type_name("KEY=VALUE");
   check->add_option("--backend", co->backend, "Backend for the throughput measurement")->capture_default_str();
   check->add_option("--threads", co->threads, "Threads for the throughput measurement")
-      ->capture_default_str()->check(CLI::Range(1, 1024));
+      ->capture_default_str()->check(CLI::Range(1, 1024) & jamdem::cli::kFinite);
   check->add_option("--throughput", co->throughput,
                     "Particle-steps per second for the projection (default: measured on a short run)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::PositiveNumber & jamdem::cli::kFinite);
   check->add_flag("--force", co->force, "Report an unstable dt as a warning and exit 0");
   check->final_callback([co] { finish(check_command(*co)); });
 

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "backends/backend.hpp"
+#include "driver/cli_checks.hpp"
 #include "driver/cli_figures.hpp"
 #include "driver/cli_stability.hpp"
 #include "driver/run.hpp"
@@ -23,7 +24,7 @@ int main(int argc, char** argv) {
       ->type_name("KEY=VALUE");
   run->add_option("--backend", ro.backend, "Execution backend (see `jamdem backends`)")
       ->capture_default_str();
-  run->add_option("--threads", ro.threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024));
+  run->add_option("--threads", ro.threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024) & jamdem::cli::kFinite);
   run->add_option("--kernel", ro.kernel,
                   "Kernel variant: auto (leave out what the scene cannot use: friction when mu = 0, "
                   "then spin integration when nothing spins and velocity terms when eta_n = 0; "
@@ -40,10 +41,10 @@ int main(int argc, char** argv) {
       ->type_name("FILE");
   auto* every_steps = run->add_option("--every-steps", ro.checkpoint.every_steps,
                   "Checkpoint every K steps (a protocol: every K steps run, forks included)")
-      ->type_name("K")->check(CLI::PositiveNumber);
+      ->type_name("K")->check(CLI::PositiveNumber & jamdem::cli::kFinite);
   auto* every_seconds = run->add_option("--every-seconds", ro.checkpoint.every_seconds,
                   "Checkpoint when T seconds of wall time have passed since the last one")
-      ->type_name("T")->check(CLI::PositiveNumber);
+      ->type_name("T")->check(CLI::PositiveNumber & jamdem::cli::kFinite);
   every_steps->excludes(every_seconds);
   run->add_option("--resume", ro.resume,
                   "Continue the run of this checkpoint (FILE.prev if FILE is refused) with the same "
@@ -70,10 +71,10 @@ int main(int argc, char** argv) {
   sweep->add_option("--workers", so.workers,
                     "Tasks run at once (default or 0: one per core below 50,000 particles, else 1); under mpirun: the "
                     "tasks rank 0 runs itself (default 1, 0: rank 0 only hands out tasks)")
-      ->check(CLI::Range(0, 4096));
+      ->check(CLI::Range(0, 4096) & jamdem::cli::kFinite);
   sweep->add_option("--threads", so.threads,
                     "Threads per task (default: cores / workers, at least 1; all cores when tasks have 50,000 "
-                    "particles or more; under mpirun 1)")->check(CLI::Range(1, 1024));
+                    "particles or more; under mpirun 1)")->check(CLI::Range(1, 1024) & jamdem::cli::kFinite);
   sweep->add_option("--backend", so.backend, "Execution backend of each task (see `jamdem backends`)")->capture_default_str();
   sweep->add_flag("--force", so.force, "Run even where a grid point's dt is above its stability limit");
   sweep->add_flag("--quiet", so.quiet, "No progress on stderr and no summary on stdout");
@@ -81,17 +82,17 @@ int main(int argc, char** argv) {
                     "Each running task checkpoints itself to FILE.h5.tasks/NNNNNN.h5 when T seconds of wall time have "
                     "passed since its last checkpoint; a resumed sweep continues such a task from it, with the same "
                     "bits; 0: none written (docs/sweep.md)")
-      ->type_name("T")->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->type_name("T")->capture_default_str()->check(CLI::NonNegativeNumber & jamdem::cli::kFinite);
   sweep->add_option("--checkpoint-every-steps", so.checkpoint_every_steps,
                     "Each running task checkpoints itself every K steps (a protocol: steps run, forks included); "
                     "alone it replaces the pace in seconds")
-      ->type_name("K")->check(CLI::PositiveNumber);
+      ->type_name("K")->check(CLI::PositiveNumber & jamdem::cli::kFinite);
   sweep->add_option("--stop-after", so.stop_after,
                     "Testing: stop after this many tasks are recorded, as an interruption would (tasks in flight are lost)")
       ->group("");
   sweep->add_option("--halt-after-checkpoints", so.halt_after_checkpoints,
                     "Testing: a task stops after this many checkpoints, and the sweep with it, as a kill would")
-      ->group("")->check(CLI::PositiveNumber);
+      ->group("")->check(CLI::PositiveNumber & jamdem::cli::kFinite);
 
   auto* backends = app.add_subcommand("backends", "List the backends and whether this build has them");
   bool show_scene = false;

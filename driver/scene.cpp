@@ -207,6 +207,9 @@ void apply_override(toml::value& root, const std::string& ov) {
     throw InputError(name + ": expected section.key=value");
   std::string path = ov.substr(0, eq);
   const std::string value = ov.substr(eq + 1);
+  if (value.find_first_of("\n\r") != std::string::npos)
+    throw InputError(name.substr(0, name.find_first_of("\n\r")) +
+                     "...: the value has a line break; a --set value is one line (put longer values in the scene file)");
   path.erase(std::remove_if(path.begin(), path.end(), ::isspace), path.end());
   const auto dot = path.find('.');
   if (dot == std::string::npos || dot == 0 || dot + 1 == path.size() ||
@@ -351,6 +354,12 @@ void parse_protocol(const Reader& r, Scene& s) {
   if (r.integer("biaxial", "increments", 1, 100000, iv)) bx.increments = static_cast<int>(iv);
   if (r.choice("biaxial", "stress", {"virial", "wall"}, sv)) bx.virial_stress = sv == "virial";
   if (r.choice("biaxial", "strain_measure", {"box", "interior"}, sv)) bx.interior_strain = sv == "interior";
+  if (!r.get("biaxial", "enabled"))
+    for (const char* k : {"strain", "increments", "stress", "strain_measure"})
+      if (const auto* v = r.get("biaxial", k))
+        fail(*v, std::string("biaxial.") + k,
+             "given without biaxial.enabled, which is false by default: set enabled = true to run the biaxial "
+             "test (or enabled = false to keep it off with these keys)");
   if (bx.enabled && pr.kind != Kind::Compact && pr.kind != Kind::Relax)
     fail(*r.get("biaxial", "enabled"), "biaxial.enabled",
          "the biaxial test follows protocol.kind = \"compact\" or \"relax\", not \"" + kind_name(pr.kind) + "\"");

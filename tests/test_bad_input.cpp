@@ -1,0 +1,55 @@
+// The bad-input corpus (tests/bad_input/cases.tsv): every case runs the binary and must end
+// with its expected exit status and a message containing its fragment. A new class of bad
+// input gets a line there, not a new test.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/bin_util.hpp"
+
+namespace {
+
+struct Case {
+  std::string name, args, fragment;
+  int rc = 0;
+};
+
+std::vector<Case> load_cases() {
+  const std::string dir = JAMDEM_SOURCE_DIR "/tests/bad_input";
+  std::ifstream in(dir + "/cases.tsv");
+  std::vector<Case> cases;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string x;
+    while (std::getline(ss, x, '\t')) f.push_back(x);
+    if (f.size() != 4) {
+      ADD_FAILURE() << "cases.tsv: expected 4 tab-separated fields: " << line;
+      continue;
+    }
+    Case c{f[0], f[1], f[3], std::stoi(f[2])};
+    for (std::size_t at; (at = c.args.find("\\n")) != std::string::npos;) c.args.replace(at, 2, "\n");
+    for (std::size_t at; (at = c.args.find("${DIR}")) != std::string::npos;) c.args.replace(at, 6, dir);
+    cases.push_back(c);
+  }
+  return cases;
+}
+
+}  // namespace
+
+TEST(BadInput, EveryCaseOfTheCorpusIsRefusedWithItsStatusAndMessage) {
+  const auto cases = load_cases();
+  ASSERT_GE(cases.size(), 15u);
+  const jamdem::test::TempDir d("bad_input");
+  for (const Case& c : cases) {
+    const auto r = jamdem::test::run_bin(d, c.args);
+    EXPECT_EQ(r.rc, c.rc) << c.name << ": jamdem " << c.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.fragment), std::string::npos) << c.name << ": '" << c.fragment << "' not in:\n" << r.err;
+    EXPECT_FALSE(r.err.empty()) << c.name;
+  }
+}
