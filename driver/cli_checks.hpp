@@ -22,4 +22,23 @@ inline const CLI::Validator kFinite(
     },
     "FINITE");
 
+// > 0 and finite; >= 0 and finite (CLI11's PositiveNumber prints its bound, DBL_MAX, in full).
+inline CLI::Validator bounded_below(bool strict) {
+  return CLI::Validator(
+      [strict](std::string& s) -> std::string {
+        double v = 0;
+        try {
+          v = std::stod(s);
+        } catch (const std::exception&) {
+          return "value " + s + " is not a number";
+        }
+        if (!std::isfinite(v)) return "value " + s + " is not a finite number";
+        if (strict ? !(v > 0) : !(v >= 0)) return "value " + s + (strict ? " must be > 0" : " must be >= 0");
+        return {};
+      },
+      strict ? "> 0" : ">= 0");
+}
+inline const CLI::Validator kPositive = bounded_below(true);
+inline const CLI::Validator kNonNegative = bounded_below(false);
+
 }  // namespace jamdem::cli

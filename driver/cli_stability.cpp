@@ -54,7 +54,7 @@ void add_stability_cli(CLI::App& app, CLI::App& run, RunOptions& ro) {
       ->capture_default_str()->check(CLI::Range(1, 1024) & jamdem::cli::kFinite);
   check->add_option("--throughput", co->throughput,
                     "Particle-steps per second for the projection (default: measured on a short run)")
-      ->check(CLI::PositiveNumber & jamdem::cli::kFinite);
+      ->check(jamdem::cli::kPositive);
   check->add_flag("--force", co->force, "Report an unstable dt as a warning and exit 0");
   check->final_callback([co] { finish(check_command(*co)); });
 

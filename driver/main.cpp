@@ -41,10 +41,10 @@ int main(int argc, char** argv) {
       ->type_name("FILE");
   auto* every_steps = run->add_option("--every-steps", ro.checkpoint.every_steps,
                   "Checkpoint every K steps (a protocol: every K steps run, forks included)")
-      ->type_name("K")->check(CLI::PositiveNumber & jamdem::cli::kFinite);
+      ->type_name("K")->check(jamdem::cli::kPositive);
   auto* every_seconds = run->add_option("--every-seconds", ro.checkpoint.every_seconds,
                   "Checkpoint when T seconds of wall time have passed since the last one")
-      ->type_name("T")->check(CLI::PositiveNumber & jamdem::cli::kFinite);
+      ->type_name("T")->check(jamdem::cli::kPositive);
   every_steps->excludes(every_seconds);
   run->add_option("--resume", ro.resume,
                   "Continue the run of this checkpoint (FILE.prev if FILE is refused) with the same "
@@ -82,17 +82,17 @@ int main(int argc, char** argv) {
                     "Each running task checkpoints itself to FILE.h5.tasks/NNNNNN.h5 when T seconds of wall time have "
                     "passed since its last checkpoint; a resumed sweep continues such a task from it, with the same "
                     "bits; 0: none written (docs/sweep.md)")
-      ->type_name("T")->capture_default_str()->check(CLI::NonNegativeNumber & jamdem::cli::kFinite);
+      ->type_name("T")->capture_default_str()->check(jamdem::cli::kNonNegative);
   sweep->add_option("--checkpoint-every-steps", so.checkpoint_every_steps,
                     "Each running task checkpoints itself every K steps (a protocol: steps run, forks included); "
                     "alone it replaces the pace in seconds")
-      ->type_name("K")->check(CLI::PositiveNumber & jamdem::cli::kFinite);
+      ->type_name("K")->check(jamdem::cli::kPositive);
   sweep->add_option("--stop-after", so.stop_after,
                     "Testing: stop after this many tasks are recorded, as an interruption would (tasks in flight are lost)")
       ->group("");
   sweep->add_option("--halt-after-checkpoints", so.halt_after_checkpoints,
                     "Testing: a task stops after this many checkpoints, and the sweep with it, as a kill would")
-      ->group("")->check(CLI::PositiveNumber & jamdem::cli::kFinite);
+      ->group("")->check(jamdem::cli::kPositive);
 
   auto* backends = app.add_subcommand("backends", "List the backends and whether this build has them");
   bool show_scene = false;

@@ -502,13 +502,34 @@ Scene parse_scene(const std::string& text, const std::string& name,
   return s;
 }
 
-Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
+std::string read_input_file(const std::string& path, const char* what, std::uintmax_t max_bytes) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) {
+    std::ifstream probe(path);  // for the system's reason (missing, permission)
+    throw InputError(path + ": cannot read the " + what + " (" + std::strerror(errno ? errno : ENOENT) + ")");
+  }
+  if (fs::is_directory(st)) throw InputError(path + ": is a directory, not a " + what);
+  if (!fs::is_regular_file(st))
+    throw InputError(path + ": is not a regular file (a device, FIFO or socket), not a " + what);
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (!ec && size > max_bytes)
+    throw InputError(path + ": " + std::to_string(size) + " bytes, more than the " + std::to_string(max_bytes) +
+                     " a " + what + " may have");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot read the scene file (" + std::strerror(errno) + ")");
+  if (!in) throw InputError(path + ": cannot read the " + what + " (" + std::strerror(errno) + ")");
   std::ostringstream ss;
   ss << in.rdbuf();
+  std::string text = ss.str();
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);
+  return text;
+}
+
+Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
+  const std::string text = read_input_file(path, "scene file", std::uintmax_t{16} << 20);
   const auto dir = std::filesystem::path(path).parent_path().string();
-  return parse_scene(ss.str(), path, overrides, dir.empty() ? "." : dir);
+  return parse_scene(text, path, overrides, dir.empty() ? "." : dir);
 }
 
 Scene load_scene_or_default(const std::string& path, const std::vector<std::string>& overrides) {

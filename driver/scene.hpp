@@ -18,6 +18,12 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The whole text of an input file (scene, particle CSV), read only if it is a regular file
+// (a directory, a device or a FIFO is refused by name: reading /dev/zero would never end)
+// of at most max_bytes; a UTF-8 byte-order mark at the start is dropped. `what` names the
+// file in messages ("scene file"). Throws InputError.
+std::string read_input_file(const std::string& path, const char* what, std::uintmax_t max_bytes);
+
 struct Scene {
   std::string origin = "<default scene>";  // where it was read from
 

@@ -230,8 +230,7 @@ void load_file(const Scene& sc, System& s) {
 }  // namespace
 
 std::vector<CsvParticle> read_particle_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot read the particle file (" + std::strerror(errno) + ")");
+  std::istringstream in(read_input_file(path, "particle file", std::uintmax_t{1} << 30));
   static const std::vector<std::string> kCols = {"id", "x", "y", "vx", "vy", "omega", "diameter"};
   std::string line;
   std::size_t lineno = 0;

@@ -51,5 +51,16 @@ TEST(BadInput, EveryCaseOfTheCorpusIsRefusedWithItsStatusAndMessage) {
     EXPECT_EQ(r.rc, c.rc) << c.name << ": jamdem " << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.fragment), std::string::npos) << c.name << ": '" << c.fragment << "' not in:\n" << r.err;
     EXPECT_FALSE(r.err.empty()) << c.name;
+    EXPECT_EQ(r.err.find("179769313486231570"), std::string::npos) << c.name << ": DBL_MAX printed in full";
   }
+}
+
+// A UTF-8 byte-order mark (as some editors write) is not part of the scene or the CSV.
+TEST(BadInput, ByteOrderMarksAreAccepted) {
+  const jamdem::test::TempDir d("bom");
+  d.file("p.csv", "\xEF\xBB\xBFid,x,y,vx,vy,omega,diameter\n0,2,2,0,0,0,1\n1,5,5,0,0,0,1\n");
+  d.file("s.toml", "\xEF\xBB\xBF[box]\nwidth = 8\nheight = 8\n[particles]\nfile = \"p.csv\"\n[run]\nsteps = 5\n");
+  const auto r = jamdem::test::run_bin(d, "run s.toml --quiet --json");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("\"n_particles\":2"), std::string::npos) << r.out;
 }
