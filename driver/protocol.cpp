@@ -347,8 +347,7 @@ class Runner {
   // The network criterion on s after `steps` steps of relaxation; records the pressure.
   Judgement judge(const System& s, std::uint64_t steps) {
     Judgement j;
-    j.nb = network_balance(s, sc_.measure);
-    const double p = judged(measure(s, sc_.measure, false));
+    const double p = judged(measure(s, sc_.measure, false, &j.nb));
     if (!std::isfinite(p) || !std::isfinite(j.nb.ke_network + j.nb.ke_rattlers)) nonfinite(s);
     if (rf_.judged_at != steps) {  // a resumed relaxation judges its first state again without recording it twice
       rf_.p_hist.push_back(p);

@@ -166,101 +166,13 @@ std::vector<std::uint8_t> find_rattlers(std::size_t n, const std::vector<std::ui
   return rattler;
 }
 
-std::vector<std::uint8_t> rattler_flags(const System& s, const MeasureOptions& opt) {
-  const Particles& p = s.p;
-  std::vector<std::uint32_t> ca, cb;
-  std::vector<int> contacts(p.n, 0);
-  LawResult<double> r;
-  for (std::size_t k = 0; k < s.nl.size(); ++k) {
-    if (!kernels::observe_pair(s, k, r)) continue;
-    ca.push_back(s.nl.i[k]);
-    cb.push_back(s.nl.j[k]);
-    ++contacts[s.nl.i[k]];
-    ++contacts[s.nl.j[k]];
-  }
-  for (int w = 0; w < kNumWalls; ++w)
-    for (std::size_t i = 0; i < p.n; ++i) contacts[i] += kernels::observe_wall(s, i, w, r);
-  return find_rattlers(p.n, ca, cb, contacts, opt.rattler_min_contacts);
-}
+namespace {
 
-NetworkBalance network_balance(const System& s, const MeasureOptions& opt) {
-  const Particles& p = s.p;
-  NetworkBalance b;
-  std::vector<double> fx(p.n, 0.0), fy(p.n, 0.0), tq(p.n, 0.0);
-  std::vector<std::uint32_t> ca, cb;
-  std::vector<double> cf;  // |force| per disk-disk contact, list order
-  std::vector<int> contacts(p.n, 0);
-  LawResult<double> r;
-  for (std::size_t k = 0; k < s.nl.size(); ++k) {
-    if (!kernels::observe_pair(s, k, r)) continue;
-    const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
-    ca.push_back(i);
-    cb.push_back(j);
-    cf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
-    fx[i] += r.fx;
-    fy[i] += r.fy;
-    fx[j] -= r.fx;
-    fy[j] -= r.fy;
-    tq[i] += r.ti;
-    tq[j] += r.tj;
-    ++contacts[i];
-    ++contacts[j];
-  }
-  std::vector<std::uint32_t> wi;
-  std::vector<double> wf;
-  for (int wl = 0; wl < kNumWalls; ++wl)
-    for (std::size_t i = 0; i < p.n; ++i) {
-      if (!kernels::observe_wall(s, i, wl, r)) continue;
-      wi.push_back(static_cast<std::uint32_t>(i));
-      wf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
-      fx[i] += r.fx;
-      fy[i] += r.fy;
-      tq[i] += r.ti;
-      ++contacts[i];
-    }
-  const std::vector<std::uint8_t> rattler = find_rattlers(p.n, ca, cb, contacts, opt.rattler_min_contacts);
-  double sum_f = 0;
-  std::size_t nf = 0;
-  for (std::size_t k = 0; k < ca.size(); ++k)
-    if (!rattler[ca[k]] && !rattler[cb[k]]) {
-      sum_f += cf[k];
-      ++nf;
-    }
-  for (std::size_t k = 0; k < wi.size(); ++k)
-    if (!rattler[wi[k]]) {
-      sum_f += wf[k];
-      ++nf;
-    }
-  b.mean_contact_force = nf ? sum_f / static_cast<double>(nf) : 0.0;
-  b.network_contacts = nf;
-  double ke_net = 0, ke_rat = 0, fmax = 0, tmax = 0;
-  for (std::size_t i = 0; i < p.n; ++i) {
-    const double ke = 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]) +
-                      0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]);
-    if (rattler[i]) {
-      ke_rat += ke;
-      ++b.rattlers;
-      continue;
-    }
-    ke_net += ke;
-    const double f = std::sqrt(fx[i] * fx[i] + fy[i] * fy[i]);
-    const double t = std::fabs(tq[i]) / (0.5 * p.diameter[i]);
-    if (f > fmax || (f == fmax && b.worst_force_id < 0)) {
-      fmax = f;
-      b.worst_force_id = p.id[i];
-    }
-    tmax = std::max(tmax, t);
-  }
-  b.ke_network = ke_net;
-  b.ke_rattlers = ke_rat;
-  if (b.mean_contact_force > 0) {
-    b.force_imbalance = fmax / b.mean_contact_force;
-    b.torque_imbalance = tmax / b.mean_contact_force;
-  }
-  return b;
-}
-
-Measurement measure(const System& s, const MeasureOptions& opt, bool with_psi6) {
+// One pass over the contacts for everything measured from them: the measurement, and on
+// request the network balance and the rattler flags (the relaxation's judgement needs both
+// every 100 steps, so the contacts are evaluated once).
+Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_psi6, NetworkBalance* nb,
+                        std::vector<std::uint8_t>* rattlers_out) {
   const Particles& p = s.p;
   Measurement m;
   m.time = s.time();
@@ -268,6 +180,11 @@ Measurement measure(const System& s, const MeasureOptions& opt, bool with_psi6) 
   m.kinetic_energy = kinetic_energy(s);
   m.window = interior_window(s.box, opt.window * s.max_diameter);
   m.phi = interior_phi(s, m.window);
+
+  // Net force and torque per disk, |force| per contact (list order, then walls): the balance.
+  std::vector<double> fx, fy, tq, cf, wf;
+  std::vector<std::uint32_t> wi;
+  if (nb) fx.assign(p.n, 0.0), fy.assign(p.n, 0.0), tq.assign(p.n, 0.0);
 
   // Disk-disk contacts in list order, with their virial terms.
   std::vector<std::uint32_t> ca, cb;
@@ -279,6 +196,15 @@ Measurement measure(const System& s, const MeasureOptions& opt, bool with_psi6) 
     const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
     ca.push_back(i);
     cb.push_back(j);
+    if (nb) {
+      cf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
+      fx[i] += r.fx;
+      fy[i] += r.fy;
+      fx[j] -= r.fx;
+      fy[j] -= r.fy;
+      tq[i] += r.ti;
+      tq[j] += r.tj;
+    }
     const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
     const double len = std::sqrt(lx * lx + ly * ly);
     const double delta = 0.5 * p.diameter[i] + 0.5 * p.diameter[j] - len;
@@ -317,6 +243,13 @@ Measurement measure(const System& s, const MeasureOptions& opt, bool with_psi6) 
       force += -r.fn;
       ++contacts[i];
       ++m.n_wall_contacts;
+      if (nb) {
+        wi.push_back(static_cast<std::uint32_t>(i));
+        wf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
+        fx[i] += r.fx;
+        fy[i] += r.fy;
+        tq[i] += r.ti;
+      }
     }
     const double len = s.box.wall_length(wl);
     m.wall_pressure[wl] = len > 0 ? force / len : 0.0;
@@ -329,7 +262,7 @@ Measurement measure(const System& s, const MeasureOptions& opt, bool with_psi6) 
     ++contacts[ca[k]];
     ++contacts[cb[k]];
   }
-  const std::vector<std::uint8_t> rattler = find_rattlers(p.n, ca, cb, contacts, opt.rattler_min_contacts);
+  std::vector<std::uint8_t> rattler = find_rattlers(p.n, ca, cb, contacts, opt.rattler_min_contacts);
   std::size_t n_r = 0, c_nr = 0;
   for (std::size_t i = 0; i < p.n; ++i) n_r += rattler[i];
   for (std::size_t k = 0; k < ca.size(); ++k) c_nr += !rattler[ca[k]] && !rattler[cb[k]];
@@ -339,7 +272,68 @@ Measurement measure(const System& s, const MeasureOptions& opt, bool with_psi6) 
   }
   if (p.n > n_r) m.z_no_rattlers = 2.0 * static_cast<double>(c_nr) / static_cast<double>(p.n - n_r);
   if (with_psi6) m.psi6 = psi6_from_bonds(s, ca, cb, &m.n_bond_angles);
+
+  if (nb) {
+    *nb = NetworkBalance{};
+    double sum_f = 0;
+    std::size_t nf = 0;
+    for (std::size_t k = 0; k < ca.size(); ++k)
+      if (!rattler[ca[k]] && !rattler[cb[k]]) {
+        sum_f += cf[k];
+        ++nf;
+      }
+    for (std::size_t k = 0; k < wi.size(); ++k)
+      if (!rattler[wi[k]]) {
+        sum_f += wf[k];
+        ++nf;
+      }
+    nb->mean_contact_force = nf ? sum_f / static_cast<double>(nf) : 0.0;
+    nb->network_contacts = nf;
+    double ke_net = 0, ke_rat = 0, fmax = 0, tmax = 0;
+    for (std::size_t i = 0; i < p.n; ++i) {
+      const double ke = 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]) +
+                        0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]);
+      if (rattler[i]) {
+        ke_rat += ke;
+        ++nb->rattlers;
+        continue;
+      }
+      ke_net += ke;
+      const double f = std::sqrt(fx[i] * fx[i] + fy[i] * fy[i]);
+      const double t = std::fabs(tq[i]) / (0.5 * p.diameter[i]);
+      if (f > fmax || (f == fmax && nb->worst_force_id < 0)) {
+        fmax = f;
+        nb->worst_force_id = p.id[i];
+      }
+      tmax = std::max(tmax, t);
+    }
+    nb->ke_network = ke_net;
+    nb->ke_rattlers = ke_rat;
+    if (nb->mean_contact_force > 0) {
+      nb->force_imbalance = fmax / nb->mean_contact_force;
+      nb->torque_imbalance = tmax / nb->mean_contact_force;
+    }
+  }
+  if (rattlers_out) *rattlers_out = std::move(rattler);
   return m;
+}
+
+}  // namespace
+
+Measurement measure(const System& s, const MeasureOptions& opt, bool with_psi6, NetworkBalance* balance) {
+  return measure_all(s, opt, with_psi6, balance, nullptr);
+}
+
+NetworkBalance network_balance(const System& s, const MeasureOptions& opt) {
+  NetworkBalance nb;
+  measure_all(s, opt, false, &nb, nullptr);
+  return nb;
+}
+
+std::vector<std::uint8_t> rattler_flags(const System& s, const MeasureOptions& opt) {
+  std::vector<std::uint8_t> flags;
+  measure_all(s, opt, false, nullptr, &flags);
+  return flags;
 }
 
 }  // namespace jamdem

@@ -74,7 +74,11 @@ double kinetic_energy_without_free_spin(const System& s);
 double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
                        const std::vector<std::uint32_t>& b, std::size_t* n_angles = nullptr);
 
-Measurement measure(const System& s, const MeasureOptions& opt = {}, bool with_psi6 = true);
+struct NetworkBalance;
+// with_psi6 = false leaves psi_6 at 0 (it sorts every disk's bonds); with balance, the
+// network balance below is filled from the same pass over the contacts.
+Measurement measure(const System& s, const MeasureOptions& opt = {}, bool with_psi6 = true,
+                    NetworkBalance* balance = nullptr);
 
 // Rattlers by iterative removal (see above): contacts[i] counts disk i's contacts (walls
 // included), ca/cb the disk-disk contacts. 1 for a rattler.
