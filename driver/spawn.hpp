@@ -15,9 +15,15 @@ struct ChildResult {
   bool ok() const { return started && signal == 0 && exit_code == 0; }
 };
 
+// Where the child runs and writes: a working directory (empty: this process's), and files
+// for its stdout and stderr (empty: inherited; the same path for both: one file).
+struct ChildIo {
+  std::string cwd, stdout_path, stderr_path;
+};
+
 // Runs argv[0] (an absolute path, not searched in PATH) with argv, waits for it and
-// returns how it ended. The child inherits stdout and stderr.
-ChildResult run_child(const std::vector<std::string>& argv);
+// returns how it ended.
+ChildResult run_child(const std::vector<std::string>& argv, const ChildIo& io = {});
 
 // The argument vector as a reader can paste it into a shell: each argument quoted with
 // '...' and every ' in it written '\''. Only for messages; never executed.

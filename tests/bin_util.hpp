@@ -10,6 +10,9 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
+
+#include "driver/spawn.hpp"
 
 namespace jamdem::test {
 
@@ -50,15 +53,61 @@ inline std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
-inline Result run_bin(const TempDir& d, const std::string& args) {
-  const std::string cmd = "cd '" + d.path().string() + "' && '" JAMDEM_BIN "' " + args +
-                          " >stdout.txt 2>stderr.txt";
-  const int status = std::system(cmd.c_str());
+// The words of a command line written as a shell would split it: blanks separate words,
+// '...' is literal, "..." keeps blanks and takes \" and \\, a backslash outside quotes
+// takes the next character. No expansion of any kind: the words go to run_child, no shell.
+inline std::vector<std::string> shell_words(const std::string& line) {
+  std::vector<std::string> words;
+  std::string w;
+  bool in_word = false;
+  for (std::size_t k = 0; k < line.size(); ++k) {
+    const char c = line[k];
+    if (c == ' ' || c == '\t') {
+      if (in_word) words.push_back(w), w.clear(), in_word = false;
+    } else if (c == '\'') {
+      in_word = true;
+      const auto end = line.find('\'', k + 1);
+      EXPECT_NE(end, std::string::npos) << "unbalanced ' in: " << line;
+      if (end == std::string::npos) return words;
+      w += line.substr(k + 1, end - k - 1);
+      k = end;
+    } else if (c == '"') {
+      in_word = true;
+      for (++k; k < line.size() && line[k] != '"'; ++k) {
+        if (line[k] == '\\' && k + 1 < line.size() && (line[k + 1] == '"' || line[k + 1] == '\\')) ++k;
+        w += line[k];
+      }
+      EXPECT_LT(k, line.size()) << "unbalanced \" in: " << line;
+    } else if (c == '\\' && k + 1 < line.size()) {
+      in_word = true;
+      w += line[++k];
+    } else {
+      in_word = true;
+      w += c;
+    }
+  }
+  if (in_word) words.push_back(w);
+  return words;
+}
+
+// Runs the jamdem binary in d with the arguments (shell_words of args), stdout and stderr
+// to d/stdout.txt and d/stderr.txt, started with an argument vector (no shell).
+inline Result run_bin_argv(const TempDir& d, std::vector<std::string> args) {
+  args.insert(args.begin(), JAMDEM_BIN);
+  const auto c = run_child(args, {d.path().string(), (d.path() / "stdout.txt").string(),
+                                  (d.path() / "stderr.txt").string()});
   Result r;
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.rc = c.started && c.signal == 0 ? c.exit_code : -1;
   r.out = slurp(d.path() / "stdout.txt");
   r.err = slurp(d.path() / "stderr.txt");
   return r;
+}
+
+inline Result run_bin(const TempDir& d, const std::string& args) { return run_bin_argv(d, shell_words(args)); }
+
+// Whether /usr/bin/python3 imports these modules (e.g. "matplotlib, h5py"); no shell.
+inline bool python_imports(const std::string& modules) {
+  return run_child({"/usr/bin/python3", "-c", "import " + modules}, {"", "/dev/null", "/dev/null"}).ok();
 }
 
 }  // namespace jamdem::test

@@ -475,15 +475,14 @@ TEST(CheckpointFiles, OtherSchemaVersionAndOutputFilesAreRefused) {
 // h5py reads a checkpoint (docs/checkpoint.md shows how).
 TEST(CheckpointFiles, H5pyReadsACheckpoint) {
   TwoCheckpoints t;
-  if (std::system("/usr/bin/python3 -c 'import h5py' 2>/dev/null") != 0) GTEST_SKIP() << "no h5py for /usr/bin/python3";
+  if (!test::python_imports("h5py")) GTEST_SKIP() << "no h5py for /usr/bin/python3";
   const std::string script = t.d.file("read.py", R"(import sys, h5py
 f = h5py.File(sys.argv[1], "r")
 assert f.attrs["format"] == "jamdem checkpoint", f.attrs["format"]
 print(f.attrs["schema_version"], f["system/step"][0], len(f["system/p/x"]), f["system/n"][0])
 print(f["meta/scene"][()].decode().splitlines()[0])
 )");
-  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + t.cp + "' > '" + (t.d.path() / "py.txt").string() + "'";
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  ASSERT_TRUE(run_child({"/usr/bin/python3", script, t.cp}, {"", (t.d.path() / "py.txt").string(), ""}).ok());
   const std::string out = test::slurp(t.d.path() / "py.txt");
   EXPECT_NE(out.find("1 1500 400 400"), std::string::npos) << out;
   EXPECT_NE(out.find("# resolved from"), std::string::npos) << out;
@@ -493,7 +492,7 @@ print(f["meta/scene"][()].decode().splitlines()[0])
 // checkpoint with a message.
 TEST(CheckpointFiles, PlotScriptRefusesOtherSchemaAndCheckpoints) {
   TwoCheckpoints t;
-  if (std::system("/usr/bin/python3 -c 'import h5py, matplotlib' 2>/dev/null") != 0)
+  if (!test::python_imports("h5py, matplotlib"))
     GTEST_SKIP() << "no h5py and matplotlib for /usr/bin/python3";
   const std::string script = (fs::path(JAMDEM_BIN).parent_path() / "jamdem_plot.py").string();
   RunOptions o = options(t.scene, {"run.steps=10"});
@@ -501,11 +500,9 @@ TEST(CheckpointFiles, PlotScriptRefusesOtherSchemaAndCheckpoints) {
   ASSERT_EQ(run_scene(o).status, 0);
   auto plot = [&](const std::string& h5, std::string* err) {
     const std::string e = (t.d.path() / "plot_err.txt").string();
-    const std::string cmd = "/usr/bin/python3 '" + script + "' '" + h5 + "' '" + (t.d.path() / "p.png").string() +
-                            "' 2> '" + e + "'";
-    const int rc = std::system(cmd.c_str());
+    const ChildResult c = run_child({"/usr/bin/python3", script, h5, (t.d.path() / "p.png").string()}, {"", "", e});
     *err = test::slurp(e);
-    return rc;
+    return c.ok() ? 0 : 1;
   };
   std::string err;
   EXPECT_EQ(plot(o.out, &err), 0) << err;  // the current schema draws
@@ -572,13 +569,15 @@ TEST(CheckpointFiles, UnwritableCheckpointDirectoryIsRefusedBeforeTheRun) {
 // A checkpoint that does not fit (a file-size limit here; a tiny tmpfs below when this
 // process may mount one) stops the run with the disk's message and leaves the last
 // checkpoint whole.
-void expect_intact_after_failed_write(const test::TempDir& d, const std::string& cp, const std::string& prefix,
-                                      const std::string& disk_message) {
+void expect_intact_after_failed_write(const test::TempDir& d, const std::string& cp,
+                                      const std::vector<std::string>& prefix, const std::string& disk_message) {
   const std::uint64_t step_before = bag_u64(*std::make_unique<Bag>(read_checkpoint_file(cp)), "system/step");
-  const std::string cmd = "cd '" + d.path().string() + "' && " + prefix + " '" JAMDEM_BIN "' run --resume '" + cp +
-                          "' --every-steps 100 --quiet >stdout.txt 2>stderr.txt";
-  const int status = std::system(cmd.c_str());
-  test::Result r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, test::slurp(d.path() / "stdout.txt"),
+  std::vector<std::string> argv = prefix;
+  argv.insert(argv.end(), {JAMDEM_BIN, "run", "--resume", cp, "--every-steps", "100", "--quiet"});
+  const ChildResult c = run_child(argv, {d.path().string(), (d.path() / "stdout.txt").string(),
+                                         (d.path() / "stderr.txt").string()});
+  const int status = c.started && c.signal == 0 ? c.exit_code : -1;
+  test::Result r{status, test::slurp(d.path() / "stdout.txt"),
                  test::slurp(d.path() / "stderr.txt")};
   EXPECT_EQ(r.rc, 3) << r.err;
   EXPECT_NE(r.err.find("checkpoint not written"), std::string::npos) << r.err;
@@ -592,8 +591,8 @@ void expect_intact_after_failed_write(const test::TempDir& d, const std::string&
 TEST(CheckpointDisk, FileSizeLimitGivesAClearErrorAndKeepsTheLastCheckpoint) {
   TwoCheckpoints t;
   const auto kib = fs::file_size(t.cp) / 1024;
-  // ulimit -f counts blocks of 512 (sh) or 1024 bytes (bash): room for at most half a checkpoint
-  expect_intact_after_failed_write(t.d, t.cp, "ulimit -f " + std::to_string(kib / 2) + ";",
+  // util-linux prlimit (no shell): room for at most half a checkpoint
+  expect_intact_after_failed_write(t.d, t.cp, {"/usr/bin/prlimit", "--fsize=" + std::to_string(kib / 2 * 1024)},
                                    "File too large");
 }
 
@@ -607,7 +606,7 @@ TEST(CheckpointDisk, FullTmpfsGivesAClearErrorAndKeepsTheLastCheckpoint) {
     GTEST_SKIP() << "cannot mount a tmpfs here (needs root); the file-size limit test covers the write failure";
   const std::string cp = (mnt / "c.h5").string();
   fs::copy_file(t.cp, cp);
-  expect_intact_after_failed_write(t.d, cp, "", "No space left on device");
+  expect_intact_after_failed_write(t.d, cp, {}, "No space left on device");
   ::umount(mnt.c_str());
 }
 

@@ -434,7 +434,7 @@ TEST(CliProtocol, FrictionlessPressureCurveGivesPhiCNear084) {
 
 // The default job with a small system: every printed quantity is there, and the PNG is drawn.
 TEST(CliProtocol, DefaultJobPrintsTheValuesAndDrawsThePicture) {
-  if (std::system("/usr/bin/python3 -c 'import matplotlib, h5py' >/dev/null 2>&1") != 0)
+  if (!jamdem::test::python_imports("matplotlib, h5py"))
     GTEST_SKIP() << "/usr/bin/python3 lacks matplotlib or h5py (.ci/setup installs them)";
   const TempDir d("default_job");
   const auto r = run_bin(d, "run --set particles.count=200 --set protocol.max_relax_steps=600 "

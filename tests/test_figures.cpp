@@ -7,7 +7,6 @@
 #include <string>
 
 #include "driver/figures.hpp"
-#include "driver/spawn.hpp"
 #include "tests/bin_util.hpp"
 
 using namespace jamdem;
@@ -60,8 +59,7 @@ TEST(Figures, DryRunPrintsTheProjectionAndRunsNothing) {
 TEST(Figures, SmokeProfileDrawsEveryFigureAndReusesItsResults) {
   const TempDir d("figures_smoke");
   const std::string name = "o'u\"t $(touch INJECTED) ;touch INJECTED; \xc3\xbc\nx";
-  const std::string arg = jamdem::shell_quoted({name});
-  const auto r = run_bin(d, "figures --profile smoke --out " + arg + " --quiet");
+  const auto r = jamdem::test::run_bin_argv(d, {"figures", "--profile", "smoke", "--out", name, "--quiet"});
   ASSERT_EQ(r.rc, 0) << r.out << r.err;
   const fs::path out = d.path() / name;
   for (const auto& e : fs::recursive_directory_iterator(d.path()))
@@ -80,7 +78,7 @@ TEST(Figures, SmokeProfileDrawsEveryFigureAndReusesItsResults) {
   EXPECT_TRUE(std::isfinite(table_value(md, "psi_6", "slip literal"))) << md;
   EXPECT_NE(md.find("## Error vs run time"), std::string::npos) << md;
   // again: every task is in the result files, nothing runs, the tables are the same
-  const auto again = run_bin(d, "figures --profile smoke --out " + arg + " --quiet");
+  const auto again = jamdem::test::run_bin_argv(d, {"figures", "--profile", "smoke", "--out", name, "--quiet"});
   ASSERT_EQ(again.rc, 0) << again.err;
   EXPECT_NE(again.out.find("0 to run"), std::string::npos) << again.out;
   const std::string md2 = slurp(out / "results.md");

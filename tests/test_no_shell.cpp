@@ -36,7 +36,7 @@ std::string toml_escaped(const std::string& s) {
 }
 
 bool python_has_plots() {
-  return std::system("/usr/bin/python3 -c 'import matplotlib, h5py' >/dev/null 2>&1") == 0;
+  return jamdem::test::python_imports("matplotlib, h5py");
 }
 
 // No INJECTED_* anywhere below the test's folder (the child's working directory is it).
@@ -96,8 +96,7 @@ TEST(NoShell, PackingPictureFromAHostileSceneAndOnResume) {
 TEST(NoShell, AccuracyPlotsIntoAHostileFolder) {
   if (!python_has_plots()) GTEST_SKIP() << "/usr/bin/python3 lacks matplotlib or h5py (.ci/setup installs them)";
   const TempDir d("no_shell_accuracy");
-  const std::string quoted = jamdem::shell_quoted({kHostile});
-  const auto r = run_bin(d, "accuracy --quick --only collisions --out " + quoted);
+  const auto r = jamdem::test::run_bin_argv(d, {"accuracy", "--quick", "--only", "collisions", "--out", kHostile});
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_TRUE(fs::exists(d.path() / kHostile / "accuracy.md"));
   bool png = false;

@@ -387,7 +387,7 @@ TEST(SweepRun, TaskResultsSurviveTheirByteForm) {
 }
 
 TEST(SweepRun, Python3H5pyReadsTheFile) {
-  if (std::system("/usr/bin/python3 -c 'import h5py' 2>/dev/null") != 0)
+  if (!test::python_imports("h5py"))
     GTEST_SKIP() << "/usr/bin/python3 without h5py (.ci/setup installs python3-h5py)";
   TempDir d("sweep_py");
   SweepOptions opt;
@@ -406,8 +406,8 @@ TEST(SweepRun, Python3H5pyReadsTheFile) {
          "c = f['tasks/000003/curve']\n"
          "print('phi3 %.17g' % c['phi'][2])\n"
          "print('cpu', bool(np.isfinite(f['timing/cpu_seconds'][:]).all()))\n");
-  const std::string cmd = "cd '" + d.path().string() + "' && /usr/bin/python3 read.py > py.txt 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << test::slurp(d.path() / "py.txt");
+  const std::string py = (d.path() / "py.txt").string();
+  ASSERT_TRUE(run_child({"/usr/bin/python3", "read.py"}, {d.path().string(), py, py}).ok()) << test::slurp(py);
   const std::string out = test::slurp(d.path() / "py.txt");
   EXPECT_NE(out.find("ok 8 status complete"), std::string::npos) << out;
   EXPECT_NE(out.find("mu04 4"), std::string::npos) << out;
@@ -667,11 +667,12 @@ TEST(SweepCheckpoint, ACheckpointThatCannotBeWrittenDoesNotFailTheTask) {
 #ifdef JAMDEM_HAVE_MPI
 // `jamdem sweep ARGS` under mpirun with np ranks in d; the exit status.
 int mpi_sweep(const TempDir& d, int np, const std::string& args) {
-  const std::string cmd = "cd '" + d.path().string() + "' && " + std::string(JAMDEM_MPIEXEC) +
-                          " --allow-run-as-root --oversubscribe -np " + std::to_string(np) + " '" JAMDEM_BIN "' sweep " +
-                          args + " >mpi.txt 2>&1";
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::vector<std::string> argv{JAMDEM_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "-np", std::to_string(np),
+                                JAMDEM_BIN, "sweep"};
+  for (auto& w : test::shell_words(args)) argv.push_back(w);
+  const std::string log = (d.path() / "mpi.txt").string();
+  const ChildResult c = run_child(argv, {d.path().string(), log, log});
+  return c.started && c.signal == 0 ? c.exit_code : -1;
 }
 #endif
 
