@@ -26,7 +26,7 @@ namespace jamdem {
 struct TimeSeries;  // driver/hdf5_out.hpp
 struct Scene;       // driver/scene.hpp
 
-inline constexpr int kCheckpointSchema = 1;  // layout version of checkpoint files
+inline constexpr int kCheckpointSchema = 2;  // layout version of checkpoint files
 inline constexpr const char* kCheckpointFormat = "jamdem checkpoint";
 
 // A checkpoint that cannot be read or used: the message says which file and why.

@@ -242,6 +242,7 @@ class Runner {
   std::deque<std::pair<std::uint64_t, System>> kept_;
   std::map<std::uint64_t, std::pair<Relaxed, std::shared_ptr<System>>> probed_;
   std::uint64_t next_probe_ = 0, below_ = 0, above_ = 0;
+  double dyn_threshold_ = 0;  // the dynamic pressure at which the next probe is due
   // pressure_curve
   std::uint64_t sample_ = 0;
   std::size_t next_ = 0, first_ = 0;
@@ -557,11 +558,29 @@ class Runner {
     res_.has_final = true;
   }
 
+  // The next jump to probe inside the bracket (below_, above_) with relaxed pressures
+  // p_lo < target <= p_hi: where the line through the two ends crosses the target,
+  // kept at least a quarter of the bracket from either end (so the bracket shrinks by a
+  // quarter at worst; near-linear pressures need one probe). Depends only on the bracket
+  // and its probes, so a resumed search repeats the same decisions.
+  std::uint64_t bracket_guess(double p_lo, double p_hi) const {
+    const std::uint64_t w = above_ - below_;  // > 1
+    const std::uint64_t margin = std::max<std::uint64_t>(1, w / 4);
+    const std::uint64_t lo = below_ + margin, hi = above_ - margin;
+    if (lo >= hi) return below_ + w / 2;
+    const double f = (pr_.pressure_target - p_lo) / (p_hi - p_lo);
+    const double at = std::ceil(static_cast<double>(below_) + f * static_cast<double>(w));
+    if (!(at > static_cast<double>(lo))) return lo;  // NaN (p_hi == p_lo) too
+    if (at >= static_cast<double>(hi)) return hi;
+    return static_cast<std::uint64_t>(at);
+  }
+
   // Stop by the static pressure of relaxed forks (paper.md item 7): probe the path once the
-  // dynamic wall pressure reaches the target and then every probe_every jumps; the last
-  // keep_states jump states are stored, so once a probe reaches the target the first
-  // jump whose relaxed pressure does is found by bisection between the last probe below
-  // and that one. The main system becomes that relaxed fork.
+  // dynamic wall pressure reaches the target; after a probe below it, once the dynamic
+  // pressure has risen by what the static one lacked (at the latest probe_every jumps on).
+  // The last keep_states jump states are stored, so once a probe reaches the target the
+  // first jump whose relaxed pressure does is found inside the bracket between the last
+  // probe below and that one (bracket_guess). The main system becomes that relaxed fork.
   // Resumed: probes already relaxed are found in probed_, the one that was relaxing
   // continues from fork_, and the bisection re-runs its (memoised) decisions.
   void compact_to_pressure(System& s) {
@@ -588,18 +607,24 @@ class Runner {
                      r.relax.reached ? "" : " [relaxation guard hit]");
       return probed_.emplace(k, std::make_pair(r, fork)).first->second.first;
     };
+    if (!resume_) dyn_threshold_ = pr_.pressure_target;
     if (!resume_ || phase_ == 0) {
       phase_ = 0;
       compact(s, std::numeric_limits<double>::quiet_NaN(), [&](System& st, std::uint64_t k, double, double p_dyn) {
         if (!resume_) {  // resumed here: kept_ and next_probe_ are as they were at the probe
           kept_.emplace_back(k, st);
           if (kept_.size() > pr_.keep_states) kept_.pop_front();
-          if (next_probe_ == 0 && p_dyn >= pr_.pressure_target) next_probe_ = k;
-          if (next_probe_ == 0 || k < next_probe_) return true;
-          next_probe_ = k + pr_.probe_every;
+          const bool due = p_dyn >= dyn_threshold_ || (next_probe_ != 0 && k >= next_probe_);
+          if (!due) return true;
         }
-        if (probe(k).pressure < pr_.pressure_target) {
+        const double p_static = probe(k).pressure;
+        if (p_static < pr_.pressure_target) {
           below_ = k;
+          // The next probe: where the dynamic pressure, less its excess over the static one
+          // measured here, reaches the target (the excess changes slowly from jump to
+          // jump), and at the latest probe_every jumps on.
+          next_probe_ = k + pr_.probe_every;
+          dyn_threshold_ = pr_.pressure_target + (p_dyn - p_static);
           return true;
         }
         above_ = k;
@@ -615,7 +640,7 @@ class Runner {
     }
     res_.pressure_bracketed = below_ != 0 && below_ >= oldest;
     while (res_.pressure_bracketed && above_ - below_ > 1) {
-      const std::uint64_t mid = below_ + (above_ - below_) / 2;
+      const std::uint64_t mid = bracket_guess(probed_.at(below_).first.pressure, probed_.at(above_).first.pressure);
       if (probe(mid).pressure < pr_.pressure_target) below_ = mid;
       else above_ = mid;
     }
@@ -910,6 +935,7 @@ void Runner::io(Archive& a) {
   a.f64("fork_phi", fork_phi_);
   a.push("pressure_target");
   a.u64("next_probe", next_probe_);
+  a.f64("dyn_threshold", dyn_threshold_);
   a.u64("below", below_);
   a.u64("above", above_);
   a.groups("kept", kept_, [&](std::pair<std::uint64_t, System>& e) {

@@ -484,7 +484,7 @@ print(f["meta/scene"][()].decode().splitlines()[0])
 )");
   ASSERT_TRUE(run_child({"/usr/bin/python3", script, t.cp}, {"", (t.d.path() / "py.txt").string(), ""}).ok());
   const std::string out = test::slurp(t.d.path() / "py.txt");
-  EXPECT_NE(out.find("1 1500 400 400"), std::string::npos) << out;
+  EXPECT_NE(out.find(std::to_string(kCheckpointSchema) + " 1500 400 400"), std::string::npos) << out;
   EXPECT_NE(out.find("# resolved from"), std::string::npos) << out;
 }
 

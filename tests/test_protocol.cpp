@@ -157,6 +157,27 @@ TEST(Protocol, PressureTargetStopsAtTheFirstJumpWhoseRelaxedPressureReachesIt) {
               static_cast<unsigned long long>(chosen->jump), chosen->r.pressure, target);
 }
 
+// The probe search (the next probe where the dynamic pressure says the target is, then
+// interpolation inside the bracket) stops at the jump that probing every jump finds, with
+// fewer probes than that scan and no more than probing every 8 jumps with bisection would
+// take (2 + log2 8).
+TEST(Protocol, PressureProbeSearchFindsTheJumpThatProbingEveryJumpFinds) {
+  const std::vector<std::string> base{"protocol.pressure_target=0.01", "protocol.max_relax_steps=2000"};
+  auto with = [&](const char* every) {
+    auto o = base;
+    o.push_back(std::string("protocol.probe_every=") + every);
+    return run_scene(kSmall, o);
+  };
+  const Ran scan = with("1"), search = with("8");
+  ASSERT_TRUE(scan.res.pressure_bracketed);
+  ASSERT_TRUE(search.res.pressure_bracketed);
+  EXPECT_EQ(hash_hex(state_hash(scan.sys)), hash_hex(state_hash(search.sys)));
+  EXPECT_EQ(scan.res.final.pressure, search.res.final.pressure);
+  EXPECT_LE(search.res.probes.size(), 5u);
+  std::printf("[probe search] every jump: %zu probes; search (probe_every 8): %zu probes\n",
+              scan.res.probes.size(), search.res.probes.size());
+}
+
 // paper.md item 6: on a relaxed packing the mean wall pressure and the interior virial
 // pressure agree. 1000 frictional disks compacted at 1e-2 to phi 0.86 (p about 0.023).
 // Measured: the virial is 1.9% higher (3.9% on the default job's packing; LAMMPS on the

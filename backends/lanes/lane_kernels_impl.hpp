@@ -302,22 +302,32 @@ struct Impl {
       const T x = L::load(v.x + i), y = L::load(v.y + i);
       const T d = F::polydisperse ? L::load(v.diameter + i) : T(v.d0);
       const T half_d = T(0.5) * d;
-      // Most slots touch no wall: then the law is skipped (the lanes would be masked off
-      // anyway, so the bits are the same) and only history still flagged is cleared.
-      const unsigned any = L::bits(L::both(half_d - (x - T(v.xlo)) > T(0.0), ok)) |
-                           L::bits(L::both(half_d - (T(v.xhi) - x) > T(0.0), ok)) |
-                           L::bits(L::both(half_d - (y - T(v.ylo)) > T(0.0), ok)) |
-                           L::bits(L::both(half_d - (T(v.yhi) - y) > T(0.0), ok));
+      // Most slots touch no wall, and most of the others touch one: the law runs only for
+      // the walls that some lane touches (for the others every lane would be masked off,
+      // so the bits are the same); for a wall no lane touches, only history still flagged
+      // is cleared.
+      T dist[kNumWalls];
+      dist[0] = x - T(v.xlo);
+      dist[1] = T(v.xhi) - x;
+      dist[2] = y - T(v.ylo);
+      dist[3] = T(v.yhi) - y;
+      unsigned touch_bits[kNumWalls];
+      unsigned any = 0;
+      for (int wall = 0; wall < kNumWalls; ++wall) {
+        touch_bits[wall] = L::bits(L::both(half_d - dist[wall] > T(0.0), ok));
+        any |= touch_bits[wall];
+      }
+      const auto clear_wall = [&](int wall) {
+        std::uint64_t flags = 0;
+        __builtin_memcpy(&flags, v.wall_active[wall] + i, cnt);
+        if (flags == 0) return;  // inactive entries hold u^t = 0 already
+        if constexpr (F::friction)
+          for (std::size_t l = 0; l < cnt; ++l) v.wall_ut[wall][i + l] = 0.0;
+        store_bits(v.wall_active[wall] + i, 0u, cnt);
+      };
       if (any == 0) {
         if (advance)
-          for (int wall = 0; wall < kNumWalls; ++wall) {
-            std::uint64_t flags = 0;
-            __builtin_memcpy(&flags, v.wall_active[wall] + i, cnt);
-            if (flags == 0) continue;  // inactive entries hold u^t = 0 already
-            if constexpr (F::friction)
-              for (std::size_t l = 0; l < cnt; ++l) v.wall_ut[wall][i + l] = 0.0;
-            store_bits(v.wall_active[wall] + i, 0u, cnt);
-          }
+          for (int wall = 0; wall < kNumWalls; ++wall) clear_wall(wall);
         continue;
       }
       T vx(0.0), vy(0.0);  // without damping no velocity is fetched
@@ -332,14 +342,11 @@ struct Impl {
         spin = (d * L::load(v.omega + i)) * T(0.5);
       }
       for (int wall = 0; wall < kNumWalls; ++wall) {
-        T dist;
-        switch (wall) {
-          case 0: dist = x - T(v.xlo); break;
-          case 1: dist = T(v.xhi) - x; break;
-          case 2: dist = y - T(v.ylo); break;
-          default: dist = T(v.yhi) - y; break;
+        if (touch_bits[wall] == 0) {
+          if (advance) clear_wall(wall);
+          continue;
         }
-        const T delta = half_d - dist;
+        const T delta = half_d - dist[wall];
         const Mask touch = L::both(delta > T(0.0), ok);
         const T u_old = F::friction ? L::load(v.wall_ut[wall] + i) : T(0.0);
         const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, T(kWallNormalX[wall]),
