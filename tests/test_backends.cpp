@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <map>
+#include <ostream>
 #include <string>
 
 #include "backends/backend.hpp"
@@ -21,6 +22,9 @@ struct Config {
   std::string backend;
   int threads;
 };
+
+// gtest prints the parameter (failure messages, the ctest names): "omp-simd:avx2 x3".
+void PrintTo(const Config& c, std::ostream* os) { *os << c.backend << " x" << c.threads; }
 
 std::string config_name(const testing::TestParamInfo<Config>& info) {
   std::string n = info.param.backend + "_t" + std::to_string(info.param.threads);

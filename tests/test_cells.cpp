@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ostream>
 #include <random>
 #include <set>
 #include <string>
@@ -43,6 +44,13 @@ struct Config {
   double margin;  // centres drawn in [-margin, width + margin]^2 (margin > 0: some outside)
   bool wall_specials;  // add disks exactly touching, overlapping and outside each wall
 };
+
+// gtest prints the parameter (failure messages, the ctest names):
+// "dense_s1: seed 1, 400 disks, width 14, margin 0.05, wall disks".
+void PrintTo(const Config& c, std::ostream* os) {
+  *os << c.name << ": seed " << c.seed << ", " << c.n << " disks, width " << c.width << ", margin "
+      << c.margin << (c.wall_specials ? ", wall disks" : "");
+}
 
 // Random bidisperse disks (half large, half small, ids scrambled so that ids, storage order
 // and cell order all differ), plus hand-placed disks at the walls.

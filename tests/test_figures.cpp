@@ -4,7 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <map>
+#include <regex>
+#include <set>
 #include <string>
+#include <vector>
 
 #include "driver/figures.hpp"
 #include "tests/bin_util.hpp"
@@ -26,19 +31,164 @@ double table_value(const std::string& md, const std::string& quantity, const std
   return std::strtod(row.c_str() + pos, nullptr);
 }
 
+// The cells of a Markdown table row "| a | b |", trimmed.
+std::vector<std::string> row_cells(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t pos = line.find('|');
+  while (pos != std::string::npos) {
+    const std::size_t next = line.find('|', pos + 1);
+    if (next == std::string::npos) break;
+    std::string c = line.substr(pos + 1, next - pos - 1);
+    const auto b = c.find_first_not_of(' '), e = c.find_last_not_of(' ');
+    out.push_back(b == std::string::npos ? "" : c.substr(b, e - b + 1));
+    pos = next;
+  }
+  return out;
+}
+
+// The table of docs/results.md whose first heading is `first_heading`: its rows, in order,
+// each a map from column heading to cell.
+std::vector<std::map<std::string, std::string>> doc_table(const std::string& md,
+                                                          const std::string& first_heading) {
+  std::vector<std::map<std::string, std::string>> rows;
+  std::istringstream in(md);
+  std::string line;
+  std::vector<std::string> head;
+  while (std::getline(in, line)) {
+    if (head.empty()) {
+      if (line.rfind("| " + first_heading + " |", 0) == 0) head = row_cells(line);
+      continue;
+    }
+    if (line.rfind("|", 0) != 0) break;              // the table ends
+    if (line.rfind("|---", 0) == 0) continue;         // the separator
+    const auto c = row_cells(line);
+    std::map<std::string, std::string> row;
+    for (std::size_t k = 0; k < head.size() && k < c.size(); ++k) row[head[k]] = c[k];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// A number as the docs write it: "1.42e-3", "200,000" (thousands separated by commas).
+double doc_number(std::string s, const std::string& what) {
+  std::erase(s, ',');
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0') ADD_FAILURE() << what << ": '" << s << "' is not a number";
+  return v;
+}
+
+// The first match of `re` in `text`, group 1 ("" and a failure when none).
+std::string doc_match(const std::string& text, const std::string& re, const std::string& what) {
+  std::smatch m;
+  if (std::regex_search(text, m, std::regex(re))) return m[1];
+  ADD_FAILURE() << what << ": '" << text << "' does not match " << re;
+  return "";
+}
+
 }  // namespace
 
+// docs/results.md, "What is run", states each profile in a table (strain rates, samples,
+// relaxation budget, tasks) and the disk count, the p(phi) targets and the biaxial
+// increments in the text and sweep table above it. Each number there is read from the page
+// and compared with what figures_profile returns.
 TEST(Figures, ProfilesAreWhatTheDocsSay) {
+  const std::string doc = std::string(JAMDEM_SOURCE_DIR) + "/docs/results.md";
+  const std::string md = slurp(doc);
+  ASSERT_FALSE(md.empty()) << doc;
+  const auto rows = doc_table(md, "profile");
+  ASSERT_FALSE(rows.empty()) << doc << ": no '| profile | ...' table";
+  // "All tasks: the paper's model (1000 bidisperse disks, ...": every profile's count unless
+  // its row says otherwise
+  const int all_count = static_cast<int>(doc_number(doc_match(md, R"(\((\d+) bidisperse disks)", "disks"), "disks"));
+
+  std::set<std::string> documented;
+  std::vector<double> above;  // the previous row's rates ("the above with ...")
+  for (const auto& row : rows) {
+    for (const char* col : {"profile", "strain rates", "samples (p(phi) / moduli)", "relaxation budget", "tasks"})
+      ASSERT_TRUE(row.count(col)) << doc << ": the profile table has no column '" << col << "'";
+    std::string name = row.at("profile");
+    std::erase(name, '`');
+    documented.insert(name);
+    SCOPED_TRACE(doc + ", profile " + name);
+    FiguresProfile p;
+    ASSERT_NO_THROW(p = figures_profile(name)) << "documented but not a profile";
+
+    // strain rates: "1e-2, 1.42e-3, ...", optionally ending in "150 disks", or "the above
+    // with 1e-5, 3.16e-6, 1e-6 in place of 1.1e-5"
+    std::vector<double> rates;
+    int count = all_count;
+    const std::string rates_cell = row.at("strain rates");
+    std::smatch m;
+    std::string list = rates_cell;
+    std::string replaced;
+    if (std::regex_match(rates_cell, m, std::regex(R"(the above with (.*) in place of (\S+))"))) {
+      list = m[1];
+      replaced = m[2];
+    }
+    std::vector<double> listed;
+    std::istringstream items(list);
+    for (std::string item; std::getline(items, item, ',');) {
+      item.erase(0, item.find_first_not_of(' '));
+      if (item.size() > 6 && item.ends_with(" disks"))
+        count = static_cast<int>(doc_number(item.substr(0, item.size() - 6), "disks"));
+      else
+        listed.push_back(doc_number(item, "strain rate"));
+    }
+    if (replaced.empty()) {
+      rates = listed;
+    } else {
+      const double r = doc_number(replaced, "strain rate");
+      bool found = false;
+      for (double a : above) {
+        if (a == r) {
+          rates.insert(rates.end(), listed.begin(), listed.end());
+          found = true;
+        } else {
+          rates.push_back(a);
+        }
+      }
+      EXPECT_TRUE(found) << replaced << " is not in the row above";
+    }
+    above = rates;
+    EXPECT_EQ(p.rates, rates) << "strain rates: " << rates_cell;
+    EXPECT_EQ(p.count, count) << "disks";
+
+    // samples: "20 / 40 (the paper's)"
+    const std::string samples = row.at("samples (p(phi) / moduli)");
+    EXPECT_EQ(p.samples_curves, doc_number(doc_match(samples, R"(^(\d+) /)", "samples"), "samples")) << samples;
+    EXPECT_EQ(p.samples_moduli, doc_number(doc_match(samples, R"(^\d+ / (\d+))", "samples"), "samples")) << samples;
+
+    // relaxation budget: "to static (guard 200,000 steps)", "1,500 steps"
+    const std::string budget = row.at("relaxation budget");
+    EXPECT_EQ(p.max_relax_steps, doc_number(doc_match(budget, R"((\d[\d,]*) steps)", "budget"), "budget")) << budget;
+
+    // tasks: the sweep table's grids, curves_mu0 over the strain rates, curves_mu04 and
+    // moduli over 2 slip rules x the strain rates (the dry-run test reads the code's count)
+    const int tasks = static_cast<int>(p.rates.size()) * (p.samples_curves * (1 + 2) + p.samples_moduli * 2);
+    EXPECT_EQ(tasks, doc_number(row.at("tasks"), "tasks")) << row.at("tasks");
+  }
+
+  // the table names every profile there is (the error lists them) and no other
+  std::set<std::string> known;
+  try {
+    figures_profile("fast");
+    ADD_FAILURE() << "'fast' is not a profile";
+  } catch (const std::invalid_argument& e) {
+    const std::string allowed = doc_match(e.what(), R"(allowed: (.*))", "the error");
+    std::istringstream names(allowed);
+    for (std::string n; std::getline(names, n, ',');) known.insert(n.substr(n.find_first_not_of(' ')));
+  }
+  EXPECT_EQ(documented, known) << doc << ": the profile table";
+
+  // the sweep table (the quick profile, whose figures the page shows): "relaxed forks at 14
+  // targets phi = 0.76 .. 0.87", "eps_yy = 0.01 in 5 increments"
   const auto q = figures_profile("quick");
-  EXPECT_EQ(q.count, 1000);
-  EXPECT_EQ(q.rates.size(), 6u);
-  EXPECT_EQ(q.rates.back(), 1.1e-5);
-  EXPECT_EQ(q.samples_moduli, 4);
-  const auto p = figures_profile("paper");
-  EXPECT_EQ(p.samples_curves, 20);
-  EXPECT_EQ(p.samples_moduli, 40);
-  EXPECT_EQ(p.rates.back(), 1e-6);
-  EXPECT_THROW(figures_profile("fast"), std::invalid_argument);
+  const std::string targets = doc_match(md, R"(relaxed forks at ([^|]*targets[^|]*\d))", "targets");
+  EXPECT_EQ(q.phi_targets.size(), doc_number(doc_match(targets, R"(^(\d+) targets)", "targets"), "targets")) << targets;
+  EXPECT_EQ(q.phi_targets.front(), doc_number(doc_match(targets, R"(phi = ([\d.]+) \.\.)", "targets"), "targets")) << targets;
+  EXPECT_EQ(q.phi_targets.back(), doc_number(doc_match(targets, R"(\.\. ([\d.]+)$)", "targets"), "targets")) << targets;
+  EXPECT_EQ(q.biaxial_increments, doc_number(doc_match(md, R"(in (\d+) increments)", "increments"), "increments"));
 }
 
 TEST(Figures, DryRunPrintsTheProjectionAndRunsNothing) {

@@ -17,6 +17,7 @@
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,11 @@
 
 using namespace jamdem;
 
+namespace jamdem {
+// In the namespace of Method, where gtest's printer finds it (ADL); static: this file's own.
+static void PrintTo(const Method& me, std::ostream* os) { *os << me.name(); }
+}  // namespace jamdem
+
 namespace {
 
 constexpr double kSmall = 1.0 / 1.4;
@@ -42,6 +48,17 @@ std::vector<Method> methods() {
 }
 
 enum class Mode { Normal, NormalOverdamped, Rotation };
+
+const char* mode_name(Mode mode) {
+  switch (mode) {
+    case Mode::Normal: return "normal";
+    case Mode::NormalOverdamped: return "overdamped";
+    default: return "rotation";
+  }
+}
+
+// gtest prints the parameters (failure messages, the ctest names): "(adams-3, overdamped)".
+void PrintTo(Mode mode, std::ostream* os) { *os << mode_name(mode); }
 
 struct Squeezed {
   ContactParams law;
@@ -136,13 +153,12 @@ TEST(StabilityAnalysis, PaperSceneIsLimitedByTheSmallTangentialMode) {
   EXPECT_FALSE(dt_refusal(sc, st));
 }
 
-class EngineLimit : public ::testing::TestWithParam<std::tuple<int, Mode>> {};
+class EngineLimit : public ::testing::TestWithParam<std::tuple<Method, Mode>> {};
 
 // Just below the critical dt the mode decays, just above it grows, and the engine's rate
 // is the analysis' log(rho) on both sides.
 TEST_P(EngineLimit, GrowthRateMatchesSpectralRadius) {
-  const auto [mi, mode] = GetParam();
-  const Method me = methods()[mi];
+  const auto [me, mode] = GetParam();
   const ModeModel model = squeezed(mode).model;
   const double dc = critical_dt(me, model);
   ASSERT_GT(dc, 0.0);
@@ -166,14 +182,15 @@ TEST_P(EngineLimit, GrowthRateMatchesSpectralRadius) {
   }
 }
 
-std::string limit_name(const ::testing::TestParamInfo<std::tuple<int, Mode>>& info) {
-  static const char* const names[] = {"verlet", "adams1", "adams2", "adams3", "adams4", "adams5"};
-  static const char* const modes[] = {"normal", "overdamped", "rotation"};
-  return std::string(names[std::get<0>(info.param)]) + "_" + modes[static_cast<int>(std::get<1>(info.param))];
+// "adams3_overdamped": the method's name without its '-', then the mode.
+std::string limit_name(const ::testing::TestParamInfo<std::tuple<Method, Mode>>& info) {
+  std::string method = std::get<0>(info.param).name();
+  std::erase(method, '-');
+  return method + "_" + mode_name(std::get<1>(info.param));
 }
 
 INSTANTIATE_TEST_SUITE_P(AllMethods, EngineLimit,
-                         ::testing::Combine(::testing::Range(0, 6),
+                         ::testing::Combine(::testing::ValuesIn(methods()),
                                             ::testing::Values(Mode::Normal, Mode::NormalOverdamped,
                                                               Mode::Rotation)),
                          limit_name);

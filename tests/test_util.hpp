@@ -2,10 +2,23 @@
 // Helpers shared by the tests: build a System from an explicit list of disks, run it.
 #include <cmath>
 #include <numbers>
+#include <ostream>
 #include <vector>
 
 #include "backends/backend.hpp"
 #include "kernels/system.hpp"
+
+namespace jamdem {
+
+// How GoogleTest prints an integrator parameter (in failure messages and in the
+// "# GetParam() = ..." that gtest_discover_tests appends to the ctest names of suites with
+// named parameters): without it, a scoped enum prints as "1-byte object <00>". ADL finds
+// PrintTo only in the enum's own namespace, hence jamdem, not jamdem::test.
+inline void PrintTo(IntegratorKind k, std::ostream* os) {
+  *os << (k == IntegratorKind::Adams ? "Adams" : "Verlet");
+}
+
+}  // namespace jamdem
 
 namespace jamdem::test {
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
 #include <string>
 
 #include "backends/backend.hpp"
@@ -18,6 +19,9 @@ struct Config {
   std::string backend;
   int threads;
 };
+
+// gtest prints the parameter (failure messages, the ctest names): "omp-simd:avx2 x3".
+void PrintTo(const Config& c, std::ostream* os) { *os << c.backend << " x" << c.threads; }
 
 std::vector<Config> configs() {
   std::vector<Config> out{{"scalar", 1}, {"omp", 2}};
