@@ -120,14 +120,14 @@ std::vector<BackendInfo> list_backends() {
 }
 
 std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads) {
-  if (threads < 1) throw std::invalid_argument("--threads must be at least 1");
+  if (threads < 1) throw std::invalid_argument("the thread count must be at least 1 (it is " + std::to_string(threads) + ")");
   const auto colon = full_name.find(':');
   const std::string name = full_name.substr(0, colon);
   const std::string isa = colon == std::string::npos ? "" : full_name.substr(colon + 1);
   auto one_thread = [&](const char* alt) {
     if (threads != 1)
-      throw std::invalid_argument("backend '" + name + "' runs on one thread; for --threads " +
-                                  std::to_string(threads) + " use " + alt);
+      throw std::invalid_argument("backend '" + name + "' runs on one thread; for " + std::to_string(threads) +
+                                  " threads use " + alt);
   };
   if (name == "auto" && isa.empty()) {
     const bool simd_runs = kHaveSimd && (cpu_has_avx2() || cpu_has_avx512());

@@ -1,10 +1,12 @@
 # Layer 3: scenes, set-up, I/O and the command line.
 add_library(jamdem_driver
   accuracy.cpp
+  atomic_file.cpp
   check.cpp
   checkpoint.cpp
   default_scene.cpp
   figures.cpp
+  guard_words.cpp
   hdf5_out.cpp
   protocol.cpp
   run.cpp

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "backends/backend.hpp"
+#include "driver/atomic_file.hpp"
 #include "driver/check.hpp"
 #include "driver/hdf5_out.hpp"
 #include "driver/spawn.hpp"
@@ -110,13 +111,14 @@ struct Table {
   std::vector<std::string> header;
   std::vector<std::vector<std::string>> rows;
   void write(const std::filesystem::path& csv, std::ostream& md, const std::string& title) const {
-    std::ofstream c(csv);
+    std::ostringstream c;
     for (std::size_t k = 0; k < header.size(); ++k) c << (k ? "," : "") << header[k];
     c << "\n";
     for (const auto& r : rows) {
       for (std::size_t k = 0; k < r.size(); ++k) c << (k ? "," : "") << r[k];
       c << "\n";
     }
+    write_file_atomic(csv.string(), c.str());
     md << "\n## " << title << "\n\n|";
     for (const auto& h : header) md << " " << h << " |";
     md << "\n|";
@@ -579,7 +581,12 @@ int accuracy_command(const AccuracyOptions& opt) {
   }
   md << "\nTotal wall time " << num(seconds_since(t0), 3) << " s.\n";
   const auto md_path = std::filesystem::path(opt.out) / "accuracy.md";
-  std::ofstream(md_path) << md.str();
+  try {
+    write_file_atomic(md_path.string(), md.str());
+  } catch (const AtomicWriteError& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return 3;
+  }
   std::printf("jamdem accuracy: tables in %s (accuracy.md, *.csv), %.1f s\n", opt.out.c_str(), seconds_since(t0));
   if (opt.no_plot) return 0;
   const std::string script = JAMDEM_PLOT_ACCURACY;

@@ -13,6 +13,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "driver/atomic_file.hpp"
 #include "driver/h5.hpp"
 #include "driver/hdf5_out.hpp"
 #include "driver/scene.hpp"
@@ -377,28 +378,6 @@ std::vector<unsigned char> checkpoint_image(const Bag& bag, std::uint64_t step) 
   return image;
 }
 
-void write_file_synced(const std::string& path, const std::vector<unsigned char>& bytes) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw WriteFailure{"create " + path, errno};
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) {
-      const int e = w < 0 ? errno : ENOSPC;
-      ::close(fd);
-      throw WriteFailure{"write " + path, e};
-    }
-    done += static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0) {
-    const int e = errno;
-    ::close(fd);
-    throw WriteFailure{"flush " + path + " to disk", e};
-  }
-  if (::close(fd) != 0) throw WriteFailure{"close " + path, errno};
-}
-
 }  // namespace
 
 std::string previous_checkpoint(const std::string& path) { return path + ".prev"; }
@@ -412,16 +391,17 @@ void remove_checkpoint(const std::string& path) {
 void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_t step) {
   namespace fs = std::filesystem;
   QuietHdf5 quiet;
-  const std::string tmp = path + ".tmp";
+  AtomicFile out(path, ".tmp");
   std::error_code ec;
-  fs::remove(tmp, ec);
+  const std::string kept = fs::exists(path) ? "the last checkpoint " + path + " is intact"
+                                            : std::string("no earlier checkpoint at ") + path;
   try {
-    write_file_synced(tmp, checkpoint_image(bag, step));
+    const std::vector<unsigned char> image = checkpoint_image(bag, step);
+    out.write(std::string_view(reinterpret_cast<const char*>(image.data()), image.size()));
   } catch (const WriteFailure& w) {
-    fs::remove(tmp, ec);
-    throw CheckpointWriteError("checkpoint not written: cannot " + w.what + errno_text(w.err) + "; " +
-                          (fs::exists(path) ? "the last checkpoint " + path + " is intact"
-                                            : std::string("no earlier checkpoint at ") + path));
+    throw CheckpointWriteError("checkpoint not written: cannot " + w.what + errno_text(w.err) + "; " + kept);
+  } catch (const AtomicWriteError& e) {
+    throw CheckpointWriteError(std::string("checkpoint not written: ") + e.what() + "; " + kept);
   }
   // The whole new file is on disk: the current one becomes .prev, the new one takes its
   // name. .prev is made as a hard link to the current file and renamed over the old .prev,
@@ -437,17 +417,16 @@ void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_
       fs::rename(path, prev, ec);
     }
     if (ec) {
-      fs::remove(tmp, ec);
       fs::remove(prev_tmp, ec);
       throw CheckpointWriteError("checkpoint not written: cannot keep " + path + " as " + prev + ": " + ec.message() +
                             "; the last checkpoint " + path + " is intact");
     }
   }
-  fs::rename(tmp, path, ec);
-  if (ec)
-    throw CheckpointWriteError("checkpoint not written: cannot rename " + tmp + " to " + path + ": " + ec.message() +
-                          "; the last checkpoint is " + prev);
-  h5::fsync_dir(fs::absolute(path).parent_path().string());
+  try {
+    out.commit();
+  } catch (const AtomicWriteError& e) {
+    throw CheckpointWriteError(std::string("checkpoint not written: ") + e.what() + "; the last checkpoint is " + prev);
+  }
 }
 
 namespace {

@@ -8,6 +8,7 @@
 // into or loading from the bag, so what is written and what is read cannot drift apart.
 // The bag is then one HDF5 dataset per entry; its checksum (over every path, type and
 // byte, in path order) is a root attribute and is checked before anything is used.
+#include "driver/errors.hpp"
 #include <chrono>
 #include <cstdint>
 #include <cstring>
@@ -30,15 +31,15 @@ inline constexpr int kCheckpointSchema = 2;  // layout version of checkpoint fil
 inline constexpr const char* kCheckpointFormat = "jamdem checkpoint";
 
 // A checkpoint that cannot be read or used: the message says which file and why.
-class CheckpointError : public std::runtime_error {
+class CheckpointError : public Error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit CheckpointError(const std::string& what, Exit status = Exit::BadInput) : Error(what, status) {}
 };
 // A checkpoint that could not be written (a full disk, a file-size limit, an I/O error):
 // the last one written is intact.
 class CheckpointWriteError : public CheckpointError {
  public:
-  using CheckpointError::CheckpointError;
+  explicit CheckpointWriteError(const std::string& what) : CheckpointError(what, Exit::Failed) {}
 };
 
 // Named, typed arrays of raw bytes: the in-memory image of a checkpoint file.

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "backends/backend.hpp"
+#include "driver/atomic_file.hpp"
 #include "driver/check.hpp"
 #include "driver/protocol.hpp"
 #include "driver/spawn.hpp"
@@ -124,11 +125,7 @@ std::vector<SweepFile> sweep_files(const FiguresProfile& p) {
   };
 }
 
-void write_file(const fs::path& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  if (!f) throw std::runtime_error("cannot write " + path.string());
-}
+void write_file(const fs::path& path, const std::string& text) { write_file_atomic(path.string(), text); }
 
 // Particle-steps a task will take: the compaction to its last goal plus its relaxations,
 // each at the length measured for the network criterion (docs/scenes.md, [protocol]), capped
@@ -281,13 +278,13 @@ int figures_command(const FiguresOptions& opt) {
   }
   const fs::path script = plot_script();
   if (!fs::exists(script) || !fs::exists("/usr/bin/python3")) {
-    std::fprintf(stderr, "jamdem: error: no figures: needs /usr/bin/python3 and %s\n", script.c_str());
-    return 4;
+    std::fprintf(stderr, "jamdem: error: no figures: needs /usr/bin/python3 and %s (the sweep results are written)\n", script.c_str());
+    return code(Exit::NoPlot);
   }
   const std::vector<std::string> argv{"/usr/bin/python3", script.string(), dir.string()};
   if (!run_child(argv).ok()) {
-    std::fprintf(stderr, "jamdem: error: the plot script failed: %s\n", shell_quoted(argv).c_str());
-    return 4;
+    std::fprintf(stderr, "jamdem: error: the plot script failed: %s (the sweep results are written)\n", shell_quoted(argv).c_str());
+    return code(Exit::NoPlot);
   }
   return status;
 }

@@ -2,6 +2,7 @@
 // The small HDF5 vocabulary the driver's files share (run output, aborted output, sweep
 // results, checkpoints): a closing handle, native types, the UTF-8 string type, 1-D
 // datasets, scalar attributes, and the directory sync that makes a rename durable.
+#include "driver/errors.hpp"
 #include <fcntl.h>
 #include <hdf5.h>
 #include <unistd.h>
@@ -13,8 +14,8 @@
 
 namespace jamdem::h5 {
 
-struct Error : std::runtime_error {
-  using std::runtime_error::runtime_error;
+struct Error : jamdem::Error {
+  explicit Error(const std::string& what) : jamdem::Error(what, Exit::Failed) {}
 };
 
 // id, or Error("HDF5: cannot <what>") when it is negative.
@@ -110,13 +111,5 @@ void put_attr(hid_t loc, const char* name, T value) {
   if (H5Awrite(a, native<T>(), &value) < 0) throw Error(std::string("HDF5: cannot write attribute ") + name);
 }
 
-// Flushes a directory, so that a rename in it is on disk too (best effort: not every file
-// system lets a folder be opened; the rename is atomic either way).
-inline void fsync_dir(const std::string& dir) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return;
-  ::fsync(fd);
-  ::close(fd);
-}
 
 }  // namespace jamdem::h5

@@ -1,5 +1,7 @@
 #include "driver/hdf5_out.hpp"
 
+#include "driver/atomic_file.hpp"
+
 #include <hdf5.h>
 
 #include <algorithm>
@@ -291,26 +293,22 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
 
 void write_run_h5(const std::string& path, const Scene& scene, const System& s,
                   const TimeSeries& ts, const std::string& summary_json, const ProtocolResult* protocol) {
-  const std::string tmp = path + ".partial";
+  AtomicFile out(path, ".partial");
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported by us, once
-  const hid_t f = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t f = H5Fcreate(out.temp().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (f < 0) throw std::runtime_error(path + ": cannot create the output file (directory missing or not writable?)");
   try {
     write_contents(f, scene, s, ts, summary_json, protocol);
   } catch (...) {
     H5Fclose(f);
-    std::remove(tmp.c_str());
     throw;
   }
-  if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0 || H5Fclose(f) < 0) {
-    std::remove(tmp.c_str());
+  if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0 || H5Fclose(f) < 0)
     throw std::runtime_error(path + ": cannot finish writing the output file (disk full?)");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the finished output into place: " + ec.message());
+  try {
+    out.commit();
+  } catch (const AtomicWriteError& e) {
+    throw std::runtime_error(path + ": the finished output was not put in place: " + e.what());
   }
 }
 

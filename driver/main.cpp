@@ -5,6 +5,7 @@
 
 #include "backends/backend.hpp"
 #include "driver/cli_checks.hpp"
+#include "driver/errors.hpp"
 #include "driver/cli_figures.hpp"
 #include "driver/cli_stability.hpp"
 #include "driver/run.hpp"
@@ -12,6 +13,7 @@
 #include "driver/sweep.hpp"
 
 int main(int argc, char** argv) {
+  using jamdem::code, jamdem::Error, jamdem::Exit;
   CLI::App app{"jamdem " JAMDEM_VERSION
                ": discrete-element engine for 2D frictional disk packings"};
   app.require_subcommand(1);
@@ -111,7 +113,7 @@ int main(int argc, char** argv) {
     if (!known) {
       std::cerr << "jamdem: error: unknown subcommand '" << argv[1] << "'; one of: " << names
                 << " (jamdem --help)\n";
-      return 2;
+      return code(Exit::BadInput);
     }
   }
   try {
@@ -120,34 +122,53 @@ int main(int argc, char** argv) {
     if (e.get_exit_code() == 0) return app.exit(e);
     std::cerr << "jamdem: error: " << e.what() << " (jamdem " << (argc > 1 && argv[1][0] != '-' ? argv[1] : "")
               << (argc > 1 && argv[1][0] != '-' ? " " : "") << "--help)\n";
-    return 2;
+    return code(Exit::BadInput);
+  } catch (const Error& e) {  // a subcommand run from its callback
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return code(e.status());
+  } catch (const std::exception& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return code(Exit::Failed);
   }
 
-  if (*run) {
-    const bool pace = ro.checkpoint.every_steps > 0 || ro.checkpoint.every_seconds > 0;
-    if (pace && ro.checkpoint.path.empty() && ro.resume.empty()) {
-      std::cerr << "jamdem: error: --every-steps and --every-seconds need --checkpoint FILE (or --resume FILE)\n";
-      return 2;
+  // What escapes a subcommand is worded once here, with the status of its kind
+  // (driver/errors.hpp); the subcommands catch what they can say better themselves.
+  const auto dispatch = [&]() -> int {
+    if (*run) {
+      const bool pace = ro.checkpoint.every_steps > 0 || ro.checkpoint.every_seconds > 0;
+      if (pace && ro.checkpoint.path.empty() && ro.resume.empty()) {
+        std::cerr << "jamdem: error: --every-steps and --every-seconds need --checkpoint FILE (or --resume FILE)\n";
+        return code(Exit::BadInput);
+      }
+      if (!ro.checkpoint.path.empty() && !pace && ro.resume.empty()) ro.checkpoint.every_seconds = 300;
+      return jamdem::run_command(ro);
     }
-    if (!ro.checkpoint.path.empty() && !pace && ro.resume.empty()) ro.checkpoint.every_seconds = 300;
-    return jamdem::run_command(ro);
-  }
-  if (*sweep) {
-    so.mpi_local_workers = so.workers;
-    if (sweep->count("--workers") == 0) so.mpi_local_workers = 1;
-    if (sweep->count("--checkpoint-every-steps") > 0 && sweep->count("--checkpoint-every-seconds") == 0)
-      so.checkpoint_every_seconds = 0;
-    return jamdem::sweep_command(sweep_path, so);
-  }
-  if (*backends) {
-    for (const auto& b : jamdem::list_backends())
-      std::printf("%-10s %-13s %s\n", b.name.c_str(),
-                  !b.compiled ? "not compiled" : b.runs ? "available" : "cpu lacks it", b.note.c_str());
+    if (*sweep) {
+      so.mpi_local_workers = so.workers;
+      if (sweep->count("--workers") == 0) so.mpi_local_workers = 1;
+      if (sweep->count("--checkpoint-every-steps") > 0 && sweep->count("--checkpoint-every-seconds") == 0)
+        so.checkpoint_every_seconds = 0;
+      return jamdem::sweep_command(sweep_path, so);
+    }
+    if (*backends) {
+      for (const auto& b : jamdem::list_backends())
+        std::printf("%-10s %-13s %s\n", b.name.c_str(),
+                    !b.compiled ? "not compiled" : b.runs ? "available" : "cpu lacks it", b.note.c_str());
+      return 0;
+    }
+    if (*scene) {
+      std::fputs(jamdem::kDefaultScene, stdout);
+      return 0;
+    }
     return 0;
+  };
+  try {
+    return dispatch();
+  } catch (const Error& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return code(e.status());
+  } catch (const std::exception& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return code(Exit::Failed);
   }
-  if (*scene) {
-    std::fputs(jamdem::kDefaultScene, stdout);
-    return 0;
-  }
-  return 0;
 }

@@ -4,6 +4,8 @@
 // on stored states, p(phi) curves from forked copies, and the quasi-static biaxial test.
 // Everything here acts on a System through the Backend interface (step, observe) and the
 // deterministic measurements of kernels/measure.hpp, so every backend gives the same bits.
+#include "driver/errors.hpp"
+#include "driver/guard_words.hpp"
 #include <cstdint>
 #include <stdexcept>
 #include <functional>
@@ -19,9 +21,10 @@
 
 namespace jamdem {
 
-class RunFailure : public std::runtime_error {
+// The run began and cannot go on (non-finite state, phi_max passed): exit status 3.
+class RunFailure : public Error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit RunFailure(const std::string& what) : Error(what, Exit::Failed) {}
 };
 
 // Moves the walls about the box centre by the factors (sx, sy) and gives every disk centre
@@ -149,9 +152,9 @@ void io(Archive& a, PhiC& c);
 void io(Archive& a, ProtocolResult& r);
 
 // Thrown when a guard stops a protocol run.
-struct GuardStop : std::runtime_error {
+struct GuardStop : Error {
   GuardFailure failure;
-  explicit GuardStop(const GuardFailure& f) : std::runtime_error(f.message), failure(f) {}
+  explicit GuardStop(const GuardFailure& f) : Error(guard_message(f), Exit::Failed), failure(f) {}
 };
 
 // Runs the protocol of the scene on sys (which ends as the last state of the run: the

@@ -11,6 +11,8 @@
 #include <sstream>
 
 #include "backends/backend.hpp"
+#include "driver/atomic_file.hpp"
+#include "driver/guard_words.hpp"
 #include "driver/hdf5_out.hpp"
 #include "driver/spawn.hpp"
 #include "driver/protocol.hpp"
@@ -94,12 +96,21 @@ std::string draw_packing(const std::string& h5, const std::string& png) {
     std::fprintf(stderr, "jamdem: warning: no PNG: the plot script %s is missing\n", script.c_str());
     return "not written (plot script missing)";
   }
-  const std::vector<std::string> argv{"/usr/bin/python3", script.string(), h5, png};
+  // The script draws into a temporary that keeps the picture's extension (matplotlib
+  // takes the format from it), put in place only once it is complete.
+  AtomicFile picture(png, ".partial" + std::filesystem::path(png).extension().string());
+  const std::vector<std::string> argv{"/usr/bin/python3", script.string(), h5, picture.temp()};
   const ChildResult rc = run_child(argv);
   if (!rc.ok()) {
     std::fprintf(stderr, "jamdem: warning: no PNG: `%s` failed%s%s (matplotlib and h5py for /usr/bin/python3: .ci/setup installs them)\n",
                  shell_quoted(argv).c_str(), rc.started ? "" : ": ", rc.error.c_str());
     return "not written (plot script failed)";
+  }
+  try {
+    picture.commit();
+  } catch (const AtomicWriteError& e) {
+    std::fprintf(stderr, "jamdem: warning: no PNG: %s\n", e.what());
+    return "not written (cannot put it in place)";
   }
   return "";
 }
@@ -233,14 +244,14 @@ RunOutcome run_scene(const RunOptions& opt) {
       if (!resuming) {
         ts.add(sys.step, sys.time(), obs);
         backend->rebuild(sys);
-        if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, f->message, sys.step, guard_opt, scene, ts));
+        if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, guard_message(*f), sys.step, guard_opt, scene, ts));
       }
       guard.keep(sys);
       const std::uint64_t first = sys.step;
       auto save = [&] { cp.save(sys.step, [&](Archive& a) { io_run_state(a, sys, ts); }); };
       while (sys.step < scene.steps) {
         backend->step(sys);
-        if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, f->message, sys.step, guard_opt, scene, ts));
+        if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, guard_message(*f), sys.step, guard_opt, scene, ts));
         if (sys.step % every == 0 || sys.step == scene.steps) {
           obs = backend->observe(sys);
           if (!std::isfinite(obs.kinetic_energy) || !std::isfinite(obs.pressure_wall))
@@ -274,7 +285,7 @@ RunOutcome run_scene(const RunOptions& opt) {
       } catch (const GuardStop& g) {
         return finish(guard.abort(g.failure.kind, g.what(), sys.step, guard_opt, scene, ts));
       }
-      if (auto f = check_guards(sys, opt.guards)) throw RunFailure(f->message);
+      if (auto f = check_guards(sys, opt.guards)) throw RunFailure(guard_message(*f));
       obs = backend->observe(sys);
       ts.add(sys.step, sys.time(), obs);
     }

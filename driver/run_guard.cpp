@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "driver/atomic_file.hpp"
 #include "driver/check.hpp"
 #include "driver/h5.hpp"
 #include "kernels/state_hash.hpp"
@@ -50,7 +51,8 @@ int RunGuard::abort(const std::string& kind, const std::string& message, std::ui
 void write_aborted_h5(const std::string& path, const Scene& scene, const System& good,
                       const TimeSeries& ts, const std::string& kind, const std::string& reason,
                       std::uint64_t abort_step) {
-  const std::string tmp = path + ".aborted";
+  AtomicFile out(path, ".aborted");
+  const std::string& tmp = out.temp();
   const std::string summary = "{\"status\":\"aborted\",\"abort_step\":" + std::to_string(abort_step) +
                               ",\"state_step\":" + std::to_string(good.step) +
                               ",\"state_hash\":\"" + hash_hex(state_hash(good)) + "\"}";
@@ -69,15 +71,13 @@ void write_aborted_h5(const std::string& path, const Scene& scene, const System&
     H5Sclose(space);
   } catch (...) {
     H5Fclose(f);
-    std::remove(tmp.c_str());
     throw;
   }
-  H5Fclose(f);
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the aborted output into place: " + ec.message());
+  if (H5Fclose(f) < 0) throw std::runtime_error(tmp + ": cannot finish marking it aborted (disk full?)");
+  try {
+    out.commit();
+  } catch (const AtomicWriteError& e) {
+    throw std::runtime_error(path + ": the aborted output was not put in place: " + e.what());
   }
 }
 

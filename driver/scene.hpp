@@ -1,5 +1,6 @@
 #pragma once
 // A scene: the complete, validated input of a run (docs/scenes.md lists every key).
+#include "driver/errors.hpp"
 #include <cstdint>
 #include <optional>
 #include <stdexcept>
@@ -13,9 +14,9 @@
 namespace jamdem {
 
 // Bad input: the message names the file, line, key and the allowed range.
-class InputError : public std::runtime_error {
+class InputError : public Error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit InputError(const std::string& what) : Error(what, Exit::BadInput) {}
 };
 
 // The whole text of an input file (scene, particle CSV), read only if it is a regular file

@@ -1024,8 +1024,8 @@ int sweep_exit_status(const SweepResult& res, const SweepOptions& opt) {
       if (res.tasks[t].status == TaskStatus::Failed)
         std::printf("  task %zu failed: %s\n", t, res.tasks[t].message.c_str());
   }
-  if (done < res.tasks.size()) return 4;
-  return failed > 0 ? 3 : 0;
+  if (done < res.tasks.size()) return code(Exit::Incomplete);
+  return failed > 0 ? code(Exit::Failed) : code(Exit::Done);
 }
 
 }  // namespace sweep_detail

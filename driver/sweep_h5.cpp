@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "driver/atomic_file.hpp"
 #include "driver/h5.hpp"
 #include "driver/sweep.hpp"
 #include "driver/sweep_internal.hpp"
@@ -149,14 +150,6 @@ std::string task_group(std::size_t t) {
   return b;
 }
 
-void fsync_file(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) throw H5Fail("cannot reopen " + path + " to sync it: " + std::strerror(errno));
-  const int rc = ::fsync(fd);
-  ::close(fd);
-  if (rc != 0) throw H5Fail("cannot sync " + path + ": " + std::strerror(errno));
-}
-
 void write_contents(hid_t f, const SweepResult& r) {
   const SweepSpec& sp = r.spec;
   const std::size_t n = r.tasks.size();
@@ -272,22 +265,20 @@ void write_contents(hid_t f, const SweepResult& r) {
 }  // namespace
 
 void write_sweep_h5(const std::string& path, const SweepResult& r) {
-  const std::string tmp = path + ".tmp";
+  AtomicFile out(path);
+  const std::string& tmp = out.temp();
   try {
     Handle f(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose, "create " + tmp);
     write_contents(f, r);
     if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0) throw H5Fail("HDF5: cannot flush " + tmp);
   } catch (const std::exception& e) {
-    std::error_code ec;
-    fs::remove(tmp, ec);
     throw std::runtime_error(std::string("cannot write the sweep result ") + path + ": " + e.what());
   }
-  fsync_file(tmp);
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
-  const auto dir = fs::path(path).parent_path();
-  h5::fsync_dir(dir.empty() ? "." : dir.string());
+  try {
+    out.commit();
+  } catch (const AtomicWriteError& e) {
+    throw std::runtime_error(std::string("cannot write the sweep result ") + path + ": " + e.what());
+  }
 }
 
 SweepResult read_sweep_h5(const std::string& path) {

@@ -69,7 +69,7 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
       f.quantity = names[best_q];
       f.message = at + ": particle id " + std::to_string(best) + " has " + f.quantity + " = " +
                   g(best_v) + " (non-finite); dt = " + g(s.integ.dt) +
-                  " may be above the stability limit (jamdem check SCENE)";
+                  " may be above the stability limit";
       return f;
     }
   }
@@ -117,7 +117,7 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
     if (best != kNoId) {
       f.kind = "overlap";
       f.id = best;
-      f.message = at + ": " + what + " (limit --max-overlap " + g(fr) + ")";
+      f.message = at + ": " + what + " (limit " + g(fr) + ")";
       return f;
     }
   }
@@ -152,7 +152,7 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
       f.kind = "history";
       f.message = at + ": the contact-history hash holds " + std::to_string(s.history.size()) +
                   " entries in " + std::to_string(bytes) + " bytes, above the limit of " +
-                  std::to_string(cap) + " bytes (--max-history-mib)";
+                  std::to_string(cap) + " bytes";
       return f;
     }
   }
@@ -245,8 +245,7 @@ std::optional<GuardFailure> OscillationWatch::observe(const System& s) {
               std::to_string(flipping) + " velocity components or spins flipped sign at each of the last " +
               std::to_string(kOscillationSteps) + " steps without decaying (first: particle id " +
               std::to_string(first) + ", " + names[first_q] +
-              "): run.dt is past the stability limit of this packing's contact network; use a smaller run.dt or "
-              "another integrator (jamdem check on the packing lists the limits)";
+              "): the time step is past the stability limit of this packing's contact network";
   return f;
 }
 

@@ -46,7 +46,8 @@ struct GuardFailure {
   std::uint64_t step = 0;
   std::int64_t id = -1;  // particle id (-1: none)
   std::string quantity;  // for non-finite: x, y, theta, vx, vy, omega, fx, fy, torque
-  std::string message;   // one line, names the step, particle and limit
+  std::string message;   // one line, names the step, particle and limit; what to do about it
+                         // is the driver's to say (driver/guard_words.hpp), in its terms
 };
 
 // Bytes of the contact-history hash (keys and values) at its current capacity.

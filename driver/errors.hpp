@@ -1,0 +1,34 @@
+#pragma once
+// One error base and one exit-status table for every subcommand (README, "Exit status").
+// The driver throws jamdem::Error subclasses; a subcommand's front end turns an escaped one
+// into its message on stderr and its status. Kernels throw nothing of this: they return
+// structured results (kernels/guards.hpp GuardFailure) that the driver words.
+#include <stdexcept>
+#include <string>
+
+namespace jamdem {
+
+enum class Exit : int {
+  Done = 0,
+  Finding = 1,     // a diagnostic tool found what it looks for (a divergence between backends)
+  BadInput = 2,    // the command line, a scene, a particle file, a sweep file, a checkpoint that
+                   // cannot be resumed, a dt above the stability limit (without --force)
+  Failed = 3,      // the work began and failed: a guard stopped it, an error, an output or
+                   // checkpoint that could not be written, a sweep task that failed
+  Incomplete = 4,  // stopped before the end with every result so far kept (a sweep with
+                   // tasks not run); run it again to go on
+  NoPlot = 5,      // the results are written, the pictures are not (no /usr/bin/python3 with
+                   // matplotlib, or the plot script failed)
+};
+constexpr int code(Exit e) { return static_cast<int>(e); }
+
+class Error : public std::runtime_error {
+ public:
+  Error(const std::string& what, Exit status) : std::runtime_error(what), status_(status) {}
+  Exit status() const { return status_; }
+
+ private:
+  Exit status_;
+};
+
+}  // namespace jamdem
