@@ -26,7 +26,25 @@ void Backend::ensure_list(System& s) {
   if (s.nl.builds == 0 || !(max_displacement2(s) <= half * half)) rebuild(s);
 }
 
-void Backend::step(System& s) {
+const char* phase_name(StepPhase p) {
+  switch (p) {
+    case StepPhase::Start: return "start";
+    case StepPhase::Predict: return "predict";
+    case StepPhase::KickDrift: return "kick-drift";
+    case StepPhase::List: return "list";
+    case StepPhase::Forces: return "forces";
+    case StepPhase::Correct: return "correct";
+    case StepPhase::Kick: return "kick";
+  }
+  return "?";
+}
+
+void Backend::step(System& s) { step(s, nullptr); }
+
+void Backend::step(System& s, StepObserver* observer) {
+  auto seen = [&](StepPhase p) {
+    if (observer) observer->after(p, s);
+  };
   IntegratorState& in = s.integ;
   if (in.needs_start) {
     // Forces at the current state without advancing u^t: Verlet's first kick needs them,
@@ -39,21 +57,30 @@ void Backend::step(System& s) {
       in.count = 1;
     }
     in.needs_start = false;
+    seen(StepPhase::Start);
   }
   if (in.kind == IntegratorKind::Verlet) {
     verlet_first(s);
+    seen(StepPhase::KickDrift);
     ensure_list(s);
+    seen(StepPhase::List);
     forces(s, true);
+    seen(StepPhase::Forces);
     verlet_second(s);
+    seen(StepPhase::Kick);
   } else {
     const int m = in.count < in.order ? in.count : in.order;
     adams_predict(s, m);
+    seen(StepPhase::Predict);
     ensure_list(s);
+    seen(StepPhase::List);
     forces(s, true);
+    seen(StepPhase::Forces);
     const int new_slot = (in.head + 1) % in.order;
     adams_correct(s, m, new_slot);
     in.head = new_slot;
     if (in.count < in.order) ++in.count;
+    seen(StepPhase::Correct);
   }
   ++s.step;
 }

@@ -25,6 +25,23 @@ struct Observables {
   std::size_t n_contacts() const { return n_pair_contacts + n_wall_contacts; }
 };
 
+// The phases of Backend::step, in the order a step runs them: Start only when the
+// integrator needs a start (first step, after a restart); then Predict, List, Forces,
+// Correct (Adams) or KickDrift, List, Forces, Kick (Verlet). List is ensure_list: the
+// neighbour list is rebuilt there only when a disk has moved more than skin/2.
+enum class StepPhase : std::uint8_t { Start, Predict, KickDrift, List, Forces, Correct, Kick };
+const char* phase_name(StepPhase p);  // "start", "predict", "kick-drift", "list", ...
+
+// Sees the System after each phase of Backend::step (driver/divergence.hpp compares two
+// copies phase by phase with it). During every phase of a step s.step still counts the
+// steps before it; after Correct the Adams ring (head, count) already holds f_p. The
+// observer may change the state (a test plants a difference); runs never pass one.
+class StepObserver {
+ public:
+  virtual ~StepObserver() = default;
+  virtual void after(StepPhase phase, System& s) = 0;
+};
+
 class Backend {
  public:
   virtual ~Backend() = default;
@@ -33,6 +50,8 @@ class Backend {
 
   // One time step of the integrator chosen in s.integ.
   void step(System& s);
+  // The same step, with observer->after() called after each phase (observer may be null).
+  void step(System& s, StepObserver* observer);
   // Rebuilds the neighbour list now (storage may be reordered; history is kept).
   void rebuild(System& s);
   // Observables of the current state, from fixed-order reductions.

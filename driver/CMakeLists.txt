@@ -4,6 +4,7 @@ add_library(jamdem_driver
   check.cpp
   checkpoint.cpp
   default_scene.cpp
+  divergence.cpp
   figures.cpp
   hdf5_out.cpp
   protocol.cpp

@@ -6,8 +6,9 @@ add_executable(jamdem_tests ${JAMDEM_TEST_SOURCES})
 target_link_libraries(jamdem_tests PRIVATE jamdem_driver GTest::gtest_main Threads::Threads)
 target_compile_definitions(jamdem_tests PRIVATE
   JAMDEM_BIN="$<TARGET_FILE:jamdem>"
+  JAMDEM_DIVERGENCE_BIN="$<TARGET_FILE:jamdem_divergence>"
   JAMDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(jamdem_tests jamdem)
+add_dependencies(jamdem_tests jamdem jamdem_divergence)
 include(GoogleTest)
 # ctest -j2 runs two tests at once on two cores: with OpenMP's default busy-waiting, a
 # threaded test whose partner thread is descheduled waits a time slice at every barrier.
