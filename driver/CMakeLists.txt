@@ -5,6 +5,7 @@ add_library(jamdem_driver
   check.cpp
   checkpoint.cpp
   default_scene.cpp
+  divergence.cpp
   figures.cpp
   guard_words.cpp
   hdf5_out.cpp
