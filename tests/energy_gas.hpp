@@ -8,22 +8,27 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "backends/backend.hpp"
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
+#include "test_util.hpp"
 
 namespace jamdem::test {
 
 struct EnergyRun {
   double e0 = 0, max_dev = 0, final_dev = 0, seconds = 0;
   std::uint64_t steps = 0;
+  HashTrace trace;  // state_hash at every energy sample (every 100 steps and the end)
 };
 
 // max_dev: largest |E - E0| / E0 over samples every 100 steps; final_dev: (E - E0)/E0 at the
-// end. integrator: "adams" or "verlet"; dt as TOML text; extra: more --set overrides.
-inline EnergyRun energy_gas(const std::string& integrator, const std::string& dt, std::uint64_t steps,
+// end. integrator: "adams" or "verlet"; dt as TOML text; extra: more --set overrides;
+// config: the backend (scalar unless given).
+inline EnergyRun energy_gas(const BackendConfig& config, const std::string& integrator,
+                            const std::string& dt, std::uint64_t steps,
                             std::vector<std::string> extra = {}) {
   const std::string text = R"([particles]
 count = 1000
@@ -44,7 +49,7 @@ mu = 0.0
   const Scene scene = parse_scene(text, "energy-gas", extra);
   System s;
   build_system(scene, s);
-  auto backend = make_backend("scalar", 1);
+  auto backend = backend_for(config);
   const auto energy = [&] {
     const Observables o = backend->observe(s);
     return o.kinetic_energy + o.potential_energy;
@@ -58,11 +63,17 @@ mu = 0.0
     if (k % 100 == 0 || k == steps) {
       const double dev = (energy() - r.e0) / r.e0;
       r.max_dev = std::max(r.max_dev, std::fabs(dev));
+      r.trace.record(s);
       if (k == steps) r.final_dev = dev;
     }
   }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
+}
+
+inline EnergyRun energy_gas(const std::string& integrator, const std::string& dt,
+                            std::uint64_t steps, std::vector<std::string> extra = {}) {
+  return energy_gas(reference_config(), integrator, dt, steps, std::move(extra));
 }
 
 }  // namespace jamdem::test

@@ -13,41 +13,18 @@
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
 #include "kernels/state_hash.hpp"
+#include "test_util.hpp"
 
 using namespace jamdem;
 
 namespace {
 
-struct Config {
-  std::string backend;
-  int threads;
-};
+// The backends of this build (test::backend_configs), threaded ones at 1, 2 and 3 threads;
+// those this CPU does not run are skipped.
+using test::BackendConfig;
 
-// gtest prints the parameter (failure messages, the ctest names): "omp-simd:avx2 x3".
-void PrintTo(const Config& c, std::ostream* os) { *os << c.backend << " x" << c.threads; }
-
-std::string config_name(const testing::TestParamInfo<Config>& info) {
-  std::string n = info.param.backend + "_t" + std::to_string(info.param.threads);
-  for (auto& c : n)
-    if (c == ':' || c == '-') c = '_';
-  return n;
-}
-
-// The backends of this build that this CPU runs, at 1, 2 and 3 threads where threaded.
-std::vector<Config> all_configs() {
-  std::vector<Config> out;
-  for (const auto& b : list_backends()) {
-    if (!b.compiled) continue;
-    if (b.name == "scalar") out.push_back({"scalar", 1});
-    if (b.name == "omp")
-      for (int t : {1, 2, 3}) out.push_back({"omp", t});
-    if (b.name == "simd")
-      for (const char* isa : {"simd:avx2", "simd:avx512"}) out.push_back({isa, 1});
-    if (b.name == "omp-simd")
-      for (const char* isa : {"omp-simd:avx2", "omp-simd:avx512"})
-        for (int t : {1, 2, 3}) out.push_back({isa, t});
-  }
-  return out;
+std::string config_name(const testing::TestParamInfo<BackendConfig>& info) {
+  return test::config_name(info.param);
 }
 
 std::string gas_scene(std::size_t count, double mu, const char* integrator, std::uint64_t steps) {
@@ -68,7 +45,7 @@ Outcome run(const std::string& scene_text, const std::string& backend, int threa
   const Scene sc = parse_scene(scene_text, "<test scene>", {});
   System s;
   build_system(sc, s);
-  auto b = make_backend(backend, threads);
+  auto b = test::backend_for({backend, threads});
   for (std::uint64_t k = 0; k < sc.steps; ++k) b->step(s);
   return {state_hash(s), s.nl.builds, b->observe(s).n_contacts()};
 }
@@ -80,15 +57,8 @@ const Outcome& reference(const std::string& scene_text) {
   return it->second;
 }
 
-class BackendBitIdentity : public testing::TestWithParam<Config> {
+class BackendBitIdentity : public test::OnEveryBackend<BackendConfig> {
  protected:
-  void SetUp() override {
-    try {
-      make_backend(GetParam().backend, GetParam().threads);
-    } catch (const std::invalid_argument& e) {
-      GTEST_SKIP() << e.what();
-    }
-  }
   void expect_same(const std::string& scene) {
     const Outcome& ref = reference(scene);
     const Outcome got = run(scene, GetParam().backend, GetParam().threads);
@@ -123,8 +93,8 @@ TEST_P(BackendBitIdentity, LargeSystem100kDisks200Steps) {
   expect_same(gas_scene(100000, 0.4, "adams", 200));
 }
 
-INSTANTIATE_TEST_SUITE_P(AllBackends, BackendBitIdentity, testing::ValuesIn(all_configs()),
-                         config_name);
+INSTANTIATE_TEST_SUITE_P(AllBackends, BackendBitIdentity,
+                         testing::ValuesIn(test::backend_configs({1, 2, 3}, true)), config_name);
 
 // The reference itself is sensitive: a one-ulp change of one velocity changes the hash
 // after the chaotic run (so equal hashes above are not an accident of a weak hash).

@@ -7,9 +7,12 @@
 // and only the normal law acts. The overlap is then delta(t) = (v0/w) e^{-g t} sin(w t)
 // exactly, so the geometric contact (delta > 0) lasts t_c and the restitution is e.
 //
-// Measured (scalar backend, Release). Closed form: e = 0.40105 (large-large), 0.26330
-// (small-small), 0.32149 (large-small), 0.53109 (large-wall), 0.40506 (small-wall);
-// t_c = 2.05027, 1.52782, 1.72060, 2.84009, 2.06934.
+// Every case runs on each backend of the build (test::each_backend: scalar, simd at each
+// instruction set, omp and omp-simd at 2 threads) with the same assertions, and every
+// collision's state_hash after each step must equal the scalar run's.
+// Measured (scalar backend, Release; the others give the same bits). Closed form:
+// e = 0.40105 (large-large), 0.26330 (small-small), 0.32149 (large-small), 0.53109
+// (large-wall), 0.40506 (small-wall); t_c = 2.05027, 1.52782, 1.72060, 2.84009, 2.06934.
 // (1) The canonical collision at dt = 0.022, contact beginning half-way through a step:
 //   pair         Adams e   (rel err)   Verlet e  (rel err)
 //   large-large  0.402558  (3.8e-3)    0.397265  (9.4e-3)
@@ -96,11 +99,13 @@ struct Measured {
   int contact_steps;   // that number
   double max_vy;       // largest |transverse velocity| seen (must stay 0: head-on)
   double max_omega;    // largest |omega| seen (must stay 0: no tangential force)
+  test::HashTrace trace;  // state_hash after every step
 };
 
 // One head-on collision at relative speed 1. The initial gap is (10 + phase) dt in time,
 // so that the contact begins at the fraction `phase` of a step.
-Measured collide(Pair pair, IntegratorKind kind, double dt, double phase) {
+Measured collide(Pair pair, IntegratorKind kind, double dt, double phase,
+                 const test::BackendConfig& config) {
   const auto [di, dj] = diameters(pair);
   test::Setup st;
   st.integrator = kind;
@@ -119,7 +124,7 @@ Measured collide(Pair pair, IntegratorKind kind, double dt, double phase) {
   }
   System s;
   test::make_system(s, disks, st);
-  auto backend = make_backend("scalar", 1);
+  auto backend = test::backend_for(config);
 
   auto overlap = [&] {
     const std::size_t a = test::slot_of(s, 0);
@@ -140,6 +145,7 @@ Measured collide(Pair pair, IntegratorKind kind, double dt, double phase) {
   const int max_steps = static_cast<int>(20.0 / dt);
   for (int k = 1; k <= max_steps; ++k) {
     backend->step(s);
+    m.trace.record(s);
     const double cur = overlap();
     if (cur > 0.0) {
       if (first < 0) {
@@ -183,10 +189,25 @@ TEST(CollisionClosedForm, MatchesPaperNumbers) {
   EXPECT_EQ(static_cast<int>(std::lround(ll.t_contact / 0.022)), 93);
 }
 
-class HeadOn : public ::testing::TestWithParam<std::tuple<Pair, IntegratorKind>> {};
+// On a backend other than scalar, also the scalar run of the same collision, and its bits.
+Measured collide_checked(Pair pair, IntegratorKind kind, double dt, double phase,
+                         const test::BackendConfig& config) {
+  Measured m = collide(pair, kind, dt, phase, config);
+  if (!test::is_reference(config)) {
+    char what[96];
+    std::snprintf(what, sizeof what, "%s %s dt=%g phase %.6f", pair_name(pair),
+                  kind == IntegratorKind::Adams ? "Adams" : "Verlet", dt, phase);
+    test::expect_same_bits(m.trace, collide(pair, kind, dt, phase, test::reference_config()).trace,
+                           config, what);
+  }
+  return m;
+}
+
+class HeadOn
+    : public test::OnEveryBackend<std::tuple<Pair, IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(HeadOn, RestitutionAndContactTimeConvergeToClosedForm) {
-  const auto [pair, kind] = GetParam();
+  const auto [pair, kind, config] = GetParam();
   const char* kind_name = kind == IntegratorKind::Adams ? "Adams" : "Verlet";
   const ContactParams law{};
   const auto ref = expected(pair, law);
@@ -195,12 +216,13 @@ TEST_P(HeadOn, RestitutionAndContactTimeConvergeToClosedForm) {
   const double meff = is_wall(pair) ? mi : mi * test::disk_mass(dj) / (mi + test::disk_mass(dj));
 
   // The canonical collision: the contact begins half-way through a step.
-  const Measured mid = collide(pair, kind, 0.022, 0.5);
+  const Measured mid = collide_checked(pair, kind, 0.022, 0.5, config);
   const double mid_err = std::fabs(mid.e - ref.e) / ref.e;
-  std::printf("[collision] %-10s %-6s dt=0.022 phase 0.5: e=%.6f (closed %.6f, rel err %.2e), "
-              "t_c=%.5f (closed %.5f), %d steps with overlap\n",
-              pair_name(pair), kind_name, mid.e, ref.e, mid_err, mid.t_interp, ref.t_contact,
-              mid.contact_steps);
+  std::printf(
+      "[collision] %s %-10s %-6s dt=0.022 phase 0.5: e=%.6f (closed %.6f, rel err %.2e), "
+      "t_c=%.5f (closed %.5f), %d steps with overlap\n",
+      test::describe(config).c_str(), pair_name(pair), kind_name, mid.e, ref.e, mid_err,
+      mid.t_interp, ref.t_contact, mid.contact_steps);
   EXPECT_LT(mid_err, 0.02);
 
   // The force jumps where the contact begins and ends: the dashpot term eta_n v^n is not
@@ -225,7 +247,7 @@ TEST_P(HeadOn, RestitutionAndContactTimeConvergeToClosedForm) {
     int n_lo = 1 << 30, n_hi = 0;
     max_e[k] = mean_e[k] = max_t[k] = 0.0;
     for (int ph = 0; ph < kPhases; ++ph) {
-      const Measured m = collide(pair, kind, dt, (ph + 0.5) / kPhases);
+      const Measured m = collide_checked(pair, kind, dt, (ph + 0.5) / kPhases, config);
       const double err = (m.e - ref.e) / ref.e;
       max_e[k] = std::max(max_e[k], std::fabs(err));
       mean_e[k] += err / kPhases;
@@ -240,10 +262,11 @@ TEST_P(HeadOn, RestitutionAndContactTimeConvergeToClosedForm) {
       // Counting the steps whose end state overlaps samples the contact to within a step.
       EXPECT_NEAR(m.t_steps, m.t_interp, dt);
     }
-    std::printf("[collision] %-10s %-6s dt=%-7g e in [%.6f, %.6f] (closed %.6f): rel err max "
-                "%.2e, phase mean %+.2e; t_c rel err max %.2e; %d-%d steps with overlap\n",
-                pair_name(pair), kind_name, dt, e_lo, e_hi, ref.e, max_e[k], mean_e[k],
-                max_t[k], n_lo, n_hi);
+    std::printf(
+        "[collision] %s %-10s %-6s dt=%-7g e in [%.6f, %.6f] (closed %.6f): rel err max "
+        "%.2e, phase mean %+.2e; t_c rel err max %.2e; %d-%d steps with overlap\n",
+        test::describe(config).c_str(), pair_name(pair), kind_name, dt, e_lo, e_hi, ref.e, max_e[k],
+        mean_e[k], max_t[k], n_lo, n_hi);
     // First-order bound of the jump error (with room for the smooth truncation error).
     EXPECT_LT(max_e[k], 1.5 * law.eta_n * dt / meff) << "dt = " << dt;
   }
@@ -273,10 +296,12 @@ INSTANTIATE_TEST_SUITE_P(
     PairsAndIntegrators, HeadOn,
     ::testing::Combine(::testing::Values(Pair::LargeLarge, Pair::SmallSmall, Pair::LargeSmall,
                                          Pair::LargeWall, Pair::SmallWall),
-                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet)),
+                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
+                       ::testing::ValuesIn(test::each_backend())),
     [](const auto& info) {
       return std::string(pair_name(std::get<0>(info.param))) +
-             (std::get<1>(info.param) == IntegratorKind::Adams ? "_Adams" : "_Verlet");
+             (std::get<1>(info.param) == IntegratorKind::Adams ? "_Adams_" : "_Verlet_") +
+             test::config_name(std::get<2>(info.param));
     });
 
 }  // namespace

@@ -12,12 +12,18 @@
 // Velocity Verlet keeps L exactly for central forces (each half kick adds
 // dt/2 * sum(r x F + tau), the drift moves r along v), so with the couple the change over a
 // run is sum over force evaluations of dt * delta * F^t, to round-off.
+//
+// Every test runs on each backend of the build (test::each_backend: scalar, simd at each
+// instruction set, omp and omp-simd at 2 threads) with the same assertions, and its
+// state_hash after each step (the energy gas: at each energy sample, with the energies)
+// must equal the scalar run's.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <tuple>
 
 #include "driver/scene.hpp"
 #include "driver/setup.hpp"
@@ -54,11 +60,13 @@ struct PairRun {
   double couple_sum = 0.0;  // sum over force evaluations of dt * delta * F^t
   int contact_evals = 0;
   double dw0 = 0.0, dw1 = 0.0;  // spin changes of the two disks
+  test::HashTrace trace;        // state_hash after every step
 };
 
 // An oblique collision of a large disk (id 0, spinning) into a small one (id 1), away from
 // the walls. Runs until 20 steps after the contact ended.
-PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt) {
+PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt,
+                       const test::BackendConfig& config) {
   test::Setup st;
   st.law = law;
   st.integrator = kind;
@@ -68,7 +76,7 @@ PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt)
                     {{0, 8.0, 10.0, 1.0, 0.1, 0.5, 1.0},
                      {1, 9.3, 10.35, -0.2, 0.0, -0.3, 1.0 / 1.4}},
                     st);
-  auto backend = make_backend("scalar", 1);
+  auto backend = test::backend_for(config);
   PairRun r;
   r.before = totals(s);
   const double w0 = s.p.omega[test::slot_of(s, 0)], w1 = s.p.omega[test::slot_of(s, 1)];
@@ -77,6 +85,7 @@ PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt)
   const int max_steps = static_cast<int>(40.0 / dt);
   for (int k = 0; k < max_steps; ++k) {
     backend->step(s);
+    r.trace.record(s);
     const std::size_t a = test::slot_of(s, 0), b = test::slot_of(s, 1);
     const double dx = s.p.x[a] - s.p.x[b], dy = s.p.y[a] - s.p.y[b];
     const double dist = std::hypot(dx, dy);
@@ -105,20 +114,44 @@ PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt)
   return r;
 }
 
+// pair_collision() on config and, on a backend other than scalar, the scalar run of the same
+// case (`what`), whose bits it must give.
+PairRun pair_collision_checked(const char* what, const ContactParams& law, IntegratorKind kind,
+                               double dt, const test::BackendConfig& config) {
+  PairRun r = pair_collision(law, kind, dt, config);
+  if (!test::is_reference(config))
+    test::expect_same_bits(r.trace, pair_collision(law, kind, dt, test::reference_config()).trace,
+                           config,
+                           std::string(what) + " " + name(kind) + " dt=" + std::to_string(dt));
+  return r;
+}
+
+std::string integrator_and_backend(
+    const testing::TestParamInfo<std::tuple<IntegratorKind, test::BackendConfig>>& info) {
+  return std::string(name(std::get<0>(info.param))) + "_" +
+         test::config_name(std::get<1>(info.param));
+}
+
+std::string backend_name(const testing::TestParamInfo<test::BackendConfig>& info) {
+  return test::config_name(info.param);
+}
+
 // ---- (a) linear momentum --------------------------------------------------------------
 
-class MomentumPair : public ::testing::TestWithParam<IntegratorKind> {};
+class MomentumPair
+    : public test::OnEveryBackend<std::tuple<IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(MomentumPair, FrictionalObliqueImpactKeepsMomentumToRoundOff) {
-  const IntegratorKind kind = GetParam();
+  const auto [kind, config] = GetParam();
   const ContactParams law{};  // mu = 0.4, k_t = 0.1, eta_n = eta_t = 0.35
-  const PairRun r = pair_collision(law, kind, 0.022);
+  const PairRun r = pair_collision_checked("momentum", law, kind, 0.022, config);
   const double dp = std::hypot(r.after.px - r.before.px, r.after.py - r.before.py);
   const double rel = dp / r.before.p_scale;
-  std::printf("[momentum] %-6s P (%.15f, %.15f) -> (%.15f, %.15f): |dP| = %.2e, relative "
-              "%.2e; spin changes %.4f, %.4f; %d contact evals\n",
-              name(kind), r.before.px, r.before.py, r.after.px, r.after.py, dp, rel, r.dw0,
-              r.dw1, r.contact_evals);
+  std::printf(
+      "[momentum] %s %-6s P (%.15f, %.15f) -> (%.15f, %.15f): |dP| = %.2e, relative "
+      "%.2e; spin changes %.4f, %.4f; %d contact evals\n",
+      test::describe(config).c_str(), name(kind), r.before.px, r.before.py, r.after.px, r.after.py,
+      dp, rel, r.dw0, r.dw1, r.contact_evals);
   // The collision did something (friction spun both disks), and momentum is unchanged.
   ASSERT_GT(r.contact_evals, 10);
   EXPECT_GT(std::fabs(r.dw0), 1e-3);
@@ -127,34 +160,43 @@ TEST_P(MomentumPair, FrictionalObliqueImpactKeepsMomentumToRoundOff) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Conservation, MomentumPair,
-                         ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
-                         [](const auto& info) { return std::string(name(info.param)); });
+                         ::testing::Combine(::testing::Values(IntegratorKind::Adams,
+                                                              IntegratorKind::Verlet),
+                                            ::testing::ValuesIn(test::each_backend())),
+                         integrator_and_backend);
 
 // ---- (b) angular momentum, frictionless ------------------------------------------------
 
-TEST(AngularMomentum, FrictionlessVerletKeepsItToRoundOff) {
+class AngularMomentum : public test::OnEveryBackend<test::BackendConfig> {};
+
+TEST_P(AngularMomentum, FrictionlessVerletKeepsItToRoundOff) {
+  const test::BackendConfig& config = GetParam();
   ContactParams law;
   law.mu = 0.0;
-  const PairRun r = pair_collision(law, IntegratorKind::Verlet, 0.022);
+  const PairRun r =
+      pair_collision_checked("frictionless", law, IntegratorKind::Verlet, 0.022, config);
   const double rel = std::fabs(r.after.l - r.before.l) / r.before.l_scale;
-  std::printf("[angular momentum] frictionless Verlet: L %.15f -> %.15f, relative %.2e\n",
-              r.before.l, r.after.l, rel);
+  std::printf("[angular momentum] %s frictionless Verlet: L %.15f -> %.15f, relative %.2e\n",
+              test::describe(config).c_str(), r.before.l, r.after.l, rel);
   ASSERT_GT(r.contact_evals, 10);
   EXPECT_EQ(r.dw0, 0.0);  // no tangential force at mu = 0
   EXPECT_EQ(r.dw1, 0.0);
   EXPECT_LT(rel, 1e-13);
 }
 
-TEST(AngularMomentum, FrictionlessAdamsErrorShrinksWithDt) {
+TEST_P(AngularMomentum, FrictionlessAdamsErrorShrinksWithDt) {
+  const test::BackendConfig& config = GetParam();
   ContactParams law;
   law.mu = 0.0;
   const double dts[] = {0.022, 0.011, 0.0055};
   double rel[3];
   for (int k = 0; k < 3; ++k) {
-    const PairRun r = pair_collision(law, IntegratorKind::Adams, dts[k]);
+    const PairRun r =
+        pair_collision_checked("frictionless", law, IntegratorKind::Adams, dts[k], config);
     rel[k] = std::fabs(r.after.l - r.before.l) / r.before.l_scale;
-    std::printf("[angular momentum] frictionless Adams dt=%-7g L %.15f -> %.15f, relative %.2e\n",
-                dts[k], r.before.l, r.after.l, rel[k]);
+    std::printf(
+        "[angular momentum] %s frictionless Adams dt=%-7g L %.15f -> %.15f, relative %.2e\n",
+        test::describe(config).c_str(), dts[k], r.before.l, r.after.l, rel[k]);
     ASSERT_GT(r.contact_evals, 10);
   }
   // A truncation error, not round-off, and of high order: the jumps of the dashpot force
@@ -170,29 +212,38 @@ TEST(AngularMomentum, FrictionlessAdamsErrorShrinksWithDt) {
 
 // ---- (c) angular momentum with friction: torque arm -----------------------------------
 
-TEST(AngularMomentum, ContactPointArmVerletKeepsItToRoundOff) {
+TEST_P(AngularMomentum, ContactPointArmVerletKeepsItToRoundOff) {
+  const test::BackendConfig& config = GetParam();
   ContactParams law;  // mu = 0.4
   law.torque_arm = TorqueArm::ContactPoint;
-  const PairRun r = pair_collision(law, IntegratorKind::Verlet, 0.022);
+  const PairRun r =
+      pair_collision_checked("contact-point arm", law, IntegratorKind::Verlet, 0.022, config);
   const double rel = std::fabs(r.after.l - r.before.l) / r.before.l_scale;
-  std::printf("[angular momentum] mu=0.4 contact-point arm Verlet: L %.15f -> %.15f, relative "
-              "%.2e (for scale: sum dt delta F^t = %.3e)\n",
-              r.before.l, r.after.l, rel, r.couple_sum);
+  std::printf(
+      "[angular momentum] %s mu=0.4 contact-point arm Verlet: L %.15f -> %.15f, relative "
+      "%.2e (for scale: sum dt delta F^t = %.3e)\n",
+      test::describe(config).c_str(), r.before.l, r.after.l, rel, r.couple_sum);
   ASSERT_GT(r.contact_evals, 10);
   EXPECT_GT(std::fabs(r.dw0), 1e-3);  // friction acted
   EXPECT_LT(rel, 1e-13);
 }
 
-class HalfDiameterArm : public ::testing::TestWithParam<IntegratorKind> {};
+INSTANTIATE_TEST_SUITE_P(Conservation, AngularMomentum, ::testing::ValuesIn(test::each_backend()),
+                         backend_name);
+
+class HalfDiameterArm
+    : public test::OnEveryBackend<std::tuple<IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(HalfDiameterArm, AngularMomentumChangesByTheCouple) {
-  const IntegratorKind kind = GetParam();
+  const auto [kind, config] = GetParam();
   const ContactParams law{};  // the paper's law as printed: arm d/2
-  const PairRun r = pair_collision(law, kind, 0.022);
+  const PairRun r = pair_collision_checked("half-diameter arm", law, kind, 0.022, config);
   const double dl = r.after.l - r.before.l;
-  std::printf("[angular momentum] mu=0.4 half-diameter arm %-6s: dL = %.12e, sum dt delta F^t "
-              "= %.12e (ratio %.9f), |dL|/L_scale = %.2e\n",
-              name(kind), dl, r.couple_sum, dl / r.couple_sum, std::fabs(dl) / r.before.l_scale);
+  std::printf(
+      "[angular momentum] %s mu=0.4 half-diameter arm %-6s: dL = %.12e, sum dt delta F^t "
+      "= %.12e (ratio %.9f), |dL|/L_scale = %.2e\n",
+      test::describe(config).c_str(), name(kind), dl, r.couple_sum, dl / r.couple_sum,
+      std::fabs(dl) / r.before.l_scale);
   ASSERT_GT(r.contact_evals, 10);
   // Not conserved: far above round-off ...
   EXPECT_GT(std::fabs(dl), 1e-8 * r.before.l_scale);
@@ -205,21 +256,37 @@ TEST_P(HalfDiameterArm, AngularMomentumChangesByTheCouple) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Conservation, HalfDiameterArm,
-                         ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
-                         [](const auto& info) { return std::string(name(info.param)); });
+                         ::testing::Combine(::testing::Values(IntegratorKind::Adams,
+                                                              IntegratorKind::Verlet),
+                                            ::testing::ValuesIn(test::each_backend())),
+                         integrator_and_backend);
 
 // ---- (d) energy of an elastic, frictionless gas ----------------------------------------
 
-void check_energy_gas(IntegratorKind kind, std::uint64_t steps, double bound) {
-  const test::EnergyRun r =
-      test::energy_gas(kind == IntegratorKind::Adams ? "adams" : "verlet", "0.022", steps);
-  std::printf("[energy] %-6s %llu steps: E0 = %.6f, max |E-E0|/E0 = %.3e, final (E-E0)/E0 = "
-              "%+.3e, %.1f s\n",
-              name(kind), static_cast<unsigned long long>(r.steps), r.e0, r.max_dev,
-              r.final_dev, r.seconds);
+void check_energy_gas(IntegratorKind kind, std::uint64_t steps, double bound,
+                      const test::BackendConfig& config) {
+  const char* integrator = kind == IntegratorKind::Adams ? "adams" : "verlet";
+  const test::EnergyRun r = test::energy_gas(config, integrator, "0.022", steps);
+  std::printf(
+      "[energy] %s %-6s %llu steps: E0 = %.6f, max |E-E0|/E0 = %.3e, final (E-E0)/E0 = "
+      "%+.3e, %.1f s\n",
+      test::describe(config).c_str(), name(kind), static_cast<unsigned long long>(r.steps), r.e0,
+      r.max_dev, r.final_dev, r.seconds);
   EXPECT_GT(r.e0, 0.0);
   EXPECT_LT(r.max_dev, bound);
+  if (!test::is_reference(config)) {
+    const test::EnergyRun ref =
+        test::energy_gas(test::reference_config(), integrator, "0.022", steps);
+    test::expect_same_bits(r.trace, ref.trace, config,
+                           std::string("the elastic gas, ") + name(kind));
+    // The energies come from observe(), whose reductions have a fixed order: the same bits.
+    EXPECT_EQ(r.e0, ref.e0);
+    EXPECT_EQ(r.max_dev, ref.max_dev);
+    EXPECT_EQ(r.final_dev, ref.final_dev);
+  }
 }
+
+class Energy : public test::OnEveryBackend<test::BackendConfig> {};
 
 }  // namespace
 
@@ -239,5 +306,11 @@ void check_energy_gas(IntegratorKind kind, std::uint64_t steps, double bound) {
 // centres cross. Of the steps where E jumped by more than 5e-5 E0 (Verlet, first 2e4
 // steps), 96% had a pair closer than 0.07 of its contact distance (73% of all steps do).
 // Bounds: about twice the measured values.
-TEST(Energy, ElasticGasVerlet5e4Steps) { check_energy_gas(IntegratorKind::Verlet, 50000, 6e-3); }
-TEST(Energy, ElasticGasAdams5e4Steps) { check_energy_gas(IntegratorKind::Adams, 50000, 8e-2); }
+TEST_P(Energy, ElasticGasVerlet5e4Steps) {
+  check_energy_gas(IntegratorKind::Verlet, 50000, 6e-3, GetParam());
+}
+TEST_P(Energy, ElasticGasAdams5e4Steps) {
+  check_energy_gas(IntegratorKind::Adams, 50000, 8e-2, GetParam());
+}
+INSTANTIATE_TEST_SUITE_P(Conservation, Energy, ::testing::ValuesIn(test::each_backend()),
+                         backend_name);

@@ -17,6 +17,10 @@
 //    it, L_c = I w + m (v . t)(d/2) = I w - m v_x d/2, is unchanged: dL_c/dt =
 //    (d/2) F^t - (d/2) F^t = 0 with the paper's arm d/2 (each integrator step adds
 //    dt (d/2) F^t / I to w and dt F^t / m to v_x, so L_c is kept to round-off).
+//
+// Every case runs on each backend of the build (test::each_backend: scalar, simd at each
+// instruction set, omp and omp-simd at 2 threads) with the same assertions, and its
+// state_hash after each step must equal the scalar run's.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -41,10 +45,11 @@ struct Impact {
   bool friction_opposes_slip = true;  // sign(F^t) = -sign(slip) whenever F^t != 0
   double min_slip = 1e9;      // smallest slip speed v_x + w d/2 seen (for a positive start)
   double max_abs_fn = 0.0;
+  test::HashTrace trace;  // state_hash after every step
 };
 
 Impact impact(double d, double vx, double vy, const ContactParams& law, IntegratorKind kind,
-              double dt = 0.022) {
+              const test::BackendConfig& config, double dt = 0.022) {
   test::Setup st;
   st.law = law;
   st.integrator = kind;
@@ -52,7 +57,7 @@ Impact impact(double d, double vx, double vy, const ContactParams& law, Integrat
   const double gap = -vy * 10.5 * dt;
   System s;
   test::make_system(s, {{0, 4.0, 0.5 * d + gap, vx, vy, 0.0, d}}, st);
-  auto backend = make_backend("scalar", 1);
+  auto backend = test::backend_for(config);
   Impact r;
   r.d = d;
   r.m = 1.0 / s.p.inv_mass[0];
@@ -64,6 +69,7 @@ Impact impact(double d, double vx, double vy, const ContactParams& law, Integrat
   int after = 0;
   for (int k = 0; k < 100000; ++k) {
     backend->step(s);
+    r.trace.record(s);
     const double fx = s.p.fx[0], fy = s.p.fy[0];
     if (fx != 0.0 || fy != 0.0) {
       // fy = -F^n >= 0 with the clamp; fx = F^t.
@@ -91,28 +97,40 @@ Impact impact(double d, double vx, double vy, const ContactParams& law, Integrat
 
 const char* name(IntegratorKind k) { return k == IntegratorKind::Adams ? "Adams" : "Verlet"; }
 
+// impact() on config and, on a backend other than scalar, the scalar run of the same case,
+// whose bits it must give.
+Impact impact_checked(const char* label, double d, double vx, double vy, const ContactParams& law,
+                      IntegratorKind kind, const test::BackendConfig& config) {
+  Impact r = impact(d, vx, vy, law, kind, config);
+  if (!test::is_reference(config))
+    test::expect_same_bits(r.trace, impact(d, vx, vy, law, kind, test::reference_config()).trace,
+                           config, std::string(label) + " " + name(kind));
+  return r;
+}
+
 // L_c = I w + m (v . t)(d/2), t = (-1, 0).
 double l_contact(const Impact& r, double vx, double w) { return r.inertia * w - r.m * vx * 0.5 * r.d; }
 
 // ---- gross sliding -------------------------------------------------------------------
 
 class ObliqueSliding
-    : public ::testing::TestWithParam<std::tuple<double, IntegratorKind>> {};
+    : public test::OnEveryBackend<std::tuple<double, IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(ObliqueSliding, ImpulsesFollowCoulombThroughout) {
-  const auto [d, kind] = GetParam();
+  const auto [d, kind, config] = GetParam();
   ContactParams law;
   law.mu = 0.4;
   law.normal_clamp = true;
   // v_x = 2 against v_y = -0.5: the slip (about 2 at the start) never comes near zero.
-  const Impact r = impact(d, 2.0, -0.5, law, kind);
+  const Impact r = impact_checked(d == 1.0 ? "Large" : "Small", d, 2.0, -0.5, law, kind, config);
   const double dvx = r.vx1 - r.vx0, dvy = r.vy1 - r.vy0, dw = r.w1 - r.w0;
-  std::printf("[oblique sliding] d=%.4f %-6s dv_x=%.9f dv_y=%.9f (ratio %.12f, mu %.1f) "
-              "dw=%.9f (predicted -4 mu dv_y/d = %.9f); %d evals, %d at the cap; "
-              "L_c %.15f -> %.15f\n",
-              d, name(kind), dvx, dvy, -dvx / dvy, law.mu, dw, -4.0 * law.mu * dvy / d,
-              r.contact_evals, r.sliding_evals, l_contact(r, r.vx0, r.w0),
-              l_contact(r, r.vx1, r.w1));
+  std::printf(
+      "[oblique sliding] %s d=%.4f %-6s dv_x=%.9f dv_y=%.9f (ratio %.12f, mu %.1f) "
+      "dw=%.9f (predicted -4 mu dv_y/d = %.9f); %d evals, %d at the cap; "
+      "L_c %.15f -> %.15f\n",
+      test::describe(config).c_str(), d, name(kind), dvx, dvy, -dvx / dvy, law.mu, dw,
+      -4.0 * law.mu * dvy / d, r.contact_evals, r.sliding_evals, l_contact(r, r.vx0, r.w0),
+      l_contact(r, r.vx1, r.w1));
   ASSERT_GT(r.contact_evals, 10);
   // The normal velocity reverses (the bounce is real) and the contact slides at every
   // force evaluation, friction always opposing the slip, which stays positive.
@@ -135,10 +153,11 @@ TEST_P(ObliqueSliding, ImpulsesFollowCoulombThroughout) {
 INSTANTIATE_TEST_SUITE_P(
     DiametersAndIntegrators, ObliqueSliding,
     ::testing::Combine(::testing::Values(1.0, 1.0 / 1.4),
-                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet)),
+                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
+                       ::testing::ValuesIn(test::each_backend())),
     [](const auto& info) {
       return std::string(std::get<0>(info.param) == 1.0 ? "Large" : "Small") + "_" +
-             name(std::get<1>(info.param));
+             name(std::get<1>(info.param)) + "_" + test::config_name(std::get<2>(info.param));
     });
 
 // ---- sticking ------------------------------------------------------------------------
@@ -153,22 +172,23 @@ void PrintTo(const StickCase& c, std::ostream* os) {
 }
 
 class ObliqueSticking
-    : public ::testing::TestWithParam<std::tuple<StickCase, IntegratorKind>> {};
+    : public test::OnEveryBackend<std::tuple<StickCase, IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(ObliqueSticking, FrictionBelowCapAndContactAngularMomentumKept) {
-  const auto [c, kind] = GetParam();
+  const auto [c, kind, config] = GetParam();
   ContactParams law;
   law.mu = c.mu;
   law.normal_clamp = true;
   const double d = 1.0;
-  const Impact r = impact(d, c.vx, c.vy, law, kind);
+  const Impact r = impact_checked(c.label, d, c.vx, c.vy, law, kind, config);
   const double jn = r.m * (r.vy1 - r.vy0), jt = r.m * (r.vx1 - r.vx0);
   const double slip0 = r.vx0 + r.w0 * 0.5 * d, slip1 = r.vx1 + r.w1 * 0.5 * d;
   const double l0 = l_contact(r, r.vx0, r.w0), l1 = l_contact(r, r.vx1, r.w1);
-  std::printf("[oblique sticking] %-10s %-6s J_n=%.6f J_t=%.6f |J_t|/(mu J_n)=%.4f; %d evals: "
-              "%d below the cap, %d at it; slip %.6f -> %.6f; L_c %.15f -> %.15f\n",
-              c.label, name(kind), jn, jt, std::fabs(jt) / (law.mu * jn), r.contact_evals,
-              r.sticking_evals, r.sliding_evals, slip0, slip1, l0, l1);
+  std::printf(
+      "[oblique sticking] %s %-10s %-6s J_n=%.6f J_t=%.6f |J_t|/(mu J_n)=%.4f; %d evals: "
+      "%d below the cap, %d at it; slip %.6f -> %.6f; L_c %.15f -> %.15f\n",
+      test::describe(config).c_str(), c.label, name(kind), jn, jt, std::fabs(jt) / (law.mu * jn),
+      r.contact_evals, r.sticking_evals, r.sliding_evals, slip0, slip1, l0, l1);
   ASSERT_GT(r.contact_evals, 10);
   EXPECT_GT(jn, 0.0);
   // Most of the contact is below the Coulomb cap, and so is the total impulse, strictly.
@@ -187,9 +207,11 @@ INSTANTIATE_TEST_SUITE_P(
     CasesAndIntegrators, ObliqueSticking,
     ::testing::Combine(::testing::Values(StickCase{"HighMu", 10.0, 2.0, -0.5},
                                          StickCase{"SlowSlip", 0.4, 0.05, -1.0}),
-                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet)),
+                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
+                       ::testing::ValuesIn(test::each_backend())),
     [](const auto& info) {
-      return std::string(std::get<0>(info.param).label) + "_" + name(std::get<1>(info.param));
+      return std::string(std::get<0>(info.param).label) + "_" + name(std::get<1>(info.param)) +
+             "_" + test::config_name(std::get<2>(info.param));
     });
 
 }  // namespace

@@ -1,11 +1,21 @@
 #pragma once
-// Helpers shared by the tests: build a System from an explicit list of disks, run it.
+// Helpers shared by the tests: build a System from an explicit list of disks, run it; the
+// backend configurations a test runs on, and the comparison of their bits with scalar's.
+#include <gtest/gtest.h>
+
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <memory>
 #include <numbers>
 #include <ostream>
+#include <stdexcept>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include "backends/backend.hpp"
+#include "kernels/state_hash.hpp"
 #include "kernels/system.hpp"
 
 namespace jamdem {
@@ -78,6 +88,141 @@ inline std::size_t slot_of(const System& s, std::uint32_t id) {
   for (std::size_t i = 0; i < s.p.n; ++i)
     if (s.p.id[i] == id) return i;
   return s.p.n;
+}
+
+// ---- backends ---------------------------------------------------------------------------
+// Every backend gives the same bits as scalar (docs/ARCHITECTURE.md): tests that run on all
+// of them keep their physical assertions per backend and compare state_hash with scalar's
+// for the same case.
+
+// A backend configuration: a name as make_backend takes it ("omp-simd:avx2") and threads.
+struct BackendConfig {
+  std::string backend;
+  int threads;
+};
+
+// gtest prints the parameter (failure messages, the ctest names): "omp-simd:avx2 x2".
+inline void PrintTo(const BackendConfig& c, std::ostream* os) {
+  *os << c.backend << " x" << c.threads;
+}
+
+// Its part of a test name: "omp_simd_avx2_t2".
+inline std::string config_name(const BackendConfig& c) {
+  std::string n = c.backend + "_t" + std::to_string(c.threads);
+  for (auto& ch : n)
+    if (ch == ':' || ch == '-') ch = '_';
+  return n;
+}
+
+inline BackendConfig reference_config() { return {"scalar", 1}; }
+inline bool is_reference(const BackendConfig& c) { return c.backend == "scalar"; }
+
+// The backends this build compiled in: scalar; simd at each instruction set; omp at each of
+// `threads`; omp-simd at each of `threads`, at each instruction set where threaded_isas,
+// else at the best this CPU runs (plain "omp-simd"). Whether this CPU runs one is left to
+// the test, which skips it (unavailable()), so the list and the test names are the build's
+// on every CPU.
+inline std::vector<BackendConfig> backend_configs(const std::vector<int>& threads,
+                                                  bool threaded_isas) {
+  std::vector<BackendConfig> out;
+  for (const auto& b : list_backends()) {
+    if (!b.compiled) continue;
+    if (b.name == "scalar") out.push_back({"scalar", 1});
+    if (b.name == "omp")
+      for (int t : threads) out.push_back({"omp", t});
+    if (b.name == "simd")
+      for (const char* isa : {"simd:avx2", "simd:avx512"}) out.push_back({isa, 1});
+    if (b.name == "omp-simd") {
+      std::vector<const char*> isas{"omp-simd"};
+      if (threaded_isas) isas = {"omp-simd:avx2", "omp-simd:avx512"};
+      for (const char* isa : isas)
+        for (int t : threads) out.push_back({isa, t});
+    }
+  }
+  return out;
+}
+
+// Each backend once, for the physics tests that also run on all of them (collisions,
+// conservation): scalar, simd:avx2, simd:avx512, omp x2 and omp-simd x2. Two threads with
+// JAMDEM_PARALLEL_MIN=0 (backend_for) run the threaded code: OpenMP regions, the pair list
+// cut into shares (one pair leaves a share empty and no slot shared; the 1000-disk gas has
+// boundary slots to replay). In systems of one or two disks the OpenMP regions of a step
+// cost most of its time, so omp-simd runs at one instruction set here, the best this CPU
+// runs (the lanes of each are checked by simd:avx2 and simd:avx512, and
+// tests/test_backends.cpp runs omp-simd at each, at 1, 2 and 3 threads).
+inline std::vector<BackendConfig> each_backend() { return backend_configs({2}, false); }
+
+// Why this CPU does not run c (make_backend's message), or "" where it does.
+inline std::string unavailable(const BackendConfig& c) {
+  try {
+    make_backend(c.backend, c.threads);
+    return {};
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+}
+
+// The fixture of a test run on every backend: the parameter is a BackendConfig, or a tuple
+// whose last element is one; SetUp skips a backend this CPU does not run, saying why.
+template <class Param>
+class OnEveryBackend : public testing::TestWithParam<Param> {
+ protected:
+  static const BackendConfig& config() {
+    return config_of(testing::TestWithParam<Param>::GetParam());
+  }
+  void SetUp() override {
+    const std::string why = unavailable(config());
+    if (!why.empty()) GTEST_SKIP() << why;
+  }
+
+ private:
+  static const BackendConfig& config_of(const BackendConfig& c) { return c; }
+  template <class... T>
+  static const BackendConfig& config_of(const std::tuple<T...>& t) {
+    return std::get<sizeof...(T) - 1>(t);
+  }
+};
+
+// "omp-simd:avx512 x2": the backend c makes on this CPU (plain simd and omp-simd pick
+// the instruction set), for the printed lines of a test.
+inline std::string describe(const BackendConfig& c) {
+  return make_backend(c.backend, c.threads)->name() + " x" + std::to_string(c.threads);
+}
+
+// The backend of c. Threaded backends split only ranges of at least JAMDEM_PARALLEL_MIN
+// elements (8192 unless set, read when the backend is made) and run shorter ones on the
+// calling thread. ctest sets it to 0 (tests/CMakeLists.txt); so does this, so that the
+// systems of one or two disks take the threaded paths also when the test binary is
+// started by hand.
+inline std::unique_ptr<Backend> backend_for(const BackendConfig& c) {
+  if (c.threads > 1) {
+    ::setenv("JAMDEM_PARALLEL_MIN", "0", 1);
+    EXPECT_STREQ(std::getenv("JAMDEM_PARALLEL_MIN"), "0");
+  }
+  return make_backend(c.backend, c.threads);
+}
+
+// The state_hash of the states a run passed through (every step, or every sample).
+struct HashTrace {
+  std::vector<std::uint64_t> h;
+  void record(const System& s) { h.push_back(state_hash(s)); }
+};
+
+// Expects the trace of c to equal the reference's (the scalar run of the same case, `what`);
+// a difference names the first state that differs.
+inline void expect_same_bits(const HashTrace& got, const HashTrace& ref, const BackendConfig& c,
+                             const std::string& what) {
+  EXPECT_FALSE(ref.h.empty()) << what;
+  if (got.h == ref.h) return;
+  std::size_t k = 0;
+  while (k < got.h.size() && k < ref.h.size() && got.h[k] == ref.h[k]) ++k;
+  ADD_FAILURE() << c.backend << " x" << c.threads << " differs from scalar in " << what << ": "
+                << got.h.size() << " vs " << ref.h.size() << " states recorded, first "
+                << "difference at recorded state " << k << " (0-based: "
+                << (k < got.h.size() ? hash_hex(got.h[k]) : std::string("none")) << " vs "
+                << (k < ref.h.size() ? hash_hex(ref.h[k]) : std::string("none")) << "), final "
+                << (got.h.empty() ? std::string("none") : hash_hex(got.h.back())) << " vs "
+                << (ref.h.empty() ? std::string("none") : hash_hex(ref.h.back()));
 }
 
 }  // namespace jamdem::test
