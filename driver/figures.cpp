@@ -130,10 +130,10 @@ void write_file(const fs::path& path, const std::string& text) { write_file_atom
 // Particle-steps a task will take: the compaction to its last goal plus its relaxations,
 // each at the length measured for the network criterion (docs/scenes.md, [protocol]), capped
 // by the guard: a jammed packing of the paper's disks takes about 75,000 steps (the default
-// job, adams-1: median 72,500 of 9, 42,900 to 99,700), a fork below jamming ends unjammed
-// after its 10,000-step window. A compaction to a static pressure relaxes about 8 forks
-// (probes and bisection) before the biaxial increments; a p(phi) fork is below jamming
-// under phi 0.80 (mu > 0) or 0.84 (mu = 0).
+// job, adams-1: median 72,500, 42,900 to 99,700), a fork below jamming ends unjammed
+// after its 10,000-step window. A compaction to a static pressure relaxes about 3 probes
+// before the biaxial increments (2 to 5 measured on the moduli scene from 1e-2 to 3.56e-4,
+// docs/scenes.md); a p(phi) fork is below jamming under phi 0.80 (mu > 0) or 0.84 (mu = 0).
 double projected_particle_steps(const Scene& sc) {
   constexpr double kJammed = 75000, kUnjammed = 10100;
   const auto& pr = sc.protocol;
@@ -145,7 +145,7 @@ double projected_particle_steps(const Scene& sc) {
     const double phi_j = sc.law.mu > 0 ? 0.80 : 0.84;
     for (double t : pr.phi_targets) relax_steps += std::min(cap, t < phi_j ? kUnjammed : kJammed);
   } else {
-    relax_steps = (8.0 + (sc.biaxial.enabled ? sc.biaxial.increments : 0)) * std::min(cap, kJammed);
+    relax_steps = (3.0 + (sc.biaxial.enabled ? sc.biaxial.increments : 0)) * std::min(cap, kJammed);
   }
   const double compaction = std::max(0.0, 1.0 - std::sqrt(phi0 / goal)) / (pr.strain_rate * sc.dt);
   return static_cast<double>(sc.count) * (compaction + relax_steps);

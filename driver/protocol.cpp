@@ -632,11 +632,24 @@ class Runner {
       });
     }
     phase_ = 1;
-    // Lower end of the bracket: the last probe below, else the oldest stored state.
+    // Lower end of the bracket: the last probe below; else (the first probe was above
+    // already, as at slow rates, where the dynamic pressure is close to the static one)
+    // stored states 1, 3, 7, 15, ... jumps before the first probe, down to the oldest
+    // stored one, until one is below. The offsets follow from the probes made (the first
+    // probe is the latest jump probed), so a resumed search takes the same ones.
     const std::uint64_t oldest = kept_.front().first;
     if (below_ == 0 || below_ < oldest) {
-      if (probe(oldest).pressure < pr_.pressure_target) below_ = oldest;
-      else above_ = oldest;  // even the oldest stored state is above: the bracket is open
+      const std::uint64_t first = probed_.rbegin()->first;
+      for (;;) {
+        const std::uint64_t back = 2 * (first - above_) + 1;
+        const std::uint64_t k = first > oldest + back ? first - back : oldest;
+        if (probe(k).pressure < pr_.pressure_target) {
+          below_ = k;
+          break;
+        }
+        above_ = k;
+        if (k == oldest) break;  // even the oldest stored state is above: the bracket is open
+      }
     }
     res_.pressure_bracketed = below_ != 0 && below_ >= oldest;
     while (res_.pressure_bracketed && above_ - below_ > 1) {

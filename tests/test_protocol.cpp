@@ -178,6 +178,32 @@ TEST(Protocol, PressureProbeSearchFindsTheJumpThatProbingEveryJumpFinds) {
               scan.res.probes.size(), search.res.probes.size());
 }
 
+// At a slow rate the dynamic pressure is close to the static one, so the first probe is
+// above the target already: the search looks back 1, 3, 7, ... jumps for one below and
+// closes the bracket to one jump, without probing the oldest stored state.
+TEST(Protocol, PressureProbeSearchLooksBackWhenTheFirstProbeIsAbove) {
+  const Ran r = run_scene(kSmall, {"protocol.pressure_target=0.01", "protocol.strain_rate=3.56e-4",
+                                   "protocol.max_relax_steps=3000"});
+  ASSERT_TRUE(r.res.pressure_bracketed);
+  ASSERT_GE(r.res.probes.size(), 2u);
+  const Probe& first = r.res.probes.front();
+  EXPECT_GE(first.r.pressure, 0.01) << "the first probe is below: this scene does not test the look-back";
+  const Probe* chosen = nullptr;
+  for (const auto& p : r.res.probes)
+    if (p.r.hash == state_hash(r.sys)) chosen = &p;
+  ASSERT_NE(chosen, nullptr);
+  EXPECT_GE(chosen->r.pressure, 0.01);
+  bool below_next_to_it = false;
+  for (const auto& p : r.res.probes) {
+    EXPECT_LE(p.jump, first.jump);  // nothing probed after the compaction stopped
+    EXPECT_GT(p.jump + 16, first.jump) << "probed far back: " << p.jump;
+    if (p.jump + 1 == chosen->jump) below_next_to_it = p.r.pressure < 0.01;
+  }
+  EXPECT_TRUE(below_next_to_it);
+  std::printf("[look-back] %zu probes, first at jump %llu, stop at jump %llu\n", r.res.probes.size(),
+              static_cast<unsigned long long>(first.jump), static_cast<unsigned long long>(chosen->jump));
+}
+
 // paper.md item 6: on a relaxed packing the mean wall pressure and the interior virial
 // pressure agree. 1000 frictional disks compacted at 1e-2 to phi 0.86 (p about 0.023).
 // Measured: the virial is 1.9% higher (3.9% on the default job's packing; LAMMPS on the
