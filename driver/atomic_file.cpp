@@ -59,10 +59,11 @@ void AtomicFile::write(std::string_view bytes) {
     throw AtomicWriteError("cannot flush " + temp_ + " to disk", e);
   }
   if (::close(fd) != 0) throw AtomicWriteError("cannot close " + temp_, errno);
+  synced_ = true;
 }
 
 void AtomicFile::commit() {
-  fsync_path(temp_);
+  if (!synced_) fsync_path(temp_);  // written by another writer (HDF5, the plot script)
   std::error_code ec;
   std::filesystem::rename(temp_, path_, ec);
   if (ec) throw AtomicWriteError("cannot rename " + temp_ + " to " + path_ + ": " + ec.message(), 0);

@@ -47,6 +47,7 @@ class AtomicFile {
  private:
   std::string path_, temp_;
   bool done_ = false;
+  bool synced_ = false;  // write() flushed the temporary: commit() need not again
 };
 
 // write + commit for a whole file.

@@ -12,8 +12,26 @@
 #include "driver/scene.hpp"
 #include "driver/sweep.hpp"
 
+namespace {
+
+// What escapes a subcommand, worded once with the exit status of its kind
+// (driver/errors.hpp). Called inside a catch block.
+int report_escaped() {
+  try {
+    throw;
+  } catch (const jamdem::Error& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return jamdem::code(e.status());
+  } catch (const std::exception& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return jamdem::code(jamdem::Exit::Failed);
+  }
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  using jamdem::code, jamdem::Error, jamdem::Exit;
+  using jamdem::code, jamdem::Exit;
   CLI::App app{"jamdem " JAMDEM_VERSION
                ": discrete-element engine for 2D frictional disk packings"};
   app.require_subcommand(1);
@@ -123,12 +141,8 @@ int main(int argc, char** argv) {
     std::cerr << "jamdem: error: " << e.what() << " (jamdem " << (argc > 1 && argv[1][0] != '-' ? argv[1] : "")
               << (argc > 1 && argv[1][0] != '-' ? " " : "") << "--help)\n";
     return code(Exit::BadInput);
-  } catch (const Error& e) {  // a subcommand run from its callback
-    std::cerr << "jamdem: error: " << e.what() << "\n";
-    return code(e.status());
-  } catch (const std::exception& e) {
-    std::cerr << "jamdem: error: " << e.what() << "\n";
-    return code(Exit::Failed);
+  } catch (...) {  // a subcommand run from its callback
+    return report_escaped();
   }
 
   // What escapes a subcommand is worded once here, with the status of its kind
@@ -164,11 +178,7 @@ int main(int argc, char** argv) {
   };
   try {
     return dispatch();
-  } catch (const Error& e) {
-    std::cerr << "jamdem: error: " << e.what() << "\n";
-    return code(e.status());
-  } catch (const std::exception& e) {
-    std::cerr << "jamdem: error: " << e.what() << "\n";
-    return code(Exit::Failed);
+  } catch (...) {
+    return report_escaped();
   }
 }

@@ -109,7 +109,7 @@ TEST(Static, CompactionToTheTargetEndsInAStaticBalancedPacking) {
   // The probes that close the bracket end before the guard, static. The search's early
   // probes may be loose (unjammed: no load-bearing network, so no static pressure) or, in
   // this scene, the fork at jump 85 (phi 0.85, p 0.020): a corner of the packing creeps
-  // there for about 1.5e6 steps before it is static (docs/scenes.md, slow relaxation), so
+  // there for more than 1.46e6 steps before it is static (docs/scenes.md, slow relaxation), so
   // that probe stops at the guard; it is counted as such.
   std::size_t unjammed = 0, guard = 0;
   const Probe* chosen = nullptr;

@@ -311,10 +311,12 @@ struct Impl {
       dist[1] = T(v.xhi) - x;
       dist[2] = y - T(v.ylo);
       dist[3] = T(v.yhi) - y;
+      Mask touch[kNumWalls];
       unsigned touch_bits[kNumWalls];
       unsigned any = 0;
       for (int wall = 0; wall < kNumWalls; ++wall) {
-        touch_bits[wall] = L::bits(L::both(half_d - dist[wall] > T(0.0), ok));
+        touch[wall] = L::both(half_d - dist[wall] > T(0.0), ok);
+        touch_bits[wall] = L::bits(touch[wall]);
         any |= touch_bits[wall];
       }
       const auto clear_wall = [&](int wall) {
@@ -347,17 +349,16 @@ struct Impl {
           continue;
         }
         const T delta = half_d - dist[wall];
-        const Mask touch = L::both(delta > T(0.0), ok);
         const T u_old = F::friction ? L::load(v.wall_ut[wall] + i) : T(0.0);
         const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, T(kWallNormalX[wall]),
                                           T(kWallNormalY[wall]), delta, vx, vy, spin, half_d,
                                           T(0.0), u_old);
-        fx = select(touch, fx + r.fx, fx);
-        fy = select(touch, fy + r.fy, fy);
-        if constexpr (F::friction) tq = select(touch, tq + r.ti, tq);
+        fx = select(touch[wall], fx + r.fx, fx);
+        fy = select(touch[wall], fy + r.fy, fy);
+        if constexpr (F::friction) tq = select(touch[wall], tq + r.ti, tq);
         if (advance) {
-          if constexpr (F::friction) L::store(v.wall_ut[wall] + i, select(touch, r.u, T(0.0)));
-          store_bits(v.wall_active[wall] + i, L::bits(touch), cnt);
+          if constexpr (F::friction) L::store(v.wall_ut[wall] + i, select(touch[wall], r.u, T(0.0)));
+          store_bits(v.wall_active[wall] + i, touch_bits[wall], cnt);
         }
       }
       L::store(v.fx + i, fx);
