@@ -163,10 +163,16 @@ namespace {
 
 constexpr std::uint64_t kExponent = 0x7ff0000000000000ull;
 
-bool any_failure(const System& s, const GuardLimits& lim) {
-  const Particles& p = s.p;
+// The fast path is boolean: each loop ORs its tests without an early exit, so that the
+// compiler vectorises it (gathers for the pair list), and it is compiled for AVX-512 and AVX2
+// besides the baseline, chosen when the program starts. No floating-point result is kept,
+// only comparisons of values computed by the same IEEE operations, so every version gives
+// the same answer as the detailed pass above.
+[[gnu::target_clones("avx512f", "avx2", "default")]] bool any_failure_impl(
+    const Particles& p, const std::uint32_t* pi, const std::uint32_t* pj, std::size_t npairs,
+    double fr, double lim_v, double xlo, double xhi, double ylo, double yhi) {
   const std::size_t n = p.n;
-  // Non-finite: exponent bits all ones (integer operations, which the compiler vectorises).
+  // Non-finite: exponent bits all ones.
   std::uint64_t bad = 0;
   for (const auto* a : {&p.x, &p.y, &p.theta, &p.vx, &p.vy, &p.omega, &p.fx, &p.fy, &p.tq}) {
     const double* v = a->data();
@@ -176,25 +182,33 @@ bool any_failure(const System& s, const GuardLimits& lim) {
       bad |= static_cast<std::uint64_t>((b & kExponent) == kExponent);
     }
   }
-  if (bad) return true;
-  if (n > 0 && (s.box.width() < s.max_diameter || s.box.height() < s.max_diameter)) return true;
-  const double fr = lim.max_overlap_fraction;
-  for (std::size_t k = 0; k < s.nl.size(); ++k) {
-    const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
-    const double ri = 0.5 * p.diameter[i], rj = 0.5 * p.diameter[j];
+  const double* x = p.x.data();
+  const double* y = p.y.data();
+  const double* d = p.diameter.data();
+  for (std::size_t k = 0; k < npairs; ++k) {
+    const std::uint32_t i = pi[k], j = pj[k];
+    const double ri = 0.5 * d[i], rj = 0.5 * d[j];
     const double reach = ri + rj - fr * (ri < rj ? ri : rj);
-    const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
-    if (reach > 0.0 && dx * dx + dy * dy < reach * reach) return true;
+    const double dx = x[i] - x[j], dy = y[i] - y[j];
+    bad |= static_cast<std::uint64_t>(reach > 0.0 && dx * dx + dy * dy < reach * reach);
   }
-  const double lim_d = lim.max_step_fraction * s.nl.skin / s.integ.dt;
+  const double* vx = p.vx.data();
+  const double* vy = p.vy.data();
   for (std::size_t i = 0; i < n; ++i) {
-    const double r = 0.5 * p.diameter[i], inner = (1.0 - fr) * r;
-    if (p.x[i] - s.box.xlo < inner || s.box.xhi - p.x[i] < inner || p.y[i] - s.box.ylo < inner ||
-        s.box.yhi - p.y[i] < inner)
-      return true;
-    if (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] > lim_d * lim_d) return true;
+    const double r = 0.5 * d[i], inner = (1.0 - fr) * r;
+    bad |= static_cast<std::uint64_t>((x[i] - xlo < inner) | (xhi - x[i] < inner) | (y[i] - ylo < inner) |
+                                      (yhi - y[i] < inner) | (vx[i] * vx[i] + vy[i] * vy[i] > lim_v * lim_v));
   }
-  return history_bytes(s.history) > history_limit(lim);
+  return bad != 0;
+}
+
+bool any_failure(const System& s, const GuardLimits& lim) {
+  const Particles& p = s.p;
+  if (p.n > 0 && (s.box.width() < s.max_diameter || s.box.height() < s.max_diameter)) return true;
+  if (history_bytes(s.history) > history_limit(lim)) return true;
+  const double lim_v = lim.max_step_fraction * s.nl.skin / s.integ.dt;
+  return any_failure_impl(p, s.nl.i.data(), s.nl.j.data(), s.nl.size(), lim.max_overlap_fraction,
+                          lim_v, s.box.xlo, s.box.xhi, s.box.ylo, s.box.yhi);
 }
 
 }  // namespace

@@ -191,30 +191,34 @@ Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_ps
   double sxx = 0, sxy = 0, syx = 0, syy = 0;
   LawResult<double> r;
   const Window& w = m.window;
-  for (std::size_t k = 0; k < s.nl.size(); ++k) {
-    if (!kernels::observe_pair(s, k, r)) continue;
-    const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
-    ca.push_back(i);
-    cb.push_back(j);
-    if (nb) {
-      cf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
-      fx[i] += r.fx;
-      fy[i] += r.fy;
-      fx[j] -= r.fx;
-      fy[j] -= r.fy;
-      tq[i] += r.ti;
-      tq[j] += r.tj;
+  // The kernel variant is chosen once for the whole list (observe_pair per pair would
+  // dispatch at every pair); the same evaluation, so the same bits.
+  with_variant(s.variant, [&]<class F>() {
+    for (std::size_t k = 0; k < s.nl.size(); ++k) {
+      if (!kernels::eval_pair<false, F>(s, k, 0.0, r)) continue;
+      const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
+      ca.push_back(i);
+      cb.push_back(j);
+      if (nb) {
+        cf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
+        fx[i] += r.fx;
+        fy[i] += r.fy;
+        fx[j] -= r.fx;
+        fy[j] -= r.fy;
+        tq[i] += r.ti;
+        tq[j] += r.tj;
+      }
+      const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
+      const double len = std::sqrt(lx * lx + ly * ly);
+      const double delta = 0.5 * p.diameter[i] + 0.5 * p.diameter[j] - len;
+      const double arm = len > 0 ? (0.5 * p.diameter[i] - 0.5 * delta) / len : 0.0;
+      if (!w.contains(p.x[i] - arm * lx, p.y[i] - arm * ly)) continue;
+      sxx += lx * r.fx;
+      sxy += lx * r.fy;
+      syx += ly * r.fx;
+      syy += ly * r.fy;
     }
-    const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
-    const double len = std::sqrt(lx * lx + ly * ly);
-    const double delta = 0.5 * p.diameter[i] + 0.5 * p.diameter[j] - len;
-    const double arm = len > 0 ? (0.5 * p.diameter[i] - 0.5 * delta) / len : 0.0;
-    if (!w.contains(p.x[i] - arm * lx, p.y[i] - arm * ly)) continue;
-    sxx += lx * r.fx;
-    sxy += lx * r.fy;
-    syx += ly * r.fx;
-    syy += ly * r.fy;
-  }
+  });
   for (std::size_t i = 0; i < p.n; ++i) {
     if (!w.contains(p.x[i], p.y[i])) continue;
     const double mass = 1.0 / p.inv_mass[i];
@@ -238,19 +242,21 @@ Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_ps
   double mean = 0;
   for (int wl = 0; wl < kNumWalls; ++wl) {
     double force = 0;
-    for (std::size_t i = 0; i < p.n; ++i) {
-      if (!kernels::observe_wall(s, i, wl, r)) continue;
-      force += -r.fn;
-      ++contacts[i];
-      ++m.n_wall_contacts;
-      if (nb) {
-        wi.push_back(static_cast<std::uint32_t>(i));
-        wf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
-        fx[i] += r.fx;
-        fy[i] += r.fy;
-        tq[i] += r.ti;
+    with_variant(s.variant, [&]<class F>() {
+      for (std::size_t i = 0; i < p.n; ++i) {
+        if (!kernels::eval_wall<false, F>(s, i, wl, 0.0, r)) continue;
+        force += -r.fn;
+        ++contacts[i];
+        ++m.n_wall_contacts;
+        if (nb) {
+          wi.push_back(static_cast<std::uint32_t>(i));
+          wf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
+          fx[i] += r.fx;
+          fy[i] += r.fy;
+          tq[i] += r.ti;
+        }
       }
-    }
+    });
     const double len = s.box.wall_length(wl);
     m.wall_pressure[wl] = len > 0 ? force / len : 0.0;
     mean += m.wall_pressure[wl];

@@ -52,9 +52,24 @@ struct ByteLanes {
   }
 };
 inline constexpr ByteLanes kByteLanes{};
+// Lane flags (one byte per lane) of the first cnt <= W lanes. A full vector is one load or
+// store of W bytes; a copy of a variable length would be a byte loop.
+template <int W>
 inline void store_bits(std::uint8_t* dst, unsigned bits, std::size_t cnt) {
   const std::uint64_t e = kByteLanes.e[bits & 0xFFu];
-  __builtin_memcpy(dst, &e, cnt);  // little endian: byte l is lane l
+  if (cnt == static_cast<std::size_t>(W))
+    __builtin_memcpy(dst, &e, W);  // little endian: byte l is lane l
+  else
+    __builtin_memcpy(dst, &e, cnt);
+}
+template <int W>
+inline std::uint64_t load_flags(const std::uint8_t* src, std::size_t cnt) {
+  std::uint64_t f = 0;
+  if (cnt == static_cast<std::size_t>(W))
+    __builtin_memcpy(&f, src, W);
+  else
+    __builtin_memcpy(&f, src, cnt);
+  return f;
 }
 
 template <class T>
@@ -152,7 +167,7 @@ struct Impl {
       const Mask touch = tail ? L::both(c.touching, L::first_lanes(cnt)) : c.touching;
       const unsigned tb = L::bits(touch);
       if (advance) {
-        store_bits(v.active + k, tb, cnt);
+        store_bits<W>(v.active + k, tb, cnt);
         if constexpr (F::friction) {
           // the contact ended (or never began): its history is removed; touching pairs are
           // written in pass 2.
@@ -267,16 +282,35 @@ struct Impl {
           add_to<false>(v, boundary, side, static_cast<std::size_t>(st.j[q]), -st.fx[q], -st.fy[q], 0.0);
         }
       } else if (!boundary) {
+        // Consecutive pairs with the same first member (the list is built per first member)
+        // sum into registers: the same additions in the same order as into memory, without a
+        // store and reload per pair. The second member is never the first (i != j).
+        std::size_t ci = static_cast<std::size_t>(st.i[0]);
+        double ax = v.fx[ci], ay = v.fy[ci], at = v.tq[ci];
         for (std::size_t q = 0; q < ns; ++q) {
           const std::size_t i = static_cast<std::size_t>(st.i[q]);
           const std::size_t j = static_cast<std::size_t>(st.j[q]);
-          v.fx[i] += st.fx[q];
-          v.fy[i] += st.fy[q];
-          v.tq[i] += st.ti[q];
+          if (i != ci) {
+            v.fx[ci] = ax;
+            v.fy[ci] = ay;
+            v.tq[ci] = at;
+            ci = i;
+            ax = v.fx[i];
+            ay = v.fy[i];
+            at = v.tq[i];
+          }
+          ax += st.fx[q];
+          ay += st.fy[q];
+          at += st.ti[q];
           v.fx[j] -= st.fx[q];
           v.fy[j] -= st.fy[q];
           v.tq[j] += st.tj[q];
           if (advance) v.ut[static_cast<std::size_t>(st.k[q])] = st.u[q];
+        }
+        if (ns > 0) {
+          v.fx[ci] = ax;
+          v.fy[ci] = ay;
+          v.tq[ci] = at;
         }
       } else {
         for (std::size_t q = 0; q < ns; ++q) {
@@ -293,77 +327,127 @@ struct Impl {
                   [&]<class F>() { walls_t<F>(v, advance, i0, i1); });
   }
 
+  // The wall kernel works like the pair kernel: pass 1 tests every slot of a chunk against
+  // the four walls, keeps the flags and history of the walls not touched, and compacts the
+  // touching (slot, wall) entries into a stage, by block and wall in that order (so a slot's
+  // walls keep their order); pass 2 runs the law on full vectors of staged entries; pass 3
+  // adds the results to fx, fy, tq in stage order. Most slots touch no wall and those that do
+  // are spread over many blocks (slots are cell-sorted), so the law runs on about one vector
+  // per chunk instead of once per touched block and wall; each entry's result is made by the
+  // same operations as in the reference kernel, so no bit changes.
+  static constexpr std::size_t kWallChunk = 128;
+  struct WallStage {
+    static constexpr std::size_t kCap = kNumWalls * kWallChunk + 8;
+    alignas(64) std::int64_t slot[kCap];
+    alignas(64) int wall[kCap];
+    alignas(64) double nx[kCap], ny[kCap], delta[kCap], half_d[kCap], vx[kCap], vy[kCap],
+        spin[kCap], u[kCap];
+    alignas(64) double fx[kCap], fy[kCap], tq[kCap], u_new[kCap];
+  };
+
   template <class F>
-  static void walls_t(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
+  static std::size_t stage_walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1,
+                                 WallStage& st) {
     using ops::select;
+    std::size_t ns = 0;
     for (std::size_t i = i0; i < i1; i += W) {
       const std::size_t cnt = std::min<std::size_t>(W, i1 - i);
       const Mask ok = L::first_lanes(cnt);
       const T x = L::load(v.x + i), y = L::load(v.y + i);
       const T d = F::polydisperse ? L::load(v.diameter + i) : T(v.d0);
       const T half_d = T(0.5) * d;
-      // Most slots touch no wall, and most of the others touch one: the law runs only for
-      // the walls that some lane touches (for the others every lane would be masked off,
-      // so the bits are the same); for a wall no lane touches, only history still flagged
-      // is cleared.
-      T dist[kNumWalls];
-      dist[0] = x - T(v.xlo);
-      dist[1] = T(v.xhi) - x;
-      dist[2] = y - T(v.ylo);
-      dist[3] = T(v.yhi) - y;
+      const T dist[kNumWalls] = {x - T(v.xlo), T(v.xhi) - x, y - T(v.ylo), T(v.yhi) - y};
       Mask touch[kNumWalls];
-      unsigned touch_bits[kNumWalls];
-      unsigned any = 0;
+      unsigned tbs[kNumWalls], any = 0;
       for (int wall = 0; wall < kNumWalls; ++wall) {
         touch[wall] = L::both(half_d - dist[wall] > T(0.0), ok);
-        touch_bits[wall] = L::bits(touch[wall]);
-        any |= touch_bits[wall];
+        tbs[wall] = L::bits(touch[wall]);
+        any |= tbs[wall];
       }
-      const auto clear_wall = [&](int wall) {
-        std::uint64_t flags = 0;
-        __builtin_memcpy(&flags, v.wall_active[wall] + i, cnt);
-        if (flags == 0) return;  // inactive entries hold u^t = 0 already
-        if constexpr (F::friction)
-          for (std::size_t l = 0; l < cnt; ++l) v.wall_ut[wall][i + l] = 0.0;
-        store_bits(v.wall_active[wall] + i, 0u, cnt);
+      // History still flagged for a wall no lane touches is cleared (inactive entries hold
+      // u^t = 0 already); most blocks touch no wall and have no flag set.
+      const auto clear_untouched = [&]() {
+        std::uint64_t flags[kNumWalls], all = 0;
+        for (int wall = 0; wall < kNumWalls; ++wall) {
+          flags[wall] = tbs[wall] == 0 ? load_flags<W>(v.wall_active[wall] + i, cnt) : 0;
+          all |= flags[wall];
+        }
+        if (all == 0) return;
+        for (int wall = 0; wall < kNumWalls; ++wall) {
+          if (flags[wall] == 0) continue;
+          if constexpr (F::friction)
+            for (std::size_t l = 0; l < cnt; ++l) v.wall_ut[wall][i + l] = 0.0;
+          store_bits<W>(v.wall_active[wall] + i, 0u, cnt);
+        }
       };
-      if (any == 0) {
-        if (advance)
-          for (int wall = 0; wall < kNumWalls; ++wall) clear_wall(wall);
-        continue;
-      }
-      T vx(0.0), vy(0.0);  // without damping no velocity is fetched
+      if (advance) clear_untouched();
+      if (any == 0) continue;
+      T vx(0.0), vy(0.0), spin(0.0);  // without damping no velocity is fetched
       if constexpr (F::damping) {
         vx = L::load(v.vx + i);
         vy = L::load(v.vy + i);
       }
-      T fx = L::load(v.fx + i), fy = L::load(v.fy + i);
-      T tq(0.0), spin(0.0);
-      if constexpr (F::friction) {
-        tq = L::load(v.tq + i);
-        spin = (d * L::load(v.omega + i)) * T(0.5);
-      }
+      if constexpr (F::friction) spin = (d * L::load(v.omega + i)) * T(0.5);
       for (int wall = 0; wall < kNumWalls; ++wall) {
-        if (touch_bits[wall] == 0) {
-          if (advance) clear_wall(wall);
-          continue;
+        const unsigned tb = tbs[wall];
+        if (tb == 0) continue;
+        L::compress_index(L::iota_index(i), tb, st.slot + ns);
+        L::compress(half_d - dist[wall], tb, st.delta + ns);
+        L::compress(half_d, tb, st.half_d + ns);
+        L::compress(vx, tb, st.vx + ns);
+        L::compress(vy, tb, st.vy + ns);
+        if constexpr (F::friction) {
+          const T u_old = L::load(v.wall_ut[wall] + i);
+          L::compress(u_old, tb, st.u + ns);
+          L::compress(spin, tb, st.spin + ns);
+          if (advance) L::store(v.wall_ut[wall] + i, select(touch[wall], u_old, T(0.0)));  // rest in pass 3
         }
-        const T delta = half_d - dist[wall];
-        const T u_old = F::friction ? L::load(v.wall_ut[wall] + i) : T(0.0);
-        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, T(kWallNormalX[wall]),
-                                          T(kWallNormalY[wall]), delta, vx, vy, spin, half_d,
-                                          T(0.0), u_old);
-        fx = select(touch[wall], fx + r.fx, fx);
-        fy = select(touch[wall], fy + r.fy, fy);
-        if constexpr (F::friction) tq = select(touch[wall], tq + r.ti, tq);
-        if (advance) {
-          if constexpr (F::friction) L::store(v.wall_ut[wall] + i, select(touch[wall], r.u, T(0.0)));
-          store_bits(v.wall_active[wall] + i, touch_bits[wall], cnt);
+        if (advance) store_bits<W>(v.wall_active[wall] + i, tb, cnt);
+        const std::size_t e = ns + static_cast<std::size_t>(__builtin_popcount(tb));
+        for (std::size_t q = ns; q < e; ++q) {
+          st.wall[q] = wall;
+          st.nx[q] = kWallNormalX[wall];
+          st.ny[q] = kWallNormalY[wall];
+        }
+        ns = e;
+      }
+    }
+    return ns;
+  }
+
+  template <class F>
+  static void walls_t(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
+    WallStage st;
+    for (std::size_t c = i0; c < i1; c += kWallChunk) {
+      const std::size_t ns = stage_walls<F>(v, advance, c, std::min(c + kWallChunk, i1), st);
+      if (ns == 0) continue;
+      for (std::size_t q = ns; q % W != 0; ++q) {  // pad the last vector with a harmless entry
+        st.nx[q] = 1.0;
+        st.ny[q] = st.delta[q] = st.vx[q] = st.vy[q] = st.spin[q] = st.u[q] = 0.0;
+        st.half_d[q] = 0.5;
+      }
+      for (std::size_t q = 0; q < ns; q += W) {
+        const T u_old = F::friction ? L::load(st.u + q) : T(0.0);
+        const T spin = F::friction ? L::load(st.spin + q) : T(0.0);
+        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, L::load(st.nx + q),
+                                         L::load(st.ny + q), L::load(st.delta + q), L::load(st.vx + q),
+                                         L::load(st.vy + q), spin, L::load(st.half_d + q), T(0.0), u_old);
+        L::store(st.fx + q, r.fx);
+        L::store(st.fy + q, r.fy);
+        if constexpr (F::friction) {
+          L::store(st.tq + q, r.ti);
+          L::store(st.u_new + q, r.u);
         }
       }
-      L::store(v.fx + i, fx);
-      L::store(v.fy + i, fy);
-      if constexpr (F::friction) L::store(v.tq + i, tq);
+      for (std::size_t q = 0; q < ns; ++q) {
+        const std::size_t i = static_cast<std::size_t>(st.slot[q]);
+        v.fx[i] += st.fx[q];
+        v.fy[i] += st.fy[q];
+        if constexpr (F::friction) {
+          v.tq[i] += st.tq[q];
+          if (advance) v.wall_ut[st.wall[q]][i] = st.u_new[q];
+        }
+      }
     }
   }
 
