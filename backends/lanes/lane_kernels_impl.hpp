@@ -275,6 +275,7 @@ struct Impl {
     Stage st;
     for (std::size_t c = k0; c < k1; c += kChunk) {
       const std::size_t ns = stage_touching<F>(v, advance, c, std::min(c + kChunk, k1), st);
+      if (ns == 0) continue;  // nothing staged: the stage holds no pair of this chunk
       law_staged<F>(v, advance, ns, st);
       if constexpr (!F::friction) {  // no torques (they are +-0), no u^t
         for (std::size_t q = 0; q < ns; ++q) {
@@ -307,11 +308,9 @@ struct Impl {
           v.tq[j] += st.tj[q];
           if (advance) v.ut[static_cast<std::size_t>(st.k[q])] = st.u[q];
         }
-        if (ns > 0) {
-          v.fx[ci] = ax;
-          v.fy[ci] = ay;
-          v.tq[ci] = at;
-        }
+        v.fx[ci] = ax;
+        v.fy[ci] = ay;
+        v.tq[ci] = at;
       } else {
         for (std::size_t q = 0; q < ns; ++q) {
           add_to(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.fx[q], st.fy[q], st.ti[q]);
