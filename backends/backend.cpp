@@ -28,13 +28,20 @@ void Backend::ensure_list(System& s) {
 
 const char* phase_name(StepPhase p) {
   switch (p) {
-    case StepPhase::Start: return "start";
-    case StepPhase::Predict: return "predict";
-    case StepPhase::KickDrift: return "kick-drift";
-    case StepPhase::List: return "list";
-    case StepPhase::Forces: return "forces";
-    case StepPhase::Correct: return "correct";
-    case StepPhase::Kick: return "kick";
+    case StepPhase::Start:
+      return "start";
+    case StepPhase::Predict:
+      return "predict";
+    case StepPhase::KickDrift:
+      return "kick-drift";
+    case StepPhase::List:
+      return "list";
+    case StepPhase::Forces:
+      return "forces";
+    case StepPhase::Correct:
+      return "correct";
+    case StepPhase::Kick:
+      return "kick";
   }
   return "?";
 }
@@ -98,8 +105,7 @@ const LaneKernels* lane_kernels_avx512() { return nullptr; }
 bool cpu_has_avx512() {
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
-         __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
-         __builtin_cpu_supports("avx512cd");
+         __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512cd");
 }
 bool cpu_has_avx2() {
   __builtin_cpu_init();
@@ -108,16 +114,15 @@ bool cpu_has_avx2() {
 
 // The lane kernels for an ISA request: "" (best this CPU runs), "avx2" or "avx512".
 const LaneKernels& simd_lanes(const std::string& isa) {
-  if (!kHaveSimd)
-    throw std::invalid_argument("SIMD backends were not compiled in (configure with -DJAMDEM_SIMD=ON)");
+  if (!kHaveSimd) throw std::invalid_argument("SIMD backends were not compiled in (configure with -DJAMDEM_SIMD=ON)");
   const bool a512 = cpu_has_avx512(), a2 = cpu_has_avx2();
   if (isa == "avx512" || (isa.empty() && a512)) {
-    if (!a512)
-      throw std::invalid_argument("this CPU lacks AVX-512 (F, DQ, BW, VL, CD); use simd:avx2");
+    if (!a512) throw std::invalid_argument("this CPU lacks AVX-512 (F, DQ, BW, VL, CD); use simd:avx2");
     return *lane_kernels_avx512();
   }
   if (isa == "avx2" || isa.empty()) {
-    if (!a2) throw std::invalid_argument("this CPU lacks AVX2; the simd backends need AVX2 or AVX-512; use scalar or omp");
+    if (!a2)
+      throw std::invalid_argument("this CPU lacks AVX2; the simd backends need AVX2 or AVX-512; use scalar or omp");
     return *lane_kernels_avx2();
   }
   throw std::invalid_argument("unknown instruction set '" + isa + "'; use avx2 or avx512");
@@ -137,8 +142,8 @@ std::vector<BackendInfo> list_backends() {
   const bool simd_runs = kHaveSimd && (cpu_has_avx2() || cpu_has_avx512());
   return {
       {"auto", true, true,
-       std::string("the fastest this CPU runs: ") + (simd_runs ? "simd (1 thread) or omp-simd" : "scalar (1 thread) or omp") +
-           "; the same bits as any other"},
+       std::string("the fastest this CPU runs: ") +
+           (simd_runs ? "simd (1 thread) or omp-simd" : "scalar (1 thread) or omp") + "; the same bits as any other"},
       {"scalar", true, true, "reference: one thread, plain loops (the oracle)"},
       {"simd", kHaveSimd, simd_runs, "one thread, xsimd lanes: " + simd},
       {"omp", true, true, "OpenMP threads over the scalar kernels"},
@@ -147,7 +152,8 @@ std::vector<BackendInfo> list_backends() {
 }
 
 std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads) {
-  if (threads < 1) throw std::invalid_argument("the thread count must be at least 1 (it is " + std::to_string(threads) + ")");
+  if (threads < 1)
+    throw std::invalid_argument("the thread count must be at least 1 (it is " + std::to_string(threads) + ")");
   const auto colon = full_name.find(':');
   const std::string name = full_name.substr(0, colon);
   const std::string isa = colon == std::string::npos ? "" : full_name.substr(colon + 1);
@@ -165,8 +171,7 @@ std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads)
     one_thread("omp");
     return make_scalar_backend();
   }
-  if (name == "omp" && isa.empty())
-    return make_parallel_backend(full_name, lane_kernels_scalar(), threads);
+  if (name == "omp" && isa.empty()) return make_parallel_backend(full_name, lane_kernels_scalar(), threads);
   if (name == "simd") {
     one_thread("omp-simd");
     const LaneKernels& k = simd_lanes(isa);
@@ -177,8 +182,7 @@ std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads)
     return make_parallel_backend(std::string("omp-simd:") + k.isa, k, threads);
   }
   std::string known;
-  for (const auto& b : list_backends())
-    known += "\n  " + b.name + (b.compiled ? "" : " (not compiled in)");
+  for (const auto& b : list_backends()) known += "\n  " + b.name + (b.compiled ? "" : " (not compiled in)");
   throw std::invalid_argument("unknown backend '" + full_name + "'; backends:" + known +
                               "\n(simd and omp-simd take :avx2 or :avx512 to pick the instruction set)");
 }

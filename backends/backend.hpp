@@ -14,14 +14,14 @@
 namespace jamdem {
 
 struct Observables {
-  double kinetic_energy = 0;     // translational + rotational
+  double kinetic_energy = 0;  // translational + rotational
   double ke_translational = 0;
   double ke_rotational = 0;
-  double potential_energy = 0;   // sum 0.5 k_n delta^2 + 0.5 k_t (u^t)^2, pairs and walls
+  double potential_energy = 0;  // sum 0.5 k_n delta^2 + 0.5 k_t (u^t)^2, pairs and walls
   std::size_t n_pair_contacts = 0;
   std::size_t n_wall_contacts = 0;
   std::array<double, kNumWalls> wall_pressure{};  // sum of -F^n on the wall / its length
-  double pressure_wall = 0;      // mean of the four
+  double pressure_wall = 0;                       // mean of the four
   std::size_t n_contacts() const { return n_pair_contacts + n_wall_contacts; }
 };
 
@@ -32,7 +32,7 @@ struct Observables {
 enum class StepPhase : std::uint8_t { Start, Predict, KickDrift, List, Forces, Correct, Kick };
 const char* phase_name(StepPhase p);  // "start", "predict", "kick-drift", "list", ...
 
-// Sees the System after each phase of Backend::step (driver/divergence.hpp compares two
+// Sees the System after each phase of Backend::step (driver/studies/divergence.hpp compares two
 // copies phase by phase with it). During every phase of a step s.step still counts the
 // steps before it; after Correct the Adams ring (head, count) already holds f_p. The
 // observer may change the state (a test plants a difference); runs never pass one.

@@ -72,9 +72,8 @@ Observables compute_observables(const System& s, int threads) {
       const double delta = 0.5 * di - s.box.wall_distance(w, p.x[i], p.y[i]);
       if (!(delta > 0.0)) return 0.0;
       // dt = 0: the force implied by the stored u^t
-      const auto r = contact_law(law, 0.0, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i],
-                                 p.vy[i], (di * p.omega[i]) * 0.5, 0.5 * di, 0.0,
-                                 tangential ? s.wall.ut[w][i] : 0.0);
+      const auto r = contact_law(law, 0.0, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i], p.vy[i],
+                                 (di * p.omega[i]) * 0.5, 0.5 * di, 0.0, tangential ? s.wall.ut[w][i] : 0.0);
       return -r.fn;
     });
     const double len = s.box.wall_length(w);

@@ -6,4 +6,4 @@ namespace jamdem {
 // threads > 1 computes the chunk sums in parallel; the bits do not depend on threads.
 Observables compute_observables(const System& s, int threads);
 inline Observables reference_observables(const System& s) { return compute_observables(s, 1); }
-}
+}  // namespace jamdem

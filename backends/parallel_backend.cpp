@@ -28,9 +28,7 @@ class ParallelBackend final : public Backend {
 
   std::string name() const override { return name_; }
   int threads() const override { return nt_; }
-  Observables observe(const System& s) override {
-    return compute_observables(s, parallel(s.nl.size()) ? nt_ : 1);
-  }
+  Observables observe(const System& s) override { return compute_observables(s, parallel(s.nl.size()) ? nt_ : 1); }
   std::string isa() const { return k_.isa; }
 
  protected:
@@ -69,8 +67,7 @@ class ParallelBackend final : public Backend {
     const std::size_t parts = static_cast<std::size_t>(nt_);
     std::vector<double> m(parts, 0.0);
 #pragma omp parallel for schedule(static) num_threads(nt_)
-    for (std::size_t t = 0; t < parts; ++t)
-      m[t] = k_.max_disp2(v, xr, yr, n * t / parts, n * (t + 1) / parts);
+    for (std::size_t t = 0; t < parts; ++t) m[t] = k_.max_disp2(v, xr, yr, n * t / parts, n * (t + 1) / parts);
     double r = 0.0;
     for (const double x : m) {
       if (x != x) return x;
@@ -158,15 +155,15 @@ class ParallelBackend final : public Backend {
     s.nl.active.resize(np);
     if (friction) s.nl.ut.resize(np);
     if (!friction) std::fill(s.nl.active.begin(), s.nl.active.end(), 0);
-    if (friction) for_blocks(np, [&](std::size_t b, std::size_t e) {
-      std::uint64_t keys[kBatch];
-      for (std::size_t k0 = b; k0 < e; k0 += kBatch) {
-        const std::size_t m = std::min(e, k0 + kBatch) - k0;
-        for (std::size_t q = 0; q < m; ++q)
-          keys[q] = pair_key(s.p.id[s.nl.i[k0 + q]], s.p.id[s.nl.j[k0 + q]]);
-        s.history.find_batch(keys, m, s.nl.ut.data() + k0, s.nl.active.data() + k0);
-      }
-    });
+    if (friction)
+      for_blocks(np, [&](std::size_t b, std::size_t e) {
+        std::uint64_t keys[kBatch];
+        for (std::size_t k0 = b; k0 < e; k0 += kBatch) {
+          const std::size_t m = std::min(e, k0 + kBatch) - k0;
+          for (std::size_t q = 0; q < m; ++q) keys[q] = pair_key(s.p.id[s.nl.i[k0 + q]], s.p.id[s.nl.j[k0 + q]]);
+          s.history.find_batch(keys, m, s.nl.ut.data() + k0, s.nl.active.data() + k0);
+        }
+      });
     for_blocks(s.p.n, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
         s.nl.x_ref[i] = s.p.x[i];
@@ -189,8 +186,7 @@ class ParallelBackend final : public Backend {
     const std::size_t np = s.nl.size(), n = s.p.n;
     const std::size_t T = static_cast<std::size_t>(nt_);
     share_.assign(T + 1, np);
-    for (std::size_t t = 0; t < T; ++t)
-      share_[t] = std::min(np, (np * t / T) / kPadLanes * kPadLanes);
+    for (std::size_t t = 0; t < T; ++t) share_[t] = std::min(np, (np * t / T) / kPadLanes * kPadLanes);
     constexpr std::uint16_t kNone = 0xFFFF;
     auto& first = share_first_;
     auto& last = share_last_;
@@ -207,8 +203,7 @@ class ParallelBackend final : public Backend {
     side_.resize(T);
     for (std::size_t t = 0; t < T; ++t) {
       std::size_t cap = 0;
-      for (std::size_t k = share_[t]; k < share_[t + 1]; ++k)
-        cap += boundary_[s.nl.i[k]] + boundary_[s.nl.j[k]];
+      for (std::size_t k = share_[t]; k < share_[t + 1]; ++k) cap += boundary_[s.nl.i[k]] + boundary_[s.nl.j[k]];
       side_[t].slot.resize(cap);
       side_[t].f.resize(3 * cap);
     }
@@ -303,8 +298,7 @@ class ParallelBackend final : public Backend {
 
 }  // namespace
 
-std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const LaneKernels& k,
-                                               int threads) {
+std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const LaneKernels& k, int threads) {
   return std::make_unique<ParallelBackend>(name, k, threads);
 }
 

@@ -19,8 +19,7 @@ class ScalarBackend final : public Backend {
 
   void build_list(System& s) override {
     collect_history(s);
-    if (s.reorder_every > 0 && s.nl.builds % static_cast<std::uint64_t>(s.reorder_every) == 0)
-      reorder_by_cell(s);
+    if (s.reorder_every > 0 && s.nl.builds % static_cast<std::uint64_t>(s.reorder_every) == 0) reorder_by_cell(s);
     build_pairs(s);
     restore_history(s);
   }

@@ -8,7 +8,7 @@ add_test(NAME bench_smoke
   COMMAND jamdem_bench --benchmark_filter=/N:1000/ --benchmark_min_time=0.01)
 set_tests_properties(bench_smoke PROPERTIES TIMEOUT 120 LABELS bench)
 
-# First divergence between two backends or thread counts (driver/divergence.hpp,
+# First divergence between two backends or thread counts (driver/studies/divergence.hpp,
 # docs/ARCHITECTURE.md "Finding the first divergence"): build/bin/jamdem_divergence.
 add_executable(jamdem_divergence divergence_main.cpp)
 target_link_libraries(jamdem_divergence PRIVATE jamdem_driver CLI11::CLI11)

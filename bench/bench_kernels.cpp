@@ -32,8 +32,8 @@
 #include <vector>
 
 #include "backends/backend.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/step_kernels.hpp"
 #include "kernels/system.hpp"
 
@@ -58,12 +58,15 @@ void configure(benchmark::internal::Benchmark* bm) {
 // The paper's bidisperse disks, or one size (the monodisperse kernel variant).
 std::string dense_scene_toml(std::size_t n, std::uint64_t seed, bool one_size = false) {
   return "[particles]\n"
-         "count = " + std::to_string(n) + "\n"
+         "count = " +
+         std::to_string(n) +
+         "\n"
          "phi = 0.84\n"
-         "placement = \"lattice\"\n"
-         + std::string(one_size ? "diameters = [1.0]\n"
-                                : "diameters = [1.0, 0.7142857142857143]\nfractions = [0.5, 0.5]\n") +
-         "seed = " + std::to_string(seed) + "\n"
+         "placement = \"lattice\"\n" +
+         std::string(one_size ? "diameters = [1.0]\n"
+                              : "diameters = [1.0, 0.7142857142857143]\nfractions = [0.5, 0.5]\n") +
+         "seed = " + std::to_string(seed) +
+         "\n"
          "speed = 0.0\n"
          "\n[contact]\n"
          "kn = 1.0\nkt = 0.1\neta_n = 0.35\neta_t = 0.35\nmu = 0.4\nslip = \"literal\"\n"
@@ -95,9 +98,10 @@ const System& prepared(std::size_t n, std::uint64_t seed = 1, bool one_size = fa
   auto& slot = cache[{n, seed, one_size}];
   if (!slot) {
     slot = std::make_unique<System>();
-    const Scene sc = parse_scene(dense_scene_toml(n, seed, one_size),
-                                 "<bench dense N=" + std::to_string(n) + " seed=" + std::to_string(seed) +
-                                     (one_size ? " one size" : "") + ">", {});
+    const Scene sc = parse_scene(
+        dense_scene_toml(n, seed, one_size),
+        "<bench dense N=" + std::to_string(n) + " seed=" + std::to_string(seed) + (one_size ? " one size" : "") + ">",
+        {});
     build_system(sc, *slot);
     auto b = make_backend("scalar", 1);
     for (std::uint64_t k = 0; k < kRelaxSteps; ++k) b->step(*slot);
@@ -106,8 +110,8 @@ const System& prepared(std::size_t n, std::uint64_t seed = 1, bool one_size = fa
     std::fprintf(stderr,
                  "jamdem_bench: dense state N=%zu seed=%llu: box %.3f, %llu steps, %zu list pairs, "
                  "%zu pair contacts (z = %.2f), %zu wall contacts, %llu list builds\n",
-                 s.p.n, static_cast<unsigned long long>(seed), s.box.width(), static_cast<unsigned long long>(s.step), s.nl.size(),
-                 contacts, 2.0 * static_cast<double>(contacts) / static_cast<double>(s.p.n),
+                 s.p.n, static_cast<unsigned long long>(seed), s.box.width(), static_cast<unsigned long long>(s.step),
+                 s.nl.size(), contacts, 2.0 * static_cast<double>(contacts) / static_cast<double>(s.p.n),
                  count_wall_contacts(s), static_cast<unsigned long long>(s.nl.builds));
   }
   return *slot;
@@ -117,9 +121,8 @@ const System& prepared(std::size_t n, std::uint64_t seed = 1, bool one_size = fa
 void report(benchmark::State& st, const System& s, std::int64_t items_per_iteration) {
   const auto items = static_cast<std::int64_t>(st.iterations()) * items_per_iteration;
   st.SetItemsProcessed(items);
-  st.counters["particle_steps_per_second"] =
-      benchmark::Counter(static_cast<double>(st.iterations()) * static_cast<double>(s.p.n),
-                         benchmark::Counter::kIsRate);
+  st.counters["particle_steps_per_second"] = benchmark::Counter(
+      static_cast<double>(st.iterations()) * static_cast<double>(s.p.n), benchmark::Counter::kIsRate);
   st.counters["list_pairs"] = static_cast<double>(s.nl.size());
   st.counters["contacts"] = static_cast<double>(count_active_pairs(s));
 }
@@ -132,13 +135,9 @@ void report(benchmark::State& st, const System& s, std::int64_t items_per_iterat
 struct Phases : Backend {
   static void run_forces(Backend& b, System& s, bool advance) { (b.*(&Phases::forces))(s, advance); }
   static void run_build_list(Backend& b, System& s) { (b.*(&Phases::build_list))(s); }
-  static double run_max_displacement2(Backend& b, const System& s) {
-    return (b.*(&Phases::max_displacement2))(s);
-  }
+  static double run_max_displacement2(Backend& b, const System& s) { return (b.*(&Phases::max_displacement2))(s); }
   static void run_adams_predict(Backend& b, System& s, int m) { (b.*(&Phases::adams_predict))(s, m); }
-  static void run_adams_correct(Backend& b, System& s, int m, int slot) {
-    (b.*(&Phases::adams_correct))(s, m, slot);
-  }
+  static void run_adams_correct(Backend& b, System& s, int m, int slot) { (b.*(&Phases::adams_correct))(s, m, slot); }
   static void run_verlet_first(Backend& b, System& s) { (b.*(&Phases::verlet_first))(s); }
   static void run_verlet_second(Backend& b, System& s) { (b.*(&Phases::verlet_second))(s); }
 };
@@ -495,8 +494,7 @@ KernelVariant variant_named(const System& s, const std::string& mode) {
   return v;
 }
 
-void BM_variant(benchmark::State& st, std::string backend, int threads, std::string scene,
-                std::string mode) {
+void BM_variant(benchmark::State& st, std::string backend, int threads, std::string scene, std::string mode) {
   const auto n = static_cast<std::size_t>(st.range(0));
   const bool one_size = scene.rfind("mono", 0) == 0;
   System s;
@@ -534,11 +532,11 @@ void register_variants() {
     }
     for (const auto& [scene, modes] : scenes)
       for (const auto& mode : modes) {
-        const std::string label =
-            "variant/" + name + "/t" + std::to_string(threads) + "/" + scene + "_" + mode;
+        const std::string label = "variant/" + name + "/t" + std::to_string(threads) + "/" + scene + "_" + mode;
         auto* bm = benchmark::RegisterBenchmark(label.c_str(), BM_variant, name, threads, scene, mode);
         bm->ArgName("N")->UseRealTime()->Unit(benchmark::kMicrosecond)->Arg(1000)->Arg(100000);
-        bm->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
+        bm->ComputeStatistics("min",
+                              [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
       }
   }
 }

@@ -1,7 +1,7 @@
 // jamdem_divergence: where two backends (or thread counts) first disagree on a scene.
 //   jamdem_divergence [SCENE.toml] --a BACKEND[:THREADS] --b BACKEND[:THREADS] [--steps N]
 // Two copies of the scene's System are stepped side by side and compared bit for bit, by
-// particle id, after every phase of every step (driver/divergence.hpp); the first
+// particle id, after every phase of every step (driver/studies/divergence.hpp); the first
 // difference is printed with both values as %.17g and as hex bits. No scene: the embedded
 // default (`jamdem default-scene`). Only the scene's dynamics are stepped (Backend::step):
 // a [protocol] (compaction, relaxation, biaxial test) is not run.
@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
-#include "driver/cli_checks.hpp"
-#include "driver/divergence.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/cli/cli_checks.hpp"
+#include "driver/studies/divergence.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 
 namespace {
 
@@ -47,8 +47,7 @@ Plant parse_plant(const std::string& text) {
   p.step = number(parts[0], ~std::uint64_t{0});
   if (p.step == 0) throw jamdem::InputError(usage + " (steps count from 1)");
   const auto phase = jamdem::parse_phase(parts[1]);
-  if (!phase)
-    throw jamdem::InputError(usage + " (phases: start, predict, kick-drift, list, forces, correct, kick)");
+  if (!phase) throw jamdem::InputError(usage + " (phases: start, predict, kick-drift, list, forces, correct, kick)");
   p.phase = *phase;
   p.id = static_cast<std::uint32_t>(number(parts[2], 0xFFFFFFEFull));
   p.field = parts[3];
@@ -61,8 +60,9 @@ Plant parse_plant(const std::string& text) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"jamdem_divergence: step two copies of a scene with backends a and b side by side and name "
-               "the first step, phase, particle id and field whose bits differ (driver/divergence.hpp)"};
+  CLI::App app{
+      "jamdem_divergence: step two copies of a scene with backends a and b side by side and name "
+      "the first step, phase, particle id and field whose bits differ (driver/studies/divergence.hpp)"};
   std::string scene_path, a_text, b_text, plant_text;
   std::vector<std::string> overrides;
   std::uint64_t steps = 0;
@@ -78,7 +78,8 @@ int main(int argc, char** argv) {
                         ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 62) & jamdem::cli::kFinite);
   app.add_flag("--end-of-step", end_only, "Compare only at the end of each step (faster; the phase is not named)");
   app.add_option("--list", listed, "Differences of the divergent phase to list")
-      ->capture_default_str()->check(CLI::Range(1, 100000) & jamdem::cli::kFinite);
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000) & jamdem::cli::kFinite);
   app.add_option("--plant-ulp", plant_text,
                  "Testing the tool: after PHASE of step STEP move FIELD of particle ID in copy b one ulp up "
                  "(std::nextafter toward +inf); the tool must then name that step, phase, particle and field")
@@ -109,8 +110,9 @@ int main(int argc, char** argv) {
       bool known = false;
       for (std::size_t i = 0; i < sys.p.n && !known; ++i) known = sys.p.id[i] == plant.id;
       if (!known) throw jamdem::InputError("--plant-ulp: no particle has id " + std::to_string(plant.id));
-      if (plant.step > steps) throw jamdem::InputError("--plant-ulp: step " + std::to_string(plant.step) +
-                                                       " is beyond --steps " + std::to_string(steps));
+      if (plant.step > steps)
+        throw jamdem::InputError("--plant-ulp: step " + std::to_string(plant.step) + " is beyond --steps " +
+                                 std::to_string(steps));
       const bool adams = sys.integ.kind == jamdem::IntegratorKind::Adams;
       const auto ph = plant.phase;
       if ((adams && (ph == jamdem::StepPhase::KickDrift || ph == jamdem::StepPhase::Kick)) ||
@@ -139,9 +141,9 @@ int main(int argc, char** argv) {
 
   try {
     const jamdem::Divergence d = jamdem::find_divergence(sys, a, b, steps, opt);
-    if (!plant_text.empty()) std::printf("planted: one ulp up in %s of particle %u of b after phase %s of step %llu\n",
-                                         plant.field.c_str(), plant.id, jamdem::phase_name(plant.phase),
-                                         static_cast<unsigned long long>(plant.step));
+    if (!plant_text.empty())
+      std::printf("planted: one ulp up in %s of particle %u of b after phase %s of step %llu\n", plant.field.c_str(),
+                  plant.id, jamdem::phase_name(plant.phase), static_cast<unsigned long long>(plant.step));
     std::fputs(jamdem::format_divergence(d).c_str(), stdout);
     return d.found ? 1 : 0;
   } catch (const std::exception& e) {

@@ -1,29 +1,32 @@
-# Layer 3: scenes, set-up, I/O and the command line.
+# Layer 3: scenes, set-up, the run, protocols, sweeps, studies, output and the command line.
+# One library, in folders by job. driver/README.md lists them from the bottom up: a folder
+# includes only itself and the folders before it (checked by the DriverLayers test).
 add_library(jamdem_driver
-  accuracy.cpp
-  atomic_file.cpp
-  check.cpp
-  checkpoint.cpp
-  default_scene.cpp
-  divergence.cpp
-  figures.cpp
-  guard_words.cpp
-  hdf5_out.cpp
-  protocol.cpp
-  run.cpp
-  run_guard.cpp
-  scene.cpp
-  setup.cpp
-  spawn.cpp
-  sweep.cpp
-  sweep_h5.cpp)
+  base/atomic_file.cpp
+  base/spawn.cpp
+  scene/check.cpp
+  scene/default_scene.cpp
+  scene/scene.cpp
+  scene/setup.cpp
+  output/checkpoint.cpp
+  output/hdf5_out.cpp
+  run/guard_words.cpp
+  run/run_guard.cpp
+  protocol/protocol.cpp
+  protocol/protocol_h5.cpp
+  sweep/sweep.cpp
+  sweep/sweep_h5.cpp
+  studies/accuracy.cpp
+  studies/divergence.cpp
+  studies/figures.cpp
+  cli/run.cpp)
 target_link_libraries(jamdem_driver PUBLIC jamdem_backends toml11::toml11 hdf5::hdf5 Threads::Threads)
 
 # `mpirun -np K jamdem sweep` (docs/sweep.md) when Open MPI is there at build time
 # (Debian libopenmpi-dev); without it sweeps run in threads only.
 find_package(MPI COMPONENTS CXX)
 if(MPI_CXX_FOUND)
-  target_sources(jamdem_driver PRIVATE sweep_mpi.cpp)
+  target_sources(jamdem_driver PRIVATE sweep/sweep_mpi.cpp)
   target_link_libraries(jamdem_driver PUBLIC MPI::MPI_CXX)
   target_compile_definitions(jamdem_driver PUBLIC JAMDEM_HAVE_MPI=1 JAMDEM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   message(STATUS "jamdem: MPI found (${MPIEXEC_EXECUTABLE}): jamdem sweep runs under mpirun")
@@ -34,11 +37,11 @@ target_compile_definitions(jamdem_driver PUBLIC JAMDEM_VERSION="${PROJECT_VERSIO
 target_compile_definitions(jamdem_driver PRIVATE
   JAMDEM_PLOT_ACCURACY="${PROJECT_SOURCE_DIR}/bench/plot_accuracy.py")
 
-add_executable(jamdem main.cpp cli_figures.cpp cli_stability.cpp)
+add_executable(jamdem cli/main.cpp cli/cli_figures.cpp cli/cli_stability.cpp)
 target_link_libraries(jamdem PRIVATE jamdem_driver CLI11::CLI11)
 
 # The picture of a packing (`--png`): the binary runs the copy next to itself.
-configure_file(plot_packing.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_plot.py COPYONLY)
+configure_file(output/plot_packing.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_plot.py COPYONLY)
 
-# The figures of `jamdem figures` (driver/figures.py): also run from next to the binary.
-configure_file(figures.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_figures.py COPYONLY)
+# The figures of `jamdem figures` (driver/studies/figures.py): also run from next to the binary.
+configure_file(studies/figures.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_figures.py COPYONLY)

@@ -14,9 +14,7 @@ namespace jamdem {
 inline constexpr std::size_t kAlignBytes = 64;
 inline constexpr std::size_t kPadLanes = 8;
 
-inline constexpr std::size_t padded_size(std::size_t n) {
-  return (n + kPadLanes - 1) / kPadLanes * kPadLanes;
-}
+inline constexpr std::size_t padded_size(std::size_t n) { return (n + kPadLanes - 1) / kPadLanes * kPadLanes; }
 
 template <class T>
 struct AlignedAllocator {
@@ -24,14 +22,12 @@ struct AlignedAllocator {
   AlignedAllocator() noexcept = default;
   template <class U>
   AlignedAllocator(const AlignedAllocator<U>&) noexcept {}
-  T* allocate(std::size_t n) {
-    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{kAlignBytes}));
-  }
-  void deallocate(T* p, std::size_t) noexcept {
-    ::operator delete(p, std::align_val_t{kAlignBytes});
-  }
+  T* allocate(std::size_t n) { return static_cast<T*>(::operator new (n * sizeof(T), std::align_val_t{kAlignBytes})); }
+  void deallocate(T* p, std::size_t) noexcept { ::operator delete (p, std::align_val_t{kAlignBytes}); }
   template <class U>
-  bool operator==(const AlignedAllocator<U>&) const noexcept { return true; }
+  bool operator==(const AlignedAllocator<U>&) const noexcept {
+    return true;
+  }
 };
 
 template <class T>

@@ -10,10 +10,14 @@ struct Box {
   // Signed distance of (x, y) from wall w, positive inside (walls ordered as kWallNormal*).
   double wall_distance(int w, double x, double y) const {
     switch (w) {
-      case 0: return x - xlo;
-      case 1: return xhi - x;
-      case 2: return y - ylo;
-      default: return yhi - y;
+      case 0:
+        return x - xlo;
+      case 1:
+        return xhi - x;
+      case 2:
+        return y - ylo;
+      default:
+        return yhi - y;
     }
   }
   // Length of wall w (the side it spans).

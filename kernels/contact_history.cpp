@@ -32,8 +32,8 @@ void ContactHistory::allocate(std::size_t capacity) {
   try {
     slots_ = std::make_unique<Slot[]>(cap);
   } catch (const std::bad_alloc&) {
-    throw std::runtime_error("contact history: cannot allocate " + std::to_string(cap) +
-                             " slots (" + std::to_string(cap * 16 / (1 << 20)) +
+    throw std::runtime_error("contact history: cannot allocate " + std::to_string(cap) + " slots (" +
+                             std::to_string(cap * 16 / (1 << 20)) +
                              " MiB); the run stops rather than drop tangential history");
   }
   capacity_ = cap;
@@ -61,8 +61,10 @@ void ContactHistory::release() {
 void ContactHistory::reserve(std::size_t entries) {
   std::size_t cap = 16;
   while (cap - cap / 4 < entries + 1) cap <<= 1;
-  if (cap != capacity_) allocate(cap);
-  else clear();
+  if (cap != capacity_)
+    allocate(cap);
+  else
+    clear();
 }
 
 // Probes for key from its home slot and claims an empty slot if it is absent. The caller
@@ -125,9 +127,14 @@ std::size_t ContactHistory::insert_batch(const std::uint64_t* keys, const double
       continue;
     }
     switch (claim(keys[e], ut[e])) {
-      case Claim::Inserted: ++inserted; break;
-      case Claim::Existed: break;
-      case Claim::Full: ++full; break;
+      case Claim::Inserted:
+        ++inserted;
+        break;
+      case Claim::Existed:
+        break;
+      case Claim::Full:
+        ++full;
+        break;
     }
   }
   used_.fetch_sub(room - inserted, std::memory_order_relaxed);
@@ -153,8 +160,7 @@ bool ContactHistory::lookup(std::uint64_t key, double& ut) const {
 
 bool ContactHistory::find(std::uint64_t key, double& ut) const { return lookup(key, ut); }
 
-void ContactHistory::find_batch(const std::uint64_t* keys, std::size_t n, double* ut,
-                                std::uint8_t* found) const {
+void ContactHistory::find_batch(const std::uint64_t* keys, std::size_t n, double* ut, std::uint8_t* found) const {
   constexpr std::size_t kAhead = 8;
   for (std::size_t e = 0; e < std::min(n, kAhead); ++e) prefetch(keys[e]);
   for (std::size_t e = 0; e < n; ++e) {

@@ -33,9 +33,7 @@ inline constexpr std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
 inline constexpr std::uint64_t wall_key(std::uint32_t id, int wall) {
   return (std::uint64_t{id} << 32) | (kFirstWallId + static_cast<std::uint32_t>(wall));
 }
-inline constexpr bool key_is_wall(std::uint64_t key) {
-  return static_cast<std::uint32_t>(key) >= kFirstWallId;
-}
+inline constexpr bool key_is_wall(std::uint64_t key) { return static_cast<std::uint32_t>(key) >= kFirstWallId; }
 
 class ContactHistory {
  public:
@@ -61,7 +59,7 @@ class ContactHistory {
 
   // Not thread-safe: between parallel phases only.
   void clear();
-  void release();  // frees the table (capacity 0: finds fail, an insert grows it again)
+  void release();                     // frees the table (capacity 0: finds fail, an insert grows it again)
   void reserve(std::size_t entries);  // clears, capacity >= entries / load limit
   void grow();                        // doubles capacity, keeps live entries
 

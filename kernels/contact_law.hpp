@@ -12,7 +12,7 @@
 // u^t is advanced once per force evaluation, u^t <- u^t + v^t dt, before h is formed
 // (observers and the start-up evaluation of an integrator pass dt = 0: the force implied
 // by the stored u^t).
-// Options (paper.md, Ambiguities 1-2):
+// Options (docs/model.md, choices 1-2):
 //   slip = literal : u^t is never reset (as printed);
 //   slip = truncate: on slip, u^t is rescaled so that |k_t u^t + eta_t v^t| = mu |F^n|
 //                    (Cundall-Strack; what LAMMPS does);
@@ -56,8 +56,8 @@ struct LawResult {
 // added to the slot sums, which start at +0). Without damping as well (eta_n = 0) the
 // velocity term is left out: the arguments dvx, dvy are then not read.
 template <class T, class F = GeneralFeatures>
-inline LawResult<T> contact_law(const ContactParams& p, double dt, T nx, T ny, T delta,
-                                T dvx, T dvy, T spin, T hi, T hj, T u_old) {
+inline LawResult<T> contact_law(const ContactParams& p, double dt, T nx, T ny, T delta, T dvx, T dvy, T spin, T hi,
+                                T hj, T u_old) {
   using ops::abs;
   using ops::select;
   if constexpr (!F::friction) {

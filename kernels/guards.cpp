@@ -48,8 +48,7 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
 
   // non-finite
   {
-    const AlignedVector<double>* arrays[] = {&p.x, &p.y, &p.theta, &p.vx, &p.vy, &p.omega,
-                                             &p.fx, &p.fy, &p.tq};
+    const AlignedVector<double>* arrays[] = {&p.x, &p.y, &p.theta, &p.vx, &p.vy, &p.omega, &p.fx, &p.fy, &p.tq};
     static const char* const names[] = {"x", "y", "theta", "vx", "vy", "omega", "fx", "fy", "torque"};
     std::uint32_t best = kNoId;
     int best_q = 0;
@@ -67,9 +66,8 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
       f.kind = "non-finite";
       f.id = best;
       f.quantity = names[best_q];
-      f.message = at + ": particle id " + std::to_string(best) + " has " + f.quantity + " = " +
-                  g(best_v) + " (non-finite); dt = " + g(s.integ.dt) +
-                  " may be above the stability limit";
+      f.message = at + ": particle id " + std::to_string(best) + " has " + f.quantity + " = " + g(best_v) +
+                  " (non-finite); dt = " + g(s.integ.dt) + " may be above the stability limit";
       return f;
     }
   }
@@ -78,8 +76,7 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
   if (p.n > 0 && (s.box.width() < s.max_diameter || s.box.height() < s.max_diameter)) {
     f.kind = "box";
     f.message = at + ": the box is " + g(s.box.width()) + " x " + g(s.box.height()) +
-                ", smaller than the largest diameter " + g(s.max_diameter) +
-                " (walls compressed below a diameter)";
+                ", smaller than the largest diameter " + g(s.max_diameter) + " (walls compressed below a diameter)";
     return f;
   }
 
@@ -99,9 +96,8 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
       const std::uint32_t lo = p.id[i] < p.id[j] ? p.id[i] : p.id[j];
       if (lo >= best) continue;
       best = lo;
-      what = "particles id " + std::to_string(p.id[i]) + " and " + std::to_string(p.id[j]) +
-             " overlap by " + g(ri + rj - std::sqrt(r2)) + ", more than " + g(fr) +
-             " x the smaller radius " + g(rmin);
+      what = "particles id " + std::to_string(p.id[i]) + " and " + std::to_string(p.id[j]) + " overlap by " +
+             g(ri + rj - std::sqrt(r2)) + ", more than " + g(fr) + " x the smaller radius " + g(rmin);
     }
     for (std::size_t i = 0; i < p.n; ++i) {
       const double r = 0.5 * p.diameter[i];
@@ -110,8 +106,8 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
         if (!(delta > fr * r) || p.id[i] >= best) continue;
         static const char* const walls[] = {"left", "right", "bottom", "top"};
         best = p.id[i];
-        what = "particle id " + std::to_string(p.id[i]) + " overlaps the " + walls[w] +
-               " wall by " + g(delta) + ", more than " + g(fr) + " x its radius " + g(r);
+        what = "particle id " + std::to_string(p.id[i]) + " overlaps the " + walls[w] + " wall by " + g(delta) +
+               ", more than " + g(fr) + " x its radius " + g(r);
       }
     }
     if (best != kNoId) {
@@ -138,9 +134,9 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
     if (best != kNoId) {
       f.kind = "step";
       f.id = best;
-      f.message = at + ": particle id " + std::to_string(best) + " moves " + g(best_d) +
-                  " per step, more than " + g(lim.max_step_fraction) + " x the skin " +
-                  g(s.nl.skin) + " (= " + g(lim_d) + "): contacts can be missed";
+      f.message = at + ": particle id " + std::to_string(best) + " moves " + g(best_d) + " per step, more than " +
+                  g(lim.max_step_fraction) + " x the skin " + g(s.nl.skin) + " (= " + g(lim_d) +
+                  "): contacts can be missed";
       return f;
     }
   }
@@ -150,9 +146,8 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
     const std::size_t bytes = history_bytes(s.history), cap = history_limit(lim);
     if (bytes > cap) {
       f.kind = "history";
-      f.message = at + ": the contact-history hash holds " + std::to_string(s.history.size()) +
-                  " entries in " + std::to_string(bytes) + " bytes, above the limit of " +
-                  std::to_string(cap) + " bytes";
+      f.message = at + ": the contact-history hash holds " + std::to_string(s.history.size()) + " entries in " +
+                  std::to_string(bytes) + " bytes, above the limit of " + std::to_string(cap) + " bytes";
       return f;
     }
   }
@@ -168,9 +163,10 @@ constexpr std::uint64_t kExponent = 0x7ff0000000000000ull;
 // besides the baseline, chosen when the program starts. No floating-point result is kept,
 // only comparisons of values computed by the same IEEE operations, so every version gives
 // the same answer as the detailed pass above.
-[[gnu::target_clones("avx512f", "avx2", "default")]] bool any_failure_impl(
-    const Particles& p, const std::uint32_t* pi, const std::uint32_t* pj, std::size_t npairs,
-    double fr, double lim_v, double xlo, double xhi, double ylo, double yhi) {
+[[gnu::target_clones("avx512f", "avx2", "default")]] bool any_failure_impl(const Particles& p, const std::uint32_t* pi,
+                                                                           const std::uint32_t* pj, std::size_t npairs,
+                                                                           double fr, double lim_v, double xlo,
+                                                                           double xhi, double ylo, double yhi) {
   const std::size_t n = p.n;
   // Non-finite: exponent bits all ones.
   std::uint64_t bad = 0;
@@ -207,8 +203,8 @@ bool any_failure(const System& s, const GuardLimits& lim) {
   if (p.n > 0 && (s.box.width() < s.max_diameter || s.box.height() < s.max_diameter)) return true;
   if (history_bytes(s.history) > history_limit(lim)) return true;
   const double lim_v = lim.max_step_fraction * s.nl.skin / s.integ.dt;
-  return any_failure_impl(p, s.nl.i.data(), s.nl.j.data(), s.nl.size(), lim.max_overlap_fraction,
-                          lim_v, s.box.xlo, s.box.xhi, s.box.ylo, s.box.yhi);
+  return any_failure_impl(p, s.nl.i.data(), s.nl.j.data(), s.nl.size(), lim.max_overlap_fraction, lim_v, s.box.xlo,
+                          s.box.xhi, s.box.ylo, s.box.yhi);
 }
 
 }  // namespace
@@ -255,8 +251,8 @@ std::optional<GuardFailure> OscillationWatch::observe(const System& s) {
   f.step = s.step;
   f.id = first;
   f.quantity = names[first_q];
-  f.message = "period-2 oscillation at step " + std::to_string(s.step) + " (time " + g(s.time()) + "): " +
-              std::to_string(flipping) + " velocity components or spins flipped sign at each of the last " +
+  f.message = "period-2 oscillation at step " + std::to_string(s.step) + " (time " + g(s.time()) +
+              "): " + std::to_string(flipping) + " velocity components or spins flipped sign at each of the last " +
               std::to_string(kOscillationSteps) + " steps without decaying (first: particle id " +
               std::to_string(first) + ", " + names[first_q] +
               "): the time step is past the stability limit of this packing's contact network";

@@ -42,12 +42,12 @@ struct GuardLimits {
 };
 
 struct GuardFailure {
-  std::string kind;      // non-finite | overlap | box | step | history
+  std::string kind;  // non-finite | overlap | box | step | history
   std::uint64_t step = 0;
   std::int64_t id = -1;  // particle id (-1: none)
   std::string quantity;  // for non-finite: x, y, theta, vx, vy, omega, fx, fy, torque
   std::string message;   // one line, names the step, particle and limit; what to do about it
-                         // is the driver's to say (driver/guard_words.hpp), in its terms
+                         // is the driver's to say (driver/run/guard_words.hpp), in its terms
 };
 
 // Bytes of the contact-history hash (keys and values) at its current capacity.
@@ -71,7 +71,7 @@ class OscillationWatch {
  private:
   const System* sys_ = nullptr;
   std::uint64_t last_step_ = 0;
-  std::vector<double> prev_;      // by particle id: vx, vy, omega at the last step
+  std::vector<double> prev_;        // by particle id: vx, vy, omega at the last step
   std::vector<std::uint32_t> run_;  // consecutive undamped sign flips, same layout
 };
 

@@ -34,8 +34,7 @@ double quadrant_area(double X, double Y, double r) {
   const double a = std::sqrt(r * r - Y * Y);
   if (Y >= 0.0) {
     // |x| > a: the whole chord (2 s); |x| < a: from -s up to Y.
-    return piece(-r, xc, -r, -a, 0.0, 2.0, r) + piece(-r, xc, -a, a, Y, 1.0, r) +
-           piece(-r, xc, a, r, 0.0, 2.0, r);
+    return piece(-r, xc, -r, -a, 0.0, 2.0, r) + piece(-r, xc, -a, a, Y, 1.0, r) + piece(-r, xc, a, r, 0.0, 2.0, r);
   }
   return piece(-r, xc, -a, a, Y, 1.0, r);  // only |x| < a reaches below Y < 0
 }
@@ -43,12 +42,11 @@ double quadrant_area(double X, double Y, double r) {
 }  // namespace
 
 double clipped_disk_area(double cx, double cy, double r, const Window& w) {
-  if (cx - r >= w.xlo && cx + r <= w.xhi && cy - r >= w.ylo && cy + r <= w.yhi)
-    return std::numbers::pi * r * r;
+  if (cx - r >= w.xlo && cx + r <= w.xhi && cy - r >= w.ylo && cy + r <= w.yhi) return std::numbers::pi * r * r;
   if (cx + r <= w.xlo || cx - r >= w.xhi || cy + r <= w.ylo || cy - r >= w.yhi) return 0.0;
   const double x0 = w.xlo - cx, x1 = w.xhi - cx, y0 = w.ylo - cy, y1 = w.yhi - cy;
-  const double a = quadrant_area(x1, y1, r) - quadrant_area(x0, y1, r) -
-                   quadrant_area(x1, y0, r) + quadrant_area(x0, y0, r);
+  const double a =
+      quadrant_area(x1, y1, r) - quadrant_area(x0, y1, r) - quadrant_area(x1, y0, r) + quadrant_area(x0, y0, r);
   return std::max(0.0, a);
 }
 
@@ -59,20 +57,17 @@ Window interior_window(const Box& b, double margin) {
 double interior_phi(const System& s, const Window& w) {
   if (!(w.xhi > w.xlo) || !(w.yhi > w.ylo)) return 0.0;
   const Particles& p = s.p;
-  const double area = fixed_order_sum(p.n, [&](std::size_t i) {
-    return clipped_disk_area(p.x[i], p.y[i], 0.5 * p.diameter[i], w);
-  });
+  const double area =
+      fixed_order_sum(p.n, [&](std::size_t i) { return clipped_disk_area(p.x[i], p.y[i], 0.5 * p.diameter[i], w); });
   return area / w.area();
 }
 
 double kinetic_energy(const System& s) {
   const Particles& p = s.p;
-  const double tr = fixed_order_sum(p.n, [&](std::size_t i) {
-    return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]);
-  });
-  const double rot = fixed_order_sum(p.n, [&](std::size_t i) {
-    return 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]);
-  });
+  const double tr = fixed_order_sum(
+      p.n, [&](std::size_t i) { return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]); });
+  const double rot =
+      fixed_order_sum(p.n, [&](std::size_t i) { return 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]); });
   return tr + rot;
 }
 
@@ -83,17 +78,15 @@ double kinetic_energy_without_free_spin(const System& s) {
     if (s.nl.active[k]) touching[s.nl.i[k]] = touching[s.nl.j[k]] = 1;
   for (int w = 0; w < kNumWalls; ++w)
     for (std::size_t i = 0; i < p.n; ++i) touching[i] |= s.wall.active[w][i];
-  const double tr = fixed_order_sum(p.n, [&](std::size_t i) {
-    return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]);
-  });
-  const double rot = fixed_order_sum(p.n, [&](std::size_t i) {
-    return touching[i] ? 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]) : 0.0;
-  });
+  const double tr = fixed_order_sum(
+      p.n, [&](std::size_t i) { return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]); });
+  const double rot = fixed_order_sum(
+      p.n, [&](std::size_t i) { return touching[i] ? 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]) : 0.0; });
   return tr + rot;
 }
 
-double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
-                       const std::vector<std::uint32_t>& b, std::size_t* n_angles) {
+double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a, const std::vector<std::uint32_t>& b,
+                       std::size_t* n_angles) {
   const Particles& p = s.p;
   // Bonds per disk (in list order), then sorted by angle.
   std::vector<std::uint32_t> start(p.n + 1, 0);

@@ -31,8 +31,8 @@
 namespace jamdem {
 
 struct MeasureOptions {
-  double window = 2.0;          // window margin in units of the largest diameter
-  int rattler_min_contacts = 3; // fewer contacts than this: rattler
+  double window = 2.0;           // window margin in units of the largest diameter
+  int rattler_min_contacts = 3;  // fewer contacts than this: rattler
 };
 
 struct Window {
@@ -42,20 +42,20 @@ struct Window {
 };
 
 struct Measurement {
-  double phi = 0;                          // interior packing fraction
+  double phi = 0;  // interior packing fraction
   Window window{};
   std::array<double, kNumWalls> wall_pressure{};
-  double pressure_wall = 0;                // mean of the four
+  double pressure_wall = 0;                                       // mean of the four
   double sigma_xx = 0, sigma_xy = 0, sigma_yx = 0, sigma_yy = 0;  // virial stress of the window
-  double pressure_virial = 0;              // (sigma_xx + sigma_yy) / 2
-  double z = 0;                            // 2 C / N
-  double z_no_rattlers = 0;                // 2 C' / N'
-  double rattler_fraction = 0;             // rattlers / N
-  std::size_t n_contacts = 0;              // disk-disk
+  double pressure_virial = 0;                                     // (sigma_xx + sigma_yy) / 2
+  double z = 0;                                                   // 2 C / N
+  double z_no_rattlers = 0;                                       // 2 C' / N'
+  double rattler_fraction = 0;                                    // rattlers / N
+  std::size_t n_contacts = 0;                                     // disk-disk
   std::size_t n_wall_contacts = 0;
   double psi6 = 0;
   std::size_t n_bond_angles = 0;
-  double kinetic_energy = 0;               // translational + rotational
+  double kinetic_energy = 0;  // translational + rotational
   double time = 0;
   std::uint64_t step = 0;
 };
@@ -71,8 +71,8 @@ double kinetic_energy(const System& s);
 // force evaluation): a free disk keeps its spin exactly, so that energy can never decay.
 double kinetic_energy_without_free_spin(const System& s);
 // psi_6 from an explicit contact list of slots (pairs a[k]-b[k]) and centres.
-double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a,
-                       const std::vector<std::uint32_t>& b, std::size_t* n_angles = nullptr);
+double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a, const std::vector<std::uint32_t>& b,
+                       std::size_t* n_angles = nullptr);
 
 struct NetworkBalance;
 // with_psi6 = false leaves psi_6 at 0 (it sorts every disk's bonds); with balance, the

@@ -2,9 +2,8 @@
 
 namespace jamdem {
 
-void enumerate_pairs(const Particles& p, const CellGrid& grid, double skin, int row_begin,
-                     int row_end, std::vector<std::uint32_t>& out_i,
-                     std::vector<std::uint32_t>& out_j) {
+void enumerate_pairs(const Particles& p, const CellGrid& grid, double skin, int row_begin, int row_end,
+                     std::vector<std::uint32_t>& out_i, std::vector<std::uint32_t>& out_j) {
   static constexpr int kStencil[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
   const int ncx = grid.ncx(), ncy = grid.ncy();
   const auto& sorted = grid.sorted();

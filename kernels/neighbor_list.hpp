@@ -31,8 +31,7 @@ struct NeighborList {
 
 // Appends, in reference order, the pairs whose first member lies in cell rows
 // [row_begin, row_end). Concatenating consecutive row ranges gives the full list.
-void enumerate_pairs(const Particles& p, const CellGrid& grid, double skin, int row_begin,
-                     int row_end, std::vector<std::uint32_t>& out_i,
-                     std::vector<std::uint32_t>& out_j);
+void enumerate_pairs(const Particles& p, const CellGrid& grid, double skin, int row_begin, int row_end,
+                     std::vector<std::uint32_t>& out_i, std::vector<std::uint32_t>& out_j);
 
 }  // namespace jamdem

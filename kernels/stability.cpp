@@ -21,8 +21,7 @@ namespace {
 
 // One step of the method on the linear mode; st is (S, v, then for Adams the stored
 // derivatives (dS, dv) newest first; for Verlet the stored acceleration a).
-std::vector<double> one_step(const Method& me, double dt, const ModeModel& mo,
-                             const std::vector<double>& st) {
+std::vector<double> one_step(const Method& me, double dt, const ModeModel& mo, const std::vector<double>& st) {
   const double k = mo.k_over_m, c = mo.c_over_m;
   std::vector<double> out(st.size());
   if (me.kind == IntegratorKind::Verlet) {
@@ -110,8 +109,8 @@ double critical_dt(const Method& me, const ModeModel& mo) {
 namespace {
 
 struct Constraint {
-  std::uint32_t i, j;      // j == i: a wall
-  double cx, cy, ci, cj;   // s = cx (u_i - u_j)_x + cy (u_i - u_j)_y + ci phi_i + cj phi_j
+  std::uint32_t i, j;     // j == i: a wall
+  double cx, cy, ci, cj;  // s = cx (u_i - u_j)_x + cy (u_i - u_j)_y + ci phi_i + cj phi_j
 };
 
 // Largest eigenvalue of M^-1 G, G = sum c c^T, by power iteration on M^-1/2 G M^-1/2.

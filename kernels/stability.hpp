@@ -24,17 +24,17 @@
 namespace jamdem {
 
 struct ModeModel {
-  double k_over_m = 1.0;          // stiffness over effective mass (omega_0^2)
-  double c_over_m = 0.0;          // damping coefficient over effective mass (2 zeta omega_0)
+  double k_over_m = 1.0;             // stiffness over effective mass (omega_0^2)
+  double c_over_m = 0.0;             // damping coefficient over effective mass (2 zeta omega_0)
   bool spring_from_history = false;  // tangential: the spring is u^t, advanced by dt v^t
-  double omega0() const;          // sqrt(k/m); for a pure dashpot (k = 0) the rate c/m
+  double omega0() const;             // sqrt(k/m); for a pure dashpot (k = 0) the rate c/m
 
-  double damping_ratio() const;   // zeta = c / (2 sqrt(k m)); > 1: overdamped
+  double damping_ratio() const;  // zeta = c / (2 sqrt(k m)); > 1: overdamped
 };
 
 struct Method {
   IntegratorKind kind = IntegratorKind::Adams;
-  int order = 3;  // Adams: stored derivatives m (1..5)
+  int order = 3;             // Adams: stored derivatives m (1..5)
   std::string name() const;  // "verlet", "adams-3"
 };
 

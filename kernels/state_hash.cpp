@@ -34,8 +34,7 @@ std::vector<std::pair<std::uint64_t, double>> sorted_history(const System& s) {
   // state, their u^t is not, so the general and the frictionless kernels hash alike.
   const bool inert = s.law.mu == 0.0;
   for (std::size_t k = 0; k < s.nl.size(); ++k)
-    if (s.nl.active[k])
-      e.emplace_back(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), inert ? 0.0 : s.nl.ut[k]);
+    if (s.nl.active[k]) e.emplace_back(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), inert ? 0.0 : s.nl.ut[k]);
   for (int w = 0; w < kNumWalls; ++w)
     for (std::size_t i = 0; i < s.p.n && i < s.wall.active[w].size(); ++i)
       if (s.wall.active[w][i]) e.emplace_back(wall_key(s.p.id[i], w), inert ? 0.0 : s.wall.ut[w][i]);

@@ -48,11 +48,11 @@ inline bool eval_pair(SystemRef<Advance> s, std::size_t k, double dt, LawResult<
   }
   if constexpr (F::friction) {
     const double spin = (di * p.omega[i] + dj * p.omega[j]) * 0.5;
-    out = contact_law<double, F>(s.law, dt, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j],
-                                 p.vy[i] - p.vy[j], spin, 0.5 * di, 0.5 * dj, s.nl.ut[k]);
+    out = contact_law<double, F>(s.law, dt, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], spin, 0.5 * di,
+                                 0.5 * dj, s.nl.ut[k]);
   } else if constexpr (F::damping) {
-    out = contact_law<double, F>(s.law, 0.0, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j],
-                                 p.vy[i] - p.vy[j], 0.0, 0.0, 0.0, 0.0);
+    out = contact_law<double, F>(s.law, 0.0, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], 0.0, 0.0, 0.0,
+                                 0.0);
   } else {
     out = contact_law<double, F>(s.law, 0.0, g.nx, g.ny, g.delta, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
   }
@@ -95,12 +95,11 @@ inline bool eval_wall(SystemRef<Advance> s, std::size_t i, int w, double dt, Law
   }
   if constexpr (F::friction) {
     const double spin = (di * p.omega[i]) * 0.5;
-    out = contact_law<double, F>(s.law, dt, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i],
-                                 p.vy[i], spin, 0.5 * di, 0.0, s.wall.ut[w][i]);
+    out = contact_law<double, F>(s.law, dt, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i], p.vy[i], spin, 0.5 * di,
+                                 0.0, s.wall.ut[w][i]);
   } else {
     const double vx = F::damping ? p.vx[i] : 0.0, vy = F::damping ? p.vy[i] : 0.0;
-    out = contact_law<double, F>(s.law, 0.0, kWallNormalX[w], kWallNormalY[w], delta, vx, vy,
-                                 0.0, 0.0, 0.0, 0.0);
+    out = contact_law<double, F>(s.law, 0.0, kWallNormalX[w], kWallNormalY[w], delta, vx, vy, 0.0, 0.0, 0.0, 0.0);
   }
   if constexpr (Advance) {
     if constexpr (F::friction) s.wall.ut[w][i] = out.u;
@@ -170,19 +169,23 @@ inline void derivative(const Particles& p, std::size_t i, double f[kNumQuantitie
 
 inline double* state_array(Particles& p, int q) {
   switch (q) {
-    case kX: return p.x.data();
-    case kY: return p.y.data();
-    case kTheta: return p.theta.data();
-    case kVx: return p.vx.data();
-    case kVy: return p.vy.data();
-    default: return p.omega.data();
+    case kX:
+      return p.x.data();
+    case kY:
+      return p.y.data();
+    case kTheta:
+      return p.theta.data();
+    case kVx:
+      return p.vx.data();
+    case kVy:
+      return p.vy.data();
+    default:
+      return p.omega.data();
   }
 }
 
 // Without rotation (kernels/variant.hpp) theta and omega are left as they are.
-inline bool integrated(const System& s, int q) {
-  return s.variant.rotation || (q != kTheta && q != kOmega);
-}
+inline bool integrated(const System& s, int q) { return s.variant.rotation || (q != kTheta && q != kOmega); }
 
 // Stores the derivative at the current state into ring slot `slot`.
 inline void adams_store(System& s, std::size_t i0, std::size_t i1, int slot) {
@@ -199,11 +202,21 @@ inline void adams_store(System& s, std::size_t i0, std::size_t i1, int slot) {
 template <class F>
 inline void with_order(int m, F&& f) {
   switch (m) {
-    case 1: f.template operator()<1>(); break;
-    case 2: f.template operator()<2>(); break;
-    case 3: f.template operator()<3>(); break;
-    case 4: f.template operator()<4>(); break;
-    default: f.template operator()<5>(); break;
+    case 1:
+      f.template operator()<1>();
+      break;
+    case 2:
+      f.template operator()<2>();
+      break;
+    case 3:
+      f.template operator()<3>();
+      break;
+    case 4:
+      f.template operator()<4>();
+      break;
+    default:
+      f.template operator()<5>();
+      break;
   }
 }
 

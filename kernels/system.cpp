@@ -51,8 +51,8 @@ KernelVariant choose_variant(const System& s, bool force_general) {
   if (!v.friction) {
     bool spin_free = true;
     for (std::size_t i = 0; i < s.p.n && spin_free; ++i)
-      spin_free = s.p.omega[i] == 0.0 && !std::signbit(s.p.omega[i]) &&
-                  !(s.p.theta[i] == 0.0 && std::signbit(s.p.theta[i]));
+      spin_free =
+          s.p.omega[i] == 0.0 && !std::signbit(s.p.omega[i]) && !(s.p.theta[i] == 0.0 && std::signbit(s.p.theta[i]));
     v.rotation = !spin_free;
     v.damping = !(s.law.eta_n == 0.0);
   }
@@ -92,8 +92,8 @@ void collect_history(System& s) {
     if (s.nl.active[k]) put(pair_key(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]), s.nl.ut[k]);
 }
 
-void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm,
-                          AlignedVector<double>& scratch, std::vector<std::uint8_t>& bscratch) {
+void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm, AlignedVector<double>& scratch,
+                          std::vector<std::uint8_t>& bscratch) {
   for (int k = 0; k < kNumWalls; ++k) {
     if (!w.ut[k].empty()) permute_array(w.ut[k], perm, scratch);  // empty: no friction
     permute_array(w.active[k], perm, bscratch);

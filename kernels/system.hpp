@@ -21,17 +21,21 @@ enum Quantity { kX, kY, kTheta, kVx, kVy, kOmega, kNumQuantities };
 
 struct IntegratorState {
   IntegratorKind kind = IntegratorKind::Adams;
-  int order = 3;      // Adams: number of stored derivatives m (1..5)
+  int order = 3;  // Adams: number of stored derivatives m (1..5)
   double dt = 0.022;
-  int count = 0;      // valid stored derivatives
-  int head = 0;       // slot of f_n in each ring
-  bool needs_start = true;  // next step begins with an evaluation at the current state
+  int count = 0;                                         // valid stored derivatives
+  int head = 0;                                          // slot of f_n in each ring
+  bool needs_start = true;                               // next step begins with an evaluation at the current state
   std::array<AlignedVector<double>, kNumQuantities> y0;  // y_n during a step
   std::array<std::array<AlignedVector<double>, kMaxAdamsOrder>, kNumQuantities> hist;
 
   void resize(std::size_t n);
   // Forget the multistep history (after positions jump); the next step restarts.
-  void restart() { count = 0; head = 0; needs_start = true; }
+  void restart() {
+    count = 0;
+    head = 0;
+    needs_start = true;
+  }
   int ring_slot(int j) const { return ((head - j) % order + order) % order; }  // f_{n-j}
   std::vector<AlignedVector<double>*> arrays();
 };
@@ -72,12 +76,12 @@ KernelVariant choose_variant(const System& s, bool force_general);
 void apply_variant(System& s, KernelVariant v);
 
 // Reference kernels for the list build, used by the scalar backend:
-void collect_history(System& s);               // active pair u^t -> hash
-void reorder_by_cell(System& s);               // permute storage (and wall history) into cell order
-void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm,
-                          AlignedVector<double>& scratch, std::vector<std::uint8_t>& bscratch);
-void build_pairs(System& s);                   // enumerate the list (reference order)
-void restore_history(System& s);               // hash -> u^t beside the new list
-double max_displacement2(const System& s);     // max |r - r_ref|^2 since the build
+void collect_history(System& s);  // active pair u^t -> hash
+void reorder_by_cell(System& s);  // permute storage (and wall history) into cell order
+void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm, AlignedVector<double>& scratch,
+                          std::vector<std::uint8_t>& bscratch);
+void build_pairs(System& s);                // enumerate the list (reference order)
+void restore_history(System& s);            // hash -> u^t beside the new list
+double max_displacement2(const System& s);  // max |r - r_ref|^2 since the build
 
 }  // namespace jamdem

@@ -35,3 +35,10 @@ add_test(NAME kill_resume_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.s
          --bin $<TARGET_FILE:jamdem> --trials 20 --seed 7)
 set_tests_properties(kill_resume PROPERTIES TIMEOUT 300 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 set_tests_properties(kill_resume_long PROPERTIES LABELS long TIMEOUT 1800 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+
+# The driver's folders include only downward, in the order of driver/README.md.
+add_test(NAME DriverLayers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/driver_layers.py ${PROJECT_SOURCE_DIR})
+
+# Every C++ file as clang-format-14 writes it (.clang-format); skipped without clang-format-14.
+add_test(NAME FormatCheck COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(FormatCheck PROPERTIES SKIP_RETURN_CODE 77)

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "driver/spawn.hpp"
+#include "driver/base/spawn.hpp"
 
 namespace jamdem::test {
 
@@ -23,7 +23,7 @@ class TempDir {
   explicit TempDir(const std::string& tag) {
     static std::atomic<int> counter{0};
     path_ = fs::temp_directory_path() /
-            ("jamdem_"  + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+            ("jamdem_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
     fs::remove_all(path_);
     fs::create_directories(path_);
   }
@@ -94,8 +94,8 @@ inline std::vector<std::string> shell_words(const std::string& line) {
 // to d/stdout.txt and d/stderr.txt, started with an argument vector (no shell).
 inline Result run_bin_argv(const TempDir& d, std::vector<std::string> args) {
   args.insert(args.begin(), JAMDEM_BIN);
-  const auto c = run_child(args, {d.path().string(), (d.path() / "stdout.txt").string(),
-                                  (d.path() / "stderr.txt").string()});
+  const auto c =
+      run_child(args, {d.path().string(), (d.path() / "stdout.txt").string(), (d.path() / "stderr.txt").string()});
   Result r;
   r.rc = c.started && c.signal == 0 ? c.exit_code : -1;
   r.out = slurp(d.path() / "stdout.txt");

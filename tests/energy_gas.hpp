@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "backends/backend.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "test_util.hpp"
 
 namespace jamdem::test {
@@ -27,9 +27,8 @@ struct EnergyRun {
 // max_dev: largest |E - E0| / E0 over samples every 100 steps; final_dev: (E - E0)/E0 at the
 // end. integrator: "adams" or "verlet"; dt as TOML text; extra: more --set overrides;
 // config: the backend (scalar unless given).
-inline EnergyRun energy_gas(const BackendConfig& config, const std::string& integrator,
-                            const std::string& dt, std::uint64_t steps,
-                            std::vector<std::string> extra = {}) {
+inline EnergyRun energy_gas(const BackendConfig& config, const std::string& integrator, const std::string& dt,
+                            std::uint64_t steps, std::vector<std::string> extra = {}) {
   const std::string text = R"([particles]
 count = 1000
 phi = 0.5
@@ -71,8 +70,8 @@ mu = 0.0
   return r;
 }
 
-inline EnergyRun energy_gas(const std::string& integrator, const std::string& dt,
-                            std::uint64_t steps, std::vector<std::string> extra = {}) {
+inline EnergyRun energy_gas(const std::string& integrator, const std::string& dt, std::uint64_t steps,
+                            std::vector<std::string> extra = {}) {
   return energy_gas(reference_config(), integrator, dt, steps, std::move(extra));
 }
 

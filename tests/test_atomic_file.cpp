@@ -1,4 +1,4 @@
-// The one atomic writer (driver/atomic_file.hpp): a target holds its old content or the
+// The one atomic writer (driver/base/atomic_file.hpp): a target holds its old content or the
 // whole new one, and nothing of a write that failed is left beside it.
 #include <gtest/gtest.h>
 #include <sys/resource.h>
@@ -9,7 +9,7 @@
 #include <string>
 
 #include "bin_util.hpp"
-#include "driver/atomic_file.hpp"
+#include "driver/base/atomic_file.hpp"
 
 namespace fs = std::filesystem;
 using namespace jamdem;

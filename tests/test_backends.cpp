@@ -10,8 +10,8 @@
 #include <string>
 
 #include "backends/backend.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/state_hash.hpp"
 #include "test_util.hpp"
 
@@ -23,14 +23,12 @@ namespace {
 // those this CPU does not run are skipped.
 using test::BackendConfig;
 
-std::string config_name(const testing::TestParamInfo<BackendConfig>& info) {
-  return test::config_name(info.param);
-}
+std::string config_name(const testing::TestParamInfo<BackendConfig>& info) { return test::config_name(info.param); }
 
 std::string gas_scene(std::size_t count, double mu, const char* integrator, std::uint64_t steps) {
   return "[particles]\ncount = " + std::to_string(count) +
-         "\nphi = 0.5\nspeed = 1.0\nseed = 11\n[contact]\nmu = " + std::to_string(mu) +
-         "\n[run]\nintegrator = \"" + integrator + "\"\nsteps = " + std::to_string(steps) + "\n";
+         "\nphi = 0.5\nspeed = 1.0\nseed = 11\n[contact]\nmu = " + std::to_string(mu) + "\n[run]\nintegrator = \"" +
+         integrator + "\"\nsteps = " + std::to_string(steps) + "\n";
 }
 
 // Runs the scene on a backend; returns the state hash (and the number of list builds, so a
@@ -69,17 +67,11 @@ class BackendBitIdentity : public test::OnEveryBackend<BackendConfig> {
   }
 };
 
-TEST_P(BackendBitIdentity, FrictionalGas20000StepsAdams) {
-  expect_same(gas_scene(1000, 0.4, "adams", 20000));
-}
+TEST_P(BackendBitIdentity, FrictionalGas20000StepsAdams) { expect_same(gas_scene(1000, 0.4, "adams", 20000)); }
 
-TEST_P(BackendBitIdentity, FrictionlessGas20000StepsAdams) {
-  expect_same(gas_scene(1000, 0.0, "adams", 20000));
-}
+TEST_P(BackendBitIdentity, FrictionlessGas20000StepsAdams) { expect_same(gas_scene(1000, 0.0, "adams", 20000)); }
 
-TEST_P(BackendBitIdentity, FrictionalGas20000StepsVerlet) {
-  expect_same(gas_scene(1000, 0.4, "verlet", 20000));
-}
+TEST_P(BackendBitIdentity, FrictionalGas20000StepsVerlet) { expect_same(gas_scene(1000, 0.4, "verlet", 20000)); }
 
 TEST_P(BackendBitIdentity, DenseLatticeWithWallsAndClamp) {
   // Overlapping start: many contacts, walls, truncated slip and clamped normal force.
@@ -89,12 +81,10 @@ TEST_P(BackendBitIdentity, DenseLatticeWithWallsAndClamp) {
       "[run]\nsteps = 3000\nadams_order = 4\nskin = 0.1\n");
 }
 
-TEST_P(BackendBitIdentity, LargeSystem100kDisks200Steps) {
-  expect_same(gas_scene(100000, 0.4, "adams", 200));
-}
+TEST_P(BackendBitIdentity, LargeSystem100kDisks200Steps) { expect_same(gas_scene(100000, 0.4, "adams", 200)); }
 
-INSTANTIATE_TEST_SUITE_P(AllBackends, BackendBitIdentity,
-                         testing::ValuesIn(test::backend_configs({1, 2, 3}, true)), config_name);
+INSTANTIATE_TEST_SUITE_P(AllBackends, BackendBitIdentity, testing::ValuesIn(test::backend_configs({1, 2, 3}, true)),
+                         config_name);
 
 // The reference itself is sensitive: a one-ulp change of one velocity changes the hash
 // after the chaotic run (so equal hashes above are not an accident of a weak hash).

@@ -17,6 +17,15 @@ struct Case {
   int rc = 0;
 };
 
+// s with every occurrence of from replaced by to.
+std::string replace_all(const std::string& s, const std::string& from, const std::string& to) {
+  std::string out;
+  std::size_t pos = 0;
+  for (std::size_t at; (at = s.find(from, pos)) != std::string::npos; pos = at + from.size())
+    out.append(s, pos, at - pos).append(to);
+  return out.append(s, pos, std::string::npos);
+}
+
 std::vector<Case> load_cases() {
   const std::string dir = JAMDEM_SOURCE_DIR "/tests/bad_input";
   std::ifstream in(dir + "/cases.tsv");
@@ -33,8 +42,8 @@ std::vector<Case> load_cases() {
       continue;
     }
     Case c{f[0], f[1], f[3], std::stoi(f[2])};
-    for (std::size_t at; (at = c.args.find("\\n")) != std::string::npos;) c.args.replace(at, 2, "\n");
-    for (std::size_t at; (at = c.args.find("${DIR}")) != std::string::npos;) c.args.replace(at, 6, dir);
+    // (a copy per replacement: std::string::replace in place trips GCC 12's -Wrestrict)
+    c.args = replace_all(replace_all(c.args, "\\n", "\n"), "${DIR}", dir);
     cases.push_back(c);
   }
   return cases;

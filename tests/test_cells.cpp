@@ -41,15 +41,15 @@ struct Config {
   std::uint64_t seed;
   std::size_t n;
   double width;
-  double margin;  // centres drawn in [-margin, width + margin]^2 (margin > 0: some outside)
+  double margin;       // centres drawn in [-margin, width + margin]^2 (margin > 0: some outside)
   bool wall_specials;  // add disks exactly touching, overlapping and outside each wall
 };
 
 // gtest prints the parameter (failure messages, the ctest names):
 // "dense_s1: seed 1, 400 disks, width 14, margin 0.05, wall disks".
 void PrintTo(const Config& c, std::ostream* os) {
-  *os << c.name << ": seed " << c.seed << ", " << c.n << " disks, width " << c.width << ", margin "
-      << c.margin << (c.wall_specials ? ", wall disks" : "");
+  *os << c.name << ": seed " << c.seed << ", " << c.n << " disks, width " << c.width << ", margin " << c.margin
+      << (c.wall_specials ? ", wall disks" : "");
 }
 
 // Random bidisperse disks (half large, half small, ids scrambled so that ids, storage order
@@ -58,8 +58,7 @@ std::vector<test::Disk> make_disks(const Config& c) {
   std::mt19937_64 g(c.seed);
   std::uniform_real_distribution<double> pos(-c.margin, c.width + c.margin);
   std::vector<test::Disk> d;
-  for (std::size_t k = 0; k < c.n; ++k)
-    d.push_back({0, pos(g), pos(g), 0, 0, 0, k % 2 == 0 ? kLarge : kSmall});
+  for (std::size_t k = 0; k < c.n; ++k) d.push_back({0, pos(g), pos(g), 0, 0, 0, k % 2 == 0 ? kLarge : kSmall});
   if (c.wall_specials) {
     const double W = c.width;
     std::uniform_real_distribution<double> along(0.2 * W, 0.8 * W);
@@ -120,8 +119,7 @@ std::set<IdPair> list_overlaps(const System& s) {
   std::set<IdPair> out;
   for (std::size_t k = 0; k < s.nl.size(); ++k) {
     const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
-    const auto g = pair_geometry(s.p.x[i] - s.p.x[j], s.p.y[i] - s.p.y[j], s.p.diameter[i],
-                                 s.p.diameter[j]);
+    const auto g = pair_geometry(s.p.x[i] - s.p.x[j], s.p.y[i] - s.p.y[j], s.p.diameter[i], s.p.diameter[j]);
     if (g.touching) out.insert(ordered(s.p.id[i], s.p.id[j]));
   }
   return out;
@@ -155,8 +153,7 @@ std::vector<std::tuple<std::uint32_t, double, double, double>> particle_multiset
   std::sort(v.begin(), v.end());
   return v;
 }
-std::vector<std::tuple<std::uint32_t, double, double, double>> disk_multiset(
-    const std::vector<test::Disk>& d) {
+std::vector<std::tuple<std::uint32_t, double, double, double>> disk_multiset(const std::vector<test::Disk>& d) {
   std::vector<std::tuple<std::uint32_t, double, double, double>> v;
   for (const auto& k : d) v.emplace_back(k.id, k.x, k.y, k.d);
   std::sort(v.begin(), v.end());
@@ -175,13 +172,13 @@ test::Setup setup_for(const Config& c, double skin = 0.3, int reorder_every = 1)
 // phi of the random part = n * mean area / W^2, mean area = pi/8 (1 + 1/1.96) = 0.593.
 const std::vector<Config>& configs() {
   static const std::vector<Config> c = {
-      {"dense_s1", 1, 400, 14.0, 0.05, true},   // phi ~ 1.2 of random centres: many overlaps
+      {"dense_s1", 1, 400, 14.0, 0.05, true},  // phi ~ 1.2 of random centres: many overlaps
       {"dense_s2", 2, 400, 14.0, 0.05, true},
       {"dense_s3", 3, 250, 11.3, 0.08, true},
       {"sparse_s4", 4, 120, 30.0, 0.05, true},  // phi ~ 0.08
       {"sparse_s5", 5, 60, 25.0, 0.0, false},
-      {"one_cell", 6, 12, 1.5, 0.05, false},    // floor(1.5 / 1.3) = 1 cell per side
-      {"two_cells", 7, 20, 2.9, 0.05, false},   // 2 cells per side
+      {"one_cell", 6, 12, 1.5, 0.05, false},   // floor(1.5 / 1.3) = 1 cell per side
+      {"two_cells", 7, 20, 2.9, 0.05, false},  // 2 cells per side
       {"two_cells_walls", 8, 10, 2.6, 0.1, true},
       {"huge_sparse", 9, 40, 400.0, 0.0, false},  // cell count capped (4 n + 64)
   };
@@ -269,8 +266,7 @@ TEST_P(CellsVsBruteForce, ContactFlagsAfterVerletStepsMatchBruteForce) {
     backend->step(s);
     if (step % 8 != 7) continue;
     std::vector<test::Disk> now;
-    for (std::size_t i = 0; i < s.p.n; ++i)
-      now.push_back({s.p.id[i], s.p.x[i], s.p.y[i], 0, 0, 0, s.p.diameter[i]});
+    for (std::size_t i = 0; i < s.p.n; ++i) now.push_back({s.p.id[i], s.p.x[i], s.p.y[i], 0, 0, 0, s.p.diameter[i]});
     std::set<IdPair> active;
     for (std::size_t k = 0; k < s.nl.size(); ++k)
       if (s.nl.active[k]) active.insert(ordered(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]));
@@ -352,12 +348,10 @@ TEST(CellGrid, SmallBoxesHaveOneOrTwoCellsPerSide) {
 TEST(CellGrid, CentresFarOutsideTheBoxAreClampedAndStillPaired) {
   // Pairs entirely outside the box on each side, and a pair straddling a wall.
   const std::vector<test::Disk> d = {
-      {1, -2.0, 5.0, 0, 0, 0, kLarge},  {2, -2.6, 5.3, 0, 0, 0, kSmall},
-      {3, 12.0, 5.0, 0, 0, 0, kLarge},  {4, 12.5, 4.6, 0, 0, 0, kLarge},
-      {5, 5.0, -1.5, 0, 0, 0, kSmall},  {6, 5.4, -1.2, 0, 0, 0, kSmall},
-      {7, 5.0, 11.0, 0, 0, 0, kLarge},  {8, 4.2, 10.5, 0, 0, 0, kSmall},
-      {9, -0.3, 2.0, 0, 0, 0, kLarge},  {10, 0.6, 2.1, 0, 0, 0, kLarge},
-      {11, 5.0, 5.0, 0, 0, 0, kLarge},  {12, 20.0, 20.0, 0, 0, 0, kSmall},
+      {1, -2.0, 5.0, 0, 0, 0, kLarge},     {2, -2.6, 5.3, 0, 0, 0, kSmall},    {3, 12.0, 5.0, 0, 0, 0, kLarge},
+      {4, 12.5, 4.6, 0, 0, 0, kLarge},     {5, 5.0, -1.5, 0, 0, 0, kSmall},    {6, 5.4, -1.2, 0, 0, 0, kSmall},
+      {7, 5.0, 11.0, 0, 0, 0, kLarge},     {8, 4.2, 10.5, 0, 0, 0, kSmall},    {9, -0.3, 2.0, 0, 0, 0, kLarge},
+      {10, 0.6, 2.1, 0, 0, 0, kLarge},     {11, 5.0, 5.0, 0, 0, 0, kLarge},    {12, 20.0, 20.0, 0, 0, 0, kSmall},
       {13, -20.0, -20.0, 0, 0, 0, kSmall}, {14, -19.5, -20.0, 0, 0, 0, kSmall}};
   test::Setup st;
   st.width = 10.0;
@@ -366,8 +360,8 @@ TEST(CellGrid, CentresFarOutsideTheBoxAreClampedAndStillPaired) {
   build_pairs(s);
   const auto expected = brute_pairs(d, st.skin);
   EXPECT_EQ(list_pairs(s), expected);
-  EXPECT_TRUE(expected.count({1, 2}) && expected.count({3, 4}) && expected.count({5, 6}) &&
-              expected.count({7, 8}) && expected.count({9, 10}) && expected.count({13, 14}));
+  EXPECT_TRUE(expected.count({1, 2}) && expected.count({3, 4}) && expected.count({5, 6}) && expected.count({7, 8}) &&
+              expected.count({9, 10}) && expected.count({13, 14}));
   EXPECT_EQ(kernel_walls(s), brute_walls(d, s.box));
 }
 

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "bin_util.hpp"
-#include "driver/check.hpp"
+#include "driver/scene/check.hpp"
 
 using namespace jamdem::test;
 
@@ -54,8 +54,8 @@ TEST(Check, DefaultSceneReportsPhysicsAndLimits) {
   const auto r = run_bin(d, "check '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --throughput 1e7");
   ASSERT_EQ(r.rc, 0) << r.err;
   expect_has(r.out, {"restitution", "contact time", "steps/contact", "1-1", "0.401", "0.7143-wall",
-                     "any packing of these disks (bound", "reference packing", "verlet", "adams-1", "adams-5", "<- this scene",
-                     "particle-steps", "2 s at 1e+07", "stable"});
+                     "any packing of these disks (bound", "reference packing", "verlet", "adams-1", "adams-5",
+                     "<- this scene", "particle-steps", "2 s at 1e+07", "stable"});
   EXPECT_NE(r.out.find("tangential, collective   <- this scene"), std::string::npos) << r.out;
 }
 
@@ -69,8 +69,11 @@ TEST(Check, ReportsTheKernelVariant) {
   const auto full = run_bin(d, "check --throughput 1e7 --set contact.mu=0 --set 'run.kernel=\"general\"'");
   ASSERT_EQ(full.rc, 0) << full.err;
   expect_has(full.out, {"kernel variant general"});
-  const auto rl = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set contact.mu=0 --set run.steps=2000 --json --quiet");
-  const auto rg = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set contact.mu=0 --set run.steps=2000 --json --quiet --kernel general");
+  const auto rl = run_bin(
+      d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set contact.mu=0 --set run.steps=2000 --json --quiet");
+  const auto rg =
+      run_bin(d, "run '" JAMDEM_SOURCE_DIR
+                 "/driver/scenes/gas.toml' --set contact.mu=0 --set run.steps=2000 --json --quiet --kernel general");
   ASSERT_EQ(rl.rc, 0) << rl.err;
   ASSERT_EQ(rg.rc, 0) << rg.err;
   expect_has(rl.out, {"\"kernel\":\"frictionless-norotation\""});
@@ -78,9 +81,11 @@ TEST(Check, ReportsTheKernelVariant) {
   EXPECT_EQ(hash_of(rl.out), hash_of(rg.out));
   EXPECT_FALSE(hash_of(rl.out).empty());
   // every part left out: no friction, spin, damping or per-disk diameter
-  const std::string lean_all = "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set contact.mu=0 "
-                               "--set contact.eta_n=0 --set 'particles.diameters=[0.85]' --set 'particles.fractions=[1.0]' "
-                               "--set particles.speed=0.1 --set run.steps=2000 --set run.adams_order=2 --json --quiet";
+  const std::string lean_all =
+      "run '" JAMDEM_SOURCE_DIR
+      "/driver/scenes/gas.toml' --set contact.mu=0 "
+      "--set contact.eta_n=0 --set 'particles.diameters=[0.85]' --set 'particles.fractions=[1.0]' "
+      "--set particles.speed=0.1 --set run.steps=2000 --set run.adams_order=2 --json --quiet";
   const auto ra = run_bin(d, lean_all);
   const auto rag = run_bin(d, lean_all + " --kernel general");
   ASSERT_EQ(ra.rc, 0) << ra.err;
@@ -97,21 +102,30 @@ TEST(Check, RefusesDtAboveTheLimitUnlessForced) {
   EXPECT_EQ(c.rc, 2);
   expect_has(c.err, {"run.dt", "0.022", "stability limit", "adams-5", "--force"});
   EXPECT_EQ(run_bin(d, "check --throughput 1e7 --set run.adams_order=5 --force").rc, 0);
-  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.adams_order=5 --set run.steps=10 --out x.h5 --quiet");
+  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR
+                            "/driver/scenes/gas.toml' --set run.adams_order=5 --set run.steps=10 --out x.h5 --quiet");
   EXPECT_EQ(r.rc, 2);
   expect_has(r.err, {"stability limit", "adams-5"});
   EXPECT_FALSE(fs::exists(d.path() / "x.h5"));
-  const auto f = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.adams_order=5 --set run.steps=10 --quiet --force");
+  const auto f = run_bin(d, "run '" JAMDEM_SOURCE_DIR
+                            "/driver/scenes/gas.toml' --set run.adams_order=5 --set run.steps=10 --quiet --force");
   EXPECT_EQ(f.rc, 0) << f.err;
   expect_has(f.err, {"warning", "stability limit"});
   // a dt just below the enforced adams-1 limit (0.0474, the bound for any packing) runs, just above is refused
-  EXPECT_EQ(run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.0470 --set run.steps=10 --quiet").rc, 0);
-  EXPECT_EQ(run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.0478 --set run.steps=10 --quiet").rc, 2);
+  EXPECT_EQ(
+      run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.0470 --set run.steps=10 --quiet")
+          .rc,
+      0);
+  EXPECT_EQ(
+      run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.0478 --set run.steps=10 --quiet")
+          .rc,
+      2);
 }
 
 TEST(Check, GuardsDoNotChangeTheBits) {
   const TempDir d("guardbits");
-  const std::string scene = "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set particles.count=200 --set run.steps=600 --json --quiet";
+  const std::string scene =
+      "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set particles.count=200 --set run.steps=600 --json --quiet";
   const auto a = run_bin(d, scene);
   const auto b = run_bin(d, scene + " --no-guards");
   const auto c = run_bin(d, scene + " --guard-every 1");
@@ -127,7 +141,8 @@ TEST(Check, GuardsDoNotChangeTheBits) {
 // good state in the output file marked aborted.
 TEST(Check, GuardWritesTheLastGoodStateMarkedAborted) {
   const TempDir d("aborted");
-  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set particles.count=400 --set particles.phi=0.95 "
+  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR
+                            "/driver/scenes/gas.toml' --set particles.count=400 --set particles.phi=0.95 "
                             "--set 'particles.placement=\"lattice\"' --set run.steps=100 "
                             "--max-overlap 0.2 --out dense.h5 --quiet");
   EXPECT_EQ(r.rc, 3);
@@ -156,14 +171,16 @@ TEST(Check, GuardWritesTheLastGoodStateMarkedAborted) {
 // guard writes its last good sample marked aborted.
 TEST(Check, GuardStopsACompactionAndWritesItsLastGoodState) {
   const TempDir d("protoguard");
-  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/compact_phi.toml' --set particles.count=200 "
+  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR
+                            "/driver/scenes/compact_phi.toml' --set particles.count=200 "
                             "--set protocol.strain_rate=1e-2 --max-overlap 0.02 --out c.h5 --quiet");
   EXPECT_EQ(r.rc, 3) << r.err;
   expect_has(r.err, {"overlap guard", "more than 0.02 x the smaller radius", "marked aborted"});
   ASSERT_TRUE(fs::exists(d.path() / "c.h5"));
   EXPECT_EQ(root_attr(d.path() / "c.h5", "status"), "aborted");
   // with the default limit the same compaction runs to its end
-  const auto ok = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/compact_phi.toml' --set particles.count=200 "
+  const auto ok = run_bin(d, "run '" JAMDEM_SOURCE_DIR
+                             "/driver/scenes/compact_phi.toml' --set particles.count=200 "
                              "--set protocol.strain_rate=1e-2 --set protocol.max_relax_steps=2000 --quiet");
   EXPECT_EQ(ok.rc, 0) << ok.err;
 }
@@ -185,9 +202,14 @@ TEST(Check, WallsBelowADiameterAndCoincidentCentresAreRefused) {
 TEST(Check, NoParticlesAndOneParticle) {
   const TempDir d("n01");
   for (const char* n : {"0", "1"}) {
-    const auto c = run_bin(d, std::string("check '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --throughput 1e7 --set particles.count=") + n);
+    const auto c = run_bin(
+        d, std::string("check '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --throughput 1e7 --set particles.count=") +
+               n);
     EXPECT_EQ(c.rc, 0) << c.err;
-    const auto r = run_bin(d, std::string("run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --quiet --set run.steps=50 --set particles.count=") + n);
+    const auto r =
+        run_bin(d, std::string("run '" JAMDEM_SOURCE_DIR
+                               "/driver/scenes/gas.toml' --quiet --set run.steps=50 --set particles.count=") +
+                       n);
     EXPECT_EQ(r.rc, 0) << r.err;
   }
   // a compaction of nothing is refused as input, not run forever

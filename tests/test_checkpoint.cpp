@@ -15,10 +15,10 @@
 
 #include "backends/backend.hpp"
 #include "bin_util.hpp"
-#include "driver/checkpoint.hpp"
-#include "driver/hdf5_out.hpp"
-#include "driver/run.hpp"
-#include "driver/setup.hpp"
+#include "driver/output/checkpoint.hpp"
+#include "driver/output/hdf5_out.hpp"
+#include "driver/cli/run.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/state_hash.hpp"
 
 using namespace jamdem;
@@ -167,8 +167,9 @@ TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
   const std::string scene = d.file("gas.toml", kGas);
   // frictional Adams, Verlet, the frictionless variant (no u^t, no spin integration) and
   // the leanest one (also undamped and monodisperse): the variant is carried, not re-chosen
-  const std::vector<std::string> lean{"contact.mu=0", "contact.eta_n=0", "particles.diameters=[1.0]",
-                                      "particles.fractions=[1.0]", "particles.speed=0.1", "run.adams_order=2"};
+  const std::vector<std::string> lean{
+      "contact.mu=0",        "contact.eta_n=0",  "particles.diameters=[1.0]", "particles.fractions=[1.0]",
+      "particles.speed=0.1", "run.adams_order=2"};
   for (const std::vector<std::string>& sets :
        {std::vector<std::string>{}, {"run.integrator=\"verlet\""}, {"contact.mu=0"}, lean}) {
     const RunOptions o = options(scene, sets, c.backend, c.threads);
@@ -180,19 +181,19 @@ TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
     EXPECT_EQ(stops, 5);  // 450, 900, 1350, 1800 and the end (2000), resumed with nothing left to run
     if (sets == lean) {
       EXPECT_NE(full.summary_json.find("\"kernel\":\"frictionless-norotation-undamped-monodisperse\""),
-                std::string::npos) << full.summary_json;
+                std::string::npos)
+          << full.summary_json;
     }
     EXPECT_EQ(res.state_hash, full.state_hash) << c.backend << " " << (sets.empty() ? "" : sets[0]);
     EXPECT_EQ(without_timing(res.summary_json), without_timing(full.summary_json));
   }
 }
-INSTANTIATE_TEST_SUITE_P(AllBackends, CheckpointBackends, testing::ValuesIn(backend_cases()),
-                         [](const auto& info) {
-                           std::string n = info.param.backend + "_" + std::to_string(info.param.threads);
-                           for (auto& ch : n)
-                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(AllBackends, CheckpointBackends, testing::ValuesIn(backend_cases()), [](const auto& info) {
+  std::string n = info.param.backend + "_" + std::to_string(info.param.threads);
+  for (auto& ch : n)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  return n;
+});
 
 // A checkpoint written by one backend resumes on another (they give the same bits).
 TEST(Checkpoint, ResumesOnAnotherBackend) {
@@ -204,7 +205,8 @@ TEST(Checkpoint, ResumesOnAnotherBackend) {
   for (const auto& b : list_backends())
     if (b.runs) others.push_back(b.name);
   int stops = 0;
-  const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), 500, &stops, [](const std::string&) {}, others);
+  const RunOutcome res = run_interrupted(
+      o, (d.path() / "c.h5").string(), 500, &stops, [](const std::string&) {}, others);
   ASSERT_EQ(res.status, 0);
   EXPECT_EQ(stops, 4);  // 500, 1000, 1500, 2000 (the end)
   EXPECT_EQ(res.state_hash, full.state_hash);
@@ -322,10 +324,13 @@ TEST_P(CheckpointProtocols, EveryInterruptionResumesToTheUninterruptedResult) {
   std::vector<std::string> backends;  // each resume on the next backend: they give the same bits
   for (const auto& b : list_backends())
     if (b.runs) backends.push_back(b.name);
-  const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), c.every, &stops, [&](const std::string& p) {
-    Bag b = read_checkpoint_file(p);
-    ++seen[where(b)];
-  }, backends);
+  const RunOutcome res = run_interrupted(
+      o, (d.path() / "c.h5").string(), c.every, &stops,
+      [&](const std::string& p) {
+        Bag b = read_checkpoint_file(p);
+        ++seen[where(b)];
+      },
+      backends);
   ASSERT_EQ(res.status, 0);
   EXPECT_GE(stops, 5);
   EXPECT_EQ(res.state_hash, full.state_hash);
@@ -337,21 +342,24 @@ TEST_P(CheckpointProtocols, EveryInterruptionResumesToTheUninterruptedResult) {
 }
 INSTANTIATE_TEST_SUITE_P(
     Protocols, CheckpointProtocols,
-    testing::Values(
-        ProtocolCase{"compact_phi_biaxial", kCompact,
-                     {"protocol.phi_target=0.8", "biaxial.enabled=true", "biaxial.increments=2"},
-                     900,
-                     {"compaction", "relax", "biaxial"}},
-        ProtocolCase{"compact_pressure", kCompact,
-                     {"protocol.pressure_target=0.005", "protocol.probe_every=3", "protocol.keep_states=8"},
-                     700,
-                     {"compaction", "fork", "bisection"}},
-        ProtocolCase{"pressure_curve", kCompact,
-                     {"protocol.kind=\"pressure_curve\"", "protocol.phi_targets=[0.74, 0.78]", "protocol.samples=2",
-                      "contact.mu=0"},
-                     700,
-                     {"compaction", "fork"}},
-        ProtocolCase{"relax", kGas, {"protocol.kind=\"relax\"", "protocol.max_relax_steps=1200"}, 150, {"relax"}}),
+    testing::Values(ProtocolCase{"compact_phi_biaxial",
+                                 kCompact,
+                                 {"protocol.phi_target=0.8", "biaxial.enabled=true", "biaxial.increments=2"},
+                                 900,
+                                 {"compaction", "relax", "biaxial"}},
+                    ProtocolCase{"compact_pressure",
+                                 kCompact,
+                                 {"protocol.pressure_target=0.005", "protocol.probe_every=3", "protocol.keep_states=8"},
+                                 700,
+                                 {"compaction", "fork", "bisection"}},
+                    ProtocolCase{"pressure_curve",
+                                 kCompact,
+                                 {"protocol.kind=\"pressure_curve\"", "protocol.phi_targets=[0.74, 0.78]",
+                                  "protocol.samples=2", "contact.mu=0"},
+                                 700,
+                                 {"compaction", "fork"}},
+                    ProtocolCase{
+                        "relax", kGas, {"protocol.kind=\"relax\"", "protocol.max_relax_steps=1200"}, 150, {"relax"}}),
     [](const auto& info) { return info.param.name; });
 
 // ---- bad files ----
@@ -467,7 +475,8 @@ TEST(CheckpointFiles, OtherSchemaVersionAndOutputFilesAreRefused) {
     read_checkpoint_file(o.out);
     ADD_FAILURE() << "an output file was read as a checkpoint";
   } catch (const CheckpointError& e) {
-    EXPECT_NE(std::string(e.what()).find("a jamdem output file (schema_version 2), not a checkpoint"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("a jamdem output file (schema_version 2), not a checkpoint"),
+              std::string::npos)
         << e.what();
   }
 }
@@ -492,8 +501,7 @@ print(f["meta/scene"][()].decode().splitlines()[0])
 // checkpoint with a message.
 TEST(CheckpointFiles, PlotScriptRefusesOtherSchemaAndCheckpoints) {
   TwoCheckpoints t;
-  if (!test::python_imports("h5py, matplotlib"))
-    GTEST_SKIP() << "no h5py and matplotlib for /usr/bin/python3";
+  if (!test::python_imports("h5py, matplotlib")) GTEST_SKIP() << "no h5py and matplotlib for /usr/bin/python3";
   const std::string script = (fs::path(JAMDEM_BIN).parent_path() / "jamdem_plot.py").string();
   RunOptions o = options(t.scene, {"run.steps=10"});
   o.out = (t.d.path() / "out.h5").string();
@@ -574,11 +582,10 @@ void expect_intact_after_failed_write(const test::TempDir& d, const std::string&
   const std::uint64_t step_before = bag_u64(*std::make_unique<Bag>(read_checkpoint_file(cp)), "system/step");
   std::vector<std::string> argv = prefix;
   argv.insert(argv.end(), {JAMDEM_BIN, "run", "--resume", cp, "--every-steps", "100", "--quiet"});
-  const ChildResult c = run_child(argv, {d.path().string(), (d.path() / "stdout.txt").string(),
-                                         (d.path() / "stderr.txt").string()});
+  const ChildResult c =
+      run_child(argv, {d.path().string(), (d.path() / "stdout.txt").string(), (d.path() / "stderr.txt").string()});
   const int status = c.started && c.signal == 0 ? c.exit_code : -1;
-  test::Result r{status, test::slurp(d.path() / "stdout.txt"),
-                 test::slurp(d.path() / "stderr.txt")};
+  test::Result r{status, test::slurp(d.path() / "stdout.txt"), test::slurp(d.path() / "stderr.txt")};
   EXPECT_EQ(r.rc, 3) << r.err;
   EXPECT_NE(r.err.find("checkpoint not written"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find(disk_message), std::string::npos) << r.err;

@@ -1,5 +1,5 @@
 // The command line end to end: repeatable state hashes, a head-on collision against the
-// closed-form restitution (paper.md), the HDF5 layout of --out, --help and `backends`.
+// closed-form restitution (docs/model.md), the HDF5 layout of --out, --help and `backends`.
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <sys/wait.h>
@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "backends/backend.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/state_hash.hpp"
 #include "bin_util.hpp"
 #include "test_util.hpp"
@@ -29,9 +29,9 @@ namespace fs = std::filesystem;
 namespace {
 
 using jamdem::test::Result;
-using jamdem::test::TempDir;
 using jamdem::test::run_bin;
 using jamdem::test::slurp;
+using jamdem::test::TempDir;
 
 std::string last_line(const std::string& s) {
   std::istringstream is(s);
@@ -146,8 +146,7 @@ class H5File {
   hid_t id_ = -1;
 };
 
-const char* kGasScene =
-    "[particles]\ncount = 80\nphi = 0.5\nseed = 3\nspeed = 1.0\n[run]\nsteps = 300\n";
+const char* kGasScene = "[particles]\ncount = 80\nphi = 0.5\nseed = 3\nspeed = 1.0\n[run]\nsteps = 300\n";
 
 // ---- tests ----
 
@@ -219,7 +218,7 @@ TEST(Cli, HeadOnCollisionReproducesClosedFormRestitution) {
   const double meff = m * m / (m + m);
   const double g = 0.35 / (2.0 * meff), w = std::sqrt(1.0 / meff - g * g);
   const double e_closed = std::exp(-std::numbers::pi * g / w);
-  EXPECT_NEAR(e_closed, 0.401, 5e-4);  // paper.md's number for a large-large pair
+  EXPECT_NEAR(e_closed, 0.401, 5e-4);  // docs/model.md's number for a large-large pair
 
   const double v_rel_before = 0.5 - (-0.5);
   const double e = (vx[1] - vx[0]) / v_rel_before;
@@ -260,8 +259,8 @@ TEST(Cli, OutWritesTheDocumentedHdf5Layout) {
   const auto ids = f.uints("/state/id");
   ASSERT_EQ(ids.size(), 80u);
   for (std::size_t k = 0; k < ids.size(); ++k) EXPECT_EQ(ids[k], k);
-  for (const char* n : {"/state/x", "/state/y", "/state/vx", "/state/vy", "/state/theta",
-                        "/state/omega", "/state/diameter"})
+  for (const char* n :
+       {"/state/x", "/state/y", "/state/vx", "/state/vy", "/state/theta", "/state/omega", "/state/diameter"})
     EXPECT_EQ(f.doubles(n).size(), 80u) << n;
   EXPECT_EQ(f.doubles("/state/box").size(), 4u);
   EXPECT_EQ(f.string_attr("/state", "state_hash"), j.at("state_hash"));
@@ -270,8 +269,7 @@ TEST(Cli, OutWritesTheDocumentedHdf5Layout) {
   const auto ci = f.ints("/contacts/i"), cj = f.ints("/contacts/j");
   EXPECT_EQ(std::to_string(ci.size()), j.at("n_contacts"));
   EXPECT_EQ(cj.size(), ci.size());
-  for (const char* n : {"/contacts/fn", "/contacts/ft", "/contacts/ut"})
-    EXPECT_EQ(f.doubles(n).size(), ci.size()) << n;
+  for (const char* n : {"/contacts/fn", "/contacts/ft", "/contacts/ut"}) EXPECT_EQ(f.doubles(n).size(), ci.size()) << n;
   std::size_t walls = 0;
   for (std::size_t k = 0; k < cj.size(); ++k) {
     EXPECT_GE(cj[k], -4);
@@ -284,8 +282,8 @@ TEST(Cli, OutWritesTheDocumentedHdf5Layout) {
   ASSERT_EQ(st.size(), 101u);
   EXPECT_EQ(st.front(), 0u);
   EXPECT_EQ(st.back(), 300u);
-  for (const char* n : {"/timeseries/time", "/timeseries/kinetic_energy", "/timeseries/potential_energy",
-                        "/timeseries/pressure_wall"})
+  for (const char* n :
+       {"/timeseries/time", "/timeseries/kinetic_energy", "/timeseries/potential_energy", "/timeseries/pressure_wall"})
     EXPECT_EQ(f.doubles(n).size(), st.size()) << n;
   // /scene: the resolved scene
   const std::string scene = f.string_dataset("/scene");
@@ -309,14 +307,16 @@ void expect_stored_scene_reproduces(const TempDir& d, const std::string& scene_f
   const auto again = run_bin(d, "run resolved.toml --json --quiet");
   ASSERT_EQ(again.rc, 0) << "the stored scene is not a valid input:\n" << again.err << "\n" << scene;
   EXPECT_EQ(parse_json(last_line(again.out)).at("state_hash"), parse_json(last_line(r.out)).at("state_hash"))
-      << "the stored scene does not reproduce the run:\n" << scene;
+      << "the stored scene does not reproduce the run:\n"
+      << scene;
 }
 
 TEST(Cli, StoredSceneOfAFileRunReproducesTheRun) {
   const TempDir d("resolved_file");
   d.file("pair.csv", "id,x,y,vx,vy,omega,diameter\n0,4.4,5,0.5,0.1,0,1\n1,5.6,5,-0.5,0,0.2,1\n");
-  d.file("pair.toml", "[box]\nwidth = 10\n[particles]\nfile = \"pair.csv\"\n[contact]\nmu = 0.3\n"
-                      "[run]\nsteps = 200\nintegrator = \"verlet\"\n");
+  d.file("pair.toml",
+         "[box]\nwidth = 10\n[particles]\nfile = \"pair.csv\"\n[contact]\nmu = 0.3\n"
+         "[run]\nsteps = 200\nintegrator = \"verlet\"\n");
   expect_stored_scene_reproduces(d, "pair.toml");
 }
 
@@ -411,7 +411,8 @@ TEST(CliProtocol, CompactWritesMeasurementsBiaxialPathAndJson) {
 // the spread of single small samples.
 TEST(CliProtocol, FrictionlessPressureCurveGivesPhiCNear084) {
   const TempDir d("phic");
-  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/pressure_curve_mu0.toml' --out pc.h5 --json --quiet");
+  const auto r =
+      run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/pressure_curve_mu0.toml' --out pc.h5 --json --quiet");
   ASSERT_EQ(r.rc, 0) << r.err;
   const auto j = parse_json(last_line(r.out));
   std::printf("[phi_c mu=0] fit %s +- %s, threshold %s +- %s\n", j.at("phi_c").c_str(), j.at("phi_c_error").c_str(),
@@ -437,8 +438,9 @@ TEST(CliProtocol, DefaultJobPrintsTheValuesAndDrawsThePicture) {
   if (!jamdem::test::python_imports("matplotlib, h5py"))
     GTEST_SKIP() << "/usr/bin/python3 lacks matplotlib or h5py (.ci/setup installs them)";
   const TempDir d("default_job");
-  const auto r = run_bin(d, "run --set particles.count=200 --set protocol.max_relax_steps=600 "
-                            "--set protocol.pressure_target=0.01 --set biaxial.increments=2 --json");
+  const auto r = run_bin(d,
+                         "run --set particles.count=200 --set protocol.max_relax_steps=600 "
+                         "--set protocol.pressure_target=0.01 --set biaxial.increments=2 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   for (const char* k : {"packing", "phi", "Z", "psi_6", "biaxial", "E ", "nu", "wall time"})
     EXPECT_NE(r.out.find(k), std::string::npos) << k << " missing from:\n" << r.out;
@@ -451,7 +453,6 @@ TEST(CliProtocol, DefaultJobPrintsTheValuesAndDrawsThePicture) {
 }
 
 }  // namespace
-
 
 // Command-line errors are bad input for every subcommand: exit 2 and a message that names
 // the problem, never CLI11's own codes (105-109); --help still exits 0.

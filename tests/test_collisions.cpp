@@ -1,5 +1,5 @@
 // Binary head-on collisions against the closed form of the linear spring-dashpot
-// (paper.md, "Binary collisions with this law"):
+// (docs/model.md, "Contact law"):
 //   meff = m_i m_j / (m_i + m_j)  (wall: meff = m_i),  m = pi d^2 / 4,
 //   g = eta_n / (2 meff),  w = sqrt(k_n / meff - g^2),
 //   e = exp(-pi g / w),  contact time t_c = pi / w.
@@ -62,11 +62,16 @@ constexpr double kSmall = 1.0 / 1.4;
 
 const char* pair_name(Pair p) {
   switch (p) {
-    case Pair::LargeLarge: return "LargeLarge";
-    case Pair::SmallSmall: return "SmallSmall";
-    case Pair::LargeSmall: return "LargeSmall";
-    case Pair::LargeWall: return "LargeWall";
-    default: return "SmallWall";
+    case Pair::LargeLarge:
+      return "LargeLarge";
+    case Pair::SmallSmall:
+      return "SmallSmall";
+    case Pair::LargeSmall:
+      return "LargeSmall";
+    case Pair::LargeWall:
+      return "LargeWall";
+    default:
+      return "SmallWall";
   }
 }
 
@@ -77,11 +82,16 @@ bool is_wall(Pair p) { return p == Pair::LargeWall || p == Pair::SmallWall; }
 // Diameters of the two partners (d_j = 0 for a wall).
 std::pair<double, double> diameters(Pair p) {
   switch (p) {
-    case Pair::LargeLarge: return {kLarge, kLarge};
-    case Pair::SmallSmall: return {kSmall, kSmall};
-    case Pair::LargeSmall: return {kLarge, kSmall};
-    case Pair::LargeWall: return {kLarge, 0.0};
-    default: return {kSmall, 0.0};
+    case Pair::LargeLarge:
+      return {kLarge, kLarge};
+    case Pair::SmallSmall:
+      return {kSmall, kSmall};
+    case Pair::LargeSmall:
+      return {kLarge, kSmall};
+    case Pair::LargeWall:
+      return {kLarge, 0.0};
+    default:
+      return {kSmall, 0.0};
   }
 }
 
@@ -93,19 +103,18 @@ test::Closed expected(Pair p, const ContactParams& law) {
 }
 
 struct Measured {
-  double e;            // restitution from velocities well after the contact ended
-  double t_interp;     // contact time, overlap zero-crossings interpolated linearly
-  double t_steps;      // (number of steps whose end state overlaps) * dt
-  int contact_steps;   // that number
-  double max_vy;       // largest |transverse velocity| seen (must stay 0: head-on)
-  double max_omega;    // largest |omega| seen (must stay 0: no tangential force)
+  double e;               // restitution from velocities well after the contact ended
+  double t_interp;        // contact time, overlap zero-crossings interpolated linearly
+  double t_steps;         // (number of steps whose end state overlaps) * dt
+  int contact_steps;      // that number
+  double max_vy;          // largest |transverse velocity| seen (must stay 0: head-on)
+  double max_omega;       // largest |omega| seen (must stay 0: no tangential force)
   test::HashTrace trace;  // state_hash after every step
 };
 
 // One head-on collision at relative speed 1. The initial gap is (10 + phase) dt in time,
 // so that the contact begins at the fraction `phase` of a step.
-Measured collide(Pair pair, IntegratorKind kind, double dt, double phase,
-                 const test::BackendConfig& config) {
+Measured collide(Pair pair, IntegratorKind kind, double dt, double phase, const test::BackendConfig& config) {
   const auto [di, dj] = diameters(pair);
   test::Setup st;
   st.integrator = kind;
@@ -190,21 +199,18 @@ TEST(CollisionClosedForm, MatchesPaperNumbers) {
 }
 
 // On a backend other than scalar, also the scalar run of the same collision, and its bits.
-Measured collide_checked(Pair pair, IntegratorKind kind, double dt, double phase,
-                         const test::BackendConfig& config) {
+Measured collide_checked(Pair pair, IntegratorKind kind, double dt, double phase, const test::BackendConfig& config) {
   Measured m = collide(pair, kind, dt, phase, config);
   if (!test::is_reference(config)) {
     char what[96];
     std::snprintf(what, sizeof what, "%s %s dt=%g phase %.6f", pair_name(pair),
                   kind == IntegratorKind::Adams ? "Adams" : "Verlet", dt, phase);
-    test::expect_same_bits(m.trace, collide(pair, kind, dt, phase, test::reference_config()).trace,
-                           config, what);
+    test::expect_same_bits(m.trace, collide(pair, kind, dt, phase, test::reference_config()).trace, config, what);
   }
   return m;
 }
 
-class HeadOn
-    : public test::OnEveryBackend<std::tuple<Pair, IntegratorKind, test::BackendConfig>> {};
+class HeadOn : public test::OnEveryBackend<std::tuple<Pair, IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(HeadOn, RestitutionAndContactTimeConvergeToClosedForm) {
   const auto [pair, kind, config] = GetParam();
@@ -221,8 +227,8 @@ TEST_P(HeadOn, RestitutionAndContactTimeConvergeToClosedForm) {
   std::printf(
       "[collision] %s %-10s %-6s dt=0.022 phase 0.5: e=%.6f (closed %.6f, rel err %.2e), "
       "t_c=%.5f (closed %.5f), %d steps with overlap\n",
-      test::describe(config).c_str(), pair_name(pair), kind_name, mid.e, ref.e, mid_err,
-      mid.t_interp, ref.t_contact, mid.contact_steps);
+      test::describe(config).c_str(), pair_name(pair), kind_name, mid.e, ref.e, mid_err, mid.t_interp, ref.t_contact,
+      mid.contact_steps);
   EXPECT_LT(mid_err, 0.02);
 
   // The force jumps where the contact begins and ends: the dashpot term eta_n v^n is not
@@ -265,8 +271,8 @@ TEST_P(HeadOn, RestitutionAndContactTimeConvergeToClosedForm) {
     std::printf(
         "[collision] %s %-10s %-6s dt=%-7g e in [%.6f, %.6f] (closed %.6f): rel err max "
         "%.2e, phase mean %+.2e; t_c rel err max %.2e; %d-%d steps with overlap\n",
-        test::describe(config).c_str(), pair_name(pair), kind_name, dt, e_lo, e_hi, ref.e, max_e[k],
-        mean_e[k], max_t[k], n_lo, n_hi);
+        test::describe(config).c_str(), pair_name(pair), kind_name, dt, e_lo, e_hi, ref.e, max_e[k], mean_e[k],
+        max_t[k], n_lo, n_hi);
     // First-order bound of the jump error (with room for the smooth truncation error).
     EXPECT_LT(max_e[k], 1.5 * law.eta_n * dt / meff) << "dt = " << dt;
   }
@@ -292,16 +298,15 @@ TEST_P(HeadOn, RestitutionAndContactTimeConvergeToClosedForm) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    PairsAndIntegrators, HeadOn,
-    ::testing::Combine(::testing::Values(Pair::LargeLarge, Pair::SmallSmall, Pair::LargeSmall,
-                                         Pair::LargeWall, Pair::SmallWall),
-                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
-                       ::testing::ValuesIn(test::each_backend())),
-    [](const auto& info) {
-      return std::string(pair_name(std::get<0>(info.param))) +
-             (std::get<1>(info.param) == IntegratorKind::Adams ? "_Adams_" : "_Verlet_") +
-             test::config_name(std::get<2>(info.param));
-    });
+INSTANTIATE_TEST_SUITE_P(PairsAndIntegrators, HeadOn,
+                         ::testing::Combine(::testing::Values(Pair::LargeLarge, Pair::SmallSmall, Pair::LargeSmall,
+                                                              Pair::LargeWall, Pair::SmallWall),
+                                            ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
+                                            ::testing::ValuesIn(test::each_backend())),
+                         [](const auto& info) {
+                           return std::string(pair_name(std::get<0>(info.param))) +
+                                  (std::get<1>(info.param) == IntegratorKind::Adams ? "_Adams_" : "_Verlet_") +
+                                  test::config_name(std::get<2>(info.param));
+                         });
 
 }  // namespace

@@ -25,8 +25,8 @@
 #include <string>
 #include <tuple>
 
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "energy_gas.hpp"
 #include "test_util.hpp"
 
@@ -65,17 +65,13 @@ struct PairRun {
 
 // An oblique collision of a large disk (id 0, spinning) into a small one (id 1), away from
 // the walls. Runs until 20 steps after the contact ended.
-PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt,
-                       const test::BackendConfig& config) {
+PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt, const test::BackendConfig& config) {
   test::Setup st;
   st.law = law;
   st.integrator = kind;
   st.dt = dt;
   System s;
-  test::make_system(s,
-                    {{0, 8.0, 10.0, 1.0, 0.1, 0.5, 1.0},
-                     {1, 9.3, 10.35, -0.2, 0.0, -0.3, 1.0 / 1.4}},
-                    st);
+  test::make_system(s, {{0, 8.0, 10.0, 1.0, 0.1, 0.5, 1.0}, {1, 9.3, 10.35, -0.2, 0.0, -0.3, 1.0 / 1.4}}, st);
   auto backend = test::backend_for(config);
   PairRun r;
   r.before = totals(s);
@@ -106,8 +102,7 @@ PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt,
   EXPECT_TRUE(began) << "no contact";
   EXPECT_EQ(after, 21) << "the contact never ended";
   for (std::size_t i = 0; i < s.p.n; ++i)
-    for (int w = 0; w < kNumWalls; ++w)
-      EXPECT_GT(s.box.wall_distance(w, s.p.x[i], s.p.y[i]), 0.5 * s.p.diameter[i]);
+    for (int w = 0; w < kNumWalls; ++w) EXPECT_GT(s.box.wall_distance(w, s.p.x[i], s.p.y[i]), 0.5 * s.p.diameter[i]);
   r.after = totals(s);
   r.dw0 = s.p.omega[test::slot_of(s, 0)] - w0;
   r.dw1 = s.p.omega[test::slot_of(s, 1)] - w1;
@@ -116,20 +111,18 @@ PairRun pair_collision(const ContactParams& law, IntegratorKind kind, double dt,
 
 // pair_collision() on config and, on a backend other than scalar, the scalar run of the same
 // case (`what`), whose bits it must give.
-PairRun pair_collision_checked(const char* what, const ContactParams& law, IntegratorKind kind,
-                               double dt, const test::BackendConfig& config) {
+PairRun pair_collision_checked(const char* what, const ContactParams& law, IntegratorKind kind, double dt,
+                               const test::BackendConfig& config) {
   PairRun r = pair_collision(law, kind, dt, config);
   if (!test::is_reference(config))
-    test::expect_same_bits(r.trace, pair_collision(law, kind, dt, test::reference_config()).trace,
-                           config,
+    test::expect_same_bits(r.trace, pair_collision(law, kind, dt, test::reference_config()).trace, config,
                            std::string(what) + " " + name(kind) + " dt=" + std::to_string(dt));
   return r;
 }
 
 std::string integrator_and_backend(
     const testing::TestParamInfo<std::tuple<IntegratorKind, test::BackendConfig>>& info) {
-  return std::string(name(std::get<0>(info.param))) + "_" +
-         test::config_name(std::get<1>(info.param));
+  return std::string(name(std::get<0>(info.param))) + "_" + test::config_name(std::get<1>(info.param));
 }
 
 std::string backend_name(const testing::TestParamInfo<test::BackendConfig>& info) {
@@ -138,8 +131,7 @@ std::string backend_name(const testing::TestParamInfo<test::BackendConfig>& info
 
 // ---- (a) linear momentum --------------------------------------------------------------
 
-class MomentumPair
-    : public test::OnEveryBackend<std::tuple<IntegratorKind, test::BackendConfig>> {};
+class MomentumPair : public test::OnEveryBackend<std::tuple<IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(MomentumPair, FrictionalObliqueImpactKeepsMomentumToRoundOff) {
   const auto [kind, config] = GetParam();
@@ -150,8 +142,8 @@ TEST_P(MomentumPair, FrictionalObliqueImpactKeepsMomentumToRoundOff) {
   std::printf(
       "[momentum] %s %-6s P (%.15f, %.15f) -> (%.15f, %.15f): |dP| = %.2e, relative "
       "%.2e; spin changes %.4f, %.4f; %d contact evals\n",
-      test::describe(config).c_str(), name(kind), r.before.px, r.before.py, r.after.px, r.after.py,
-      dp, rel, r.dw0, r.dw1, r.contact_evals);
+      test::describe(config).c_str(), name(kind), r.before.px, r.before.py, r.after.px, r.after.py, dp, rel, r.dw0,
+      r.dw1, r.contact_evals);
   // The collision did something (friction spun both disks), and momentum is unchanged.
   ASSERT_GT(r.contact_evals, 10);
   EXPECT_GT(std::fabs(r.dw0), 1e-3);
@@ -160,8 +152,7 @@ TEST_P(MomentumPair, FrictionalObliqueImpactKeepsMomentumToRoundOff) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Conservation, MomentumPair,
-                         ::testing::Combine(::testing::Values(IntegratorKind::Adams,
-                                                              IntegratorKind::Verlet),
+                         ::testing::Combine(::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
                                             ::testing::ValuesIn(test::each_backend())),
                          integrator_and_backend);
 
@@ -173,8 +164,7 @@ TEST_P(AngularMomentum, FrictionlessVerletKeepsItToRoundOff) {
   const test::BackendConfig& config = GetParam();
   ContactParams law;
   law.mu = 0.0;
-  const PairRun r =
-      pair_collision_checked("frictionless", law, IntegratorKind::Verlet, 0.022, config);
+  const PairRun r = pair_collision_checked("frictionless", law, IntegratorKind::Verlet, 0.022, config);
   const double rel = std::fabs(r.after.l - r.before.l) / r.before.l_scale;
   std::printf("[angular momentum] %s frictionless Verlet: L %.15f -> %.15f, relative %.2e\n",
               test::describe(config).c_str(), r.before.l, r.after.l, rel);
@@ -191,12 +181,10 @@ TEST_P(AngularMomentum, FrictionlessAdamsErrorShrinksWithDt) {
   const double dts[] = {0.022, 0.011, 0.0055};
   double rel[3];
   for (int k = 0; k < 3; ++k) {
-    const PairRun r =
-        pair_collision_checked("frictionless", law, IntegratorKind::Adams, dts[k], config);
+    const PairRun r = pair_collision_checked("frictionless", law, IntegratorKind::Adams, dts[k], config);
     rel[k] = std::fabs(r.after.l - r.before.l) / r.before.l_scale;
-    std::printf(
-        "[angular momentum] %s frictionless Adams dt=%-7g L %.15f -> %.15f, relative %.2e\n",
-        test::describe(config).c_str(), dts[k], r.before.l, r.after.l, rel[k]);
+    std::printf("[angular momentum] %s frictionless Adams dt=%-7g L %.15f -> %.15f, relative %.2e\n",
+                test::describe(config).c_str(), dts[k], r.before.l, r.after.l, rel[k]);
     ASSERT_GT(r.contact_evals, 10);
   }
   // A truncation error, not round-off, and of high order: the jumps of the dashpot force
@@ -216,8 +204,7 @@ TEST_P(AngularMomentum, ContactPointArmVerletKeepsItToRoundOff) {
   const test::BackendConfig& config = GetParam();
   ContactParams law;  // mu = 0.4
   law.torque_arm = TorqueArm::ContactPoint;
-  const PairRun r =
-      pair_collision_checked("contact-point arm", law, IntegratorKind::Verlet, 0.022, config);
+  const PairRun r = pair_collision_checked("contact-point arm", law, IntegratorKind::Verlet, 0.022, config);
   const double rel = std::fabs(r.after.l - r.before.l) / r.before.l_scale;
   std::printf(
       "[angular momentum] %s mu=0.4 contact-point arm Verlet: L %.15f -> %.15f, relative "
@@ -228,11 +215,9 @@ TEST_P(AngularMomentum, ContactPointArmVerletKeepsItToRoundOff) {
   EXPECT_LT(rel, 1e-13);
 }
 
-INSTANTIATE_TEST_SUITE_P(Conservation, AngularMomentum, ::testing::ValuesIn(test::each_backend()),
-                         backend_name);
+INSTANTIATE_TEST_SUITE_P(Conservation, AngularMomentum, ::testing::ValuesIn(test::each_backend()), backend_name);
 
-class HalfDiameterArm
-    : public test::OnEveryBackend<std::tuple<IntegratorKind, test::BackendConfig>> {};
+class HalfDiameterArm : public test::OnEveryBackend<std::tuple<IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(HalfDiameterArm, AngularMomentumChangesByTheCouple) {
   const auto [kind, config] = GetParam();
@@ -256,29 +241,25 @@ TEST_P(HalfDiameterArm, AngularMomentumChangesByTheCouple) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Conservation, HalfDiameterArm,
-                         ::testing::Combine(::testing::Values(IntegratorKind::Adams,
-                                                              IntegratorKind::Verlet),
+                         ::testing::Combine(::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
                                             ::testing::ValuesIn(test::each_backend())),
                          integrator_and_backend);
 
 // ---- (d) energy of an elastic, frictionless gas ----------------------------------------
 
-void check_energy_gas(IntegratorKind kind, std::uint64_t steps, double bound,
-                      const test::BackendConfig& config) {
+void check_energy_gas(IntegratorKind kind, std::uint64_t steps, double bound, const test::BackendConfig& config) {
   const char* integrator = kind == IntegratorKind::Adams ? "adams" : "verlet";
   const test::EnergyRun r = test::energy_gas(config, integrator, "0.022", steps);
   std::printf(
       "[energy] %s %-6s %llu steps: E0 = %.6f, max |E-E0|/E0 = %.3e, final (E-E0)/E0 = "
       "%+.3e, %.1f s\n",
-      test::describe(config).c_str(), name(kind), static_cast<unsigned long long>(r.steps), r.e0,
-      r.max_dev, r.final_dev, r.seconds);
+      test::describe(config).c_str(), name(kind), static_cast<unsigned long long>(r.steps), r.e0, r.max_dev,
+      r.final_dev, r.seconds);
   EXPECT_GT(r.e0, 0.0);
   EXPECT_LT(r.max_dev, bound);
   if (!test::is_reference(config)) {
-    const test::EnergyRun ref =
-        test::energy_gas(test::reference_config(), integrator, "0.022", steps);
-    test::expect_same_bits(r.trace, ref.trace, config,
-                           std::string("the elastic gas, ") + name(kind));
+    const test::EnergyRun ref = test::energy_gas(test::reference_config(), integrator, "0.022", steps);
+    test::expect_same_bits(r.trace, ref.trace, config, std::string("the elastic gas, ") + name(kind));
     // The energies come from observe(), whose reductions have a fixed order: the same bits.
     EXPECT_EQ(r.e0, ref.e0);
     EXPECT_EQ(r.max_dev, ref.max_dev);
@@ -306,11 +287,6 @@ class Energy : public test::OnEveryBackend<test::BackendConfig> {};
 // centres cross. Of the steps where E jumped by more than 5e-5 E0 (Verlet, first 2e4
 // steps), 96% had a pair closer than 0.07 of its contact distance (73% of all steps do).
 // Bounds: about twice the measured values.
-TEST_P(Energy, ElasticGasVerlet5e4Steps) {
-  check_energy_gas(IntegratorKind::Verlet, 50000, 6e-3, GetParam());
-}
-TEST_P(Energy, ElasticGasAdams5e4Steps) {
-  check_energy_gas(IntegratorKind::Adams, 50000, 8e-2, GetParam());
-}
-INSTANTIATE_TEST_SUITE_P(Conservation, Energy, ::testing::ValuesIn(test::each_backend()),
-                         backend_name);
+TEST_P(Energy, ElasticGasVerlet5e4Steps) { check_energy_gas(IntegratorKind::Verlet, 50000, 6e-3, GetParam()); }
+TEST_P(Energy, ElasticGasAdams5e4Steps) { check_energy_gas(IntegratorKind::Adams, 50000, 8e-2, GetParam()); }
+INSTANTIATE_TEST_SUITE_P(Conservation, Energy, ::testing::ValuesIn(test::each_backend()), backend_name);

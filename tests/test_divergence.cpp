@@ -1,4 +1,4 @@
-// The first-divergence tool (driver/divergence.hpp, bench jamdem_divergence): backends that
+// The first-divergence tool (driver/studies/divergence.hpp, bench jamdem_divergence): backends that
 // agree give no divergence and the same state_hash as plain runs; a one-ulp change planted
 // in copy b (std::nextafter, through DivergenceOptions::perturb_b) is named exactly: its
 // step, phase, particle id and field.
@@ -11,10 +11,10 @@
 #include <string>
 
 #include "backends/backend.hpp"
-#include "driver/divergence.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
-#include "driver/spawn.hpp"
+#include "driver/studies/divergence.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
+#include "driver/base/spawn.hpp"
 #include "kernels/state_hash.hpp"
 #include "bin_util.hpp"
 #include "test_util.hpp"
@@ -28,8 +28,9 @@ constexpr std::uint64_t kSteps = 300;
 // A small frictional gas that collides from the start: 300 disks at phi = 0.5, speed 1,
 // mu = 0.4, walls; the list is rebuilt (and storage reordered) many times in 300 steps.
 std::string small_scene(const char* integrator = "adams") {
-  return std::string("[particles]\ncount = 300\nphi = 0.5\nspeed = 1.0\nseed = 3\n"
-                     "[contact]\nmu = 0.4\n[run]\nadams_order = 3\nintegrator = \"") +
+  return std::string(
+             "[particles]\ncount = 300\nphi = 0.5\nspeed = 1.0\nseed = 3\n"
+             "[contact]\nmu = 0.4\n[run]\nadams_order = 3\nintegrator = \"") +
          integrator + "\"\nsteps = 300\n";
 }
 
@@ -319,8 +320,8 @@ TEST(Divergence, CommandLine) {
   const std::string scene = dir.file("gas.toml", small_scene());
   auto run = [&](std::vector<std::string> args) {
     args.insert(args.begin(), JAMDEM_DIVERGENCE_BIN);
-    const auto c = run_child(args, {dir.path().string(), (dir.path() / "out.txt").string(),
-                                    (dir.path() / "err.txt").string()});
+    const auto c =
+        run_child(args, {dir.path().string(), (dir.path() / "out.txt").string(), (dir.path() / "err.txt").string()});
     test::Result r;
     r.rc = c.started && c.signal == 0 ? c.exit_code : -1;
     r.out = test::slurp(dir.path() / "out.txt");
@@ -333,8 +334,10 @@ TEST(Divergence, CommandLine) {
 
   auto planted = run({scene, "--a", "scalar", "--b", "omp:2", "--plant-ulp", "80:forces:17:fy"});
   EXPECT_EQ(planted.rc, 1) << planted.out << planted.err;
-  EXPECT_NE(planted.out.find("first divergence at step 80 (System::step 79 -> 80), after phase forces: particle 17, field fy"),
-            std::string::npos) << planted.out;
+  EXPECT_NE(planted.out.find(
+                "first divergence at step 80 (System::step 79 -> 80), after phase forces: particle 17, field fy"),
+            std::string::npos)
+      << planted.out;
 
   auto end_only = run({scene, "--a", "scalar", "--b", "scalar", "--end-of-step", "--plant-ulp", "80:forces:17:fy"});
   EXPECT_EQ(end_only.rc, 1) << end_only.out << end_only.err;

@@ -1,15 +1,15 @@
-// One error base and one exit-status table (driver/errors.hpp, README "Exit status"):
+// One error base and one exit-status table (driver/base/errors.hpp, README "Exit status"):
 // every error the driver throws is a jamdem::Error with the status of its kind.
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <sstream>
 
-#include "driver/atomic_file.hpp"
-#include "driver/checkpoint.hpp"
-#include "driver/h5.hpp"
-#include "driver/protocol.hpp"
-#include "driver/scene.hpp"
+#include "driver/base/atomic_file.hpp"
+#include "driver/output/checkpoint.hpp"
+#include "driver/base/h5.hpp"
+#include "driver/protocol/protocol.hpp"
+#include "driver/scene/scene.hpp"
 
 using namespace jamdem;
 

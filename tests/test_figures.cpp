@@ -1,4 +1,4 @@
-// `jamdem figures` (driver/figures.hpp, docs/results.md) on its smoke profile: the sweeps
+// `jamdem figures` (driver/studies/figures.hpp, docs/results.md) on its smoke profile: the sweeps
 // run, the figures and tables appear with numbers in them, and a second call reuses the
 // result files instead of running again.
 #include <gtest/gtest.h>
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "driver/figures.hpp"
+#include "driver/studies/figures.hpp"
 #include "tests/bin_util.hpp"
 
 using namespace jamdem;
@@ -48,8 +48,7 @@ std::vector<std::string> row_cells(const std::string& line) {
 
 // The table of docs/results.md whose first heading is `first_heading`: its rows, in order,
 // each a map from column heading to cell.
-std::vector<std::map<std::string, std::string>> doc_table(const std::string& md,
-                                                          const std::string& first_heading) {
+std::vector<std::map<std::string, std::string>> doc_table(const std::string& md, const std::string& first_heading) {
   std::vector<std::map<std::string, std::string>> rows;
   std::istringstream in(md);
   std::string line;
@@ -59,8 +58,8 @@ std::vector<std::map<std::string, std::string>> doc_table(const std::string& md,
       if (line.rfind("| " + first_heading + " |", 0) == 0) head = row_cells(line);
       continue;
     }
-    if (line.rfind("|", 0) != 0) break;              // the table ends
-    if (line.rfind("|---", 0) == 0) continue;         // the separator
+    if (line.rfind("|", 0) != 0) break;        // the table ends
+    if (line.rfind("|---", 0) == 0) continue;  // the separator
     const auto c = row_cells(line);
     std::map<std::string, std::string> row;
     for (std::size_t k = 0; k < head.size() && k < c.size(); ++k) row[head[k]] = c[k];
@@ -186,7 +185,8 @@ TEST(Figures, ProfilesAreWhatTheDocsSay) {
   const auto q = figures_profile("quick");
   const std::string targets = doc_match(md, R"(relaxed forks at ([^|]*targets[^|]*\d))", "targets");
   EXPECT_EQ(q.phi_targets.size(), doc_number(doc_match(targets, R"(^(\d+) targets)", "targets"), "targets")) << targets;
-  EXPECT_EQ(q.phi_targets.front(), doc_number(doc_match(targets, R"(phi = ([\d.]+) \.\.)", "targets"), "targets")) << targets;
+  EXPECT_EQ(q.phi_targets.front(), doc_number(doc_match(targets, R"(phi = ([\d.]+) \.\.)", "targets"), "targets"))
+      << targets;
   EXPECT_EQ(q.phi_targets.back(), doc_number(doc_match(targets, R"(\.\. ([\d.]+)$)", "targets"), "targets")) << targets;
   EXPECT_EQ(q.biaxial_increments, doc_number(doc_match(md, R"(in (\d+) increments)", "increments"), "increments"));
 }

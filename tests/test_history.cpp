@@ -20,8 +20,8 @@
 #include <vector>
 
 #include "backends/backend.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/contact_history.hpp"
 #include "kernels/state_hash.hpp"
 #include "kernels/system.hpp"
@@ -305,9 +305,9 @@ TEST(ContactHistory, BatchesMatchSingleOperations) {
     ASSERT_EQ(found[n], f ? 1 : 0) << n;
     ASSERT_EQ(std::bit_cast<std::uint64_t>(got[n]), std::bit_cast<std::uint64_t>(f ? u : 0.0)) << n;
   }
-  EXPECT_EQ(got[10], vals[10]);        // first batch's value
-  EXPECT_EQ(got[600], vals[600]);      // kept: present before the second batch
-  EXPECT_EQ(got[1500], other[1500]);   // new in the second batch
+  EXPECT_EQ(got[10], vals[10]);       // first batch's value
+  EXPECT_EQ(got[600], vals[600]);     // kept: present before the second batch
+  EXPECT_EQ(got[1500], other[1500]);  // new in the second batch
   EXPECT_EQ(found[2500], 0);
 }
 
@@ -532,8 +532,7 @@ struct Channel {
     s.box = Box{0.0, 20.0, 0.0, 1.97};
   }
   std::set<std::uint64_t> expected_keys() const {
-    return {pair_key(kBottom, kTop), wall_key(kBottom, 2), wall_key(kTop, 3), wall_key(kBig, 2),
-            wall_key(kBig, 3)};
+    return {pair_key(kBottom, kTop), wall_key(kBottom, 2), wall_key(kTop, 3), wall_key(kBig, 2), wall_key(kBig, 3)};
   }
 };
 
@@ -626,8 +625,7 @@ TEST_P(SlidingHistory, RebuildEveryStepMatchesRareRebuilds) {
     EXPECT_NEAR(hb[k].second, ha[k].second, 1e-12 * (1 + std::fabs(ha[k].second))) << "key " << ha[k].first;
 }
 
-INSTANTIATE_TEST_SUITE_P(Integrators, SlidingHistory,
-                         ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
+INSTANTIATE_TEST_SUITE_P(Integrators, SlidingHistory, ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
                          [](const auto& info) {
                            return std::string(info.param == IntegratorKind::Adams ? "Adams" : "Verlet");
                          });
@@ -636,9 +634,8 @@ INSTANTIATE_TEST_SUITE_P(Integrators, SlidingHistory,
 // every checkpoint. Values agree to round-off; whether they are bit-identical depends on
 // whether the summation order changed, which is reported (not asserted).
 TEST(ReorderedRun, SameContactKeysAsUnreordered) {
-  const Scene sc = parse_scene(
-      "[particles]\ncount = 300\nphi = 0.5\nseed = 4\nspeed = 1.0\n[run]\nsteps = 400\n",
-      "reorder.toml", {});
+  const Scene sc = parse_scene("[particles]\ncount = 300\nphi = 0.5\nseed = 4\nspeed = 1.0\n[run]\nsteps = 400\n",
+                               "reorder.toml", {});
   System a, b;
   build_system(sc, a);
   build_system(sc, b);
@@ -670,9 +667,10 @@ TEST(ReorderedRun, SameContactKeysAsUnreordered) {
   EXPECT_GT(contacts_seen, 100u) << "the gas should have contacts to compare";
   EXPECT_LT(max_du, 1e-9);
   EXPECT_LT(max_dx, 1e-9);
-  std::printf("[reorder] reorder_every 1 vs 0, 300 disks, 400 steps: contact keys equal at %zu/%zu "
-              "checkpoints; bit-identical state+history at %zu; max |du^t| = %.3g, max |dx| = %.3g\n",
-              checkpoints, checkpoints, checkpoints_bit_equal, max_du, max_dx);
+  std::printf(
+      "[reorder] reorder_every 1 vs 0, 300 disks, 400 steps: contact keys equal at %zu/%zu "
+      "checkpoints; bit-identical state+history at %zu; max |du^t| = %.3g, max |dx| = %.3g\n",
+      checkpoints, checkpoints, checkpoints_bit_equal, max_du, max_dx);
   RecordProperty("bit_equal_checkpoints", static_cast<int>(checkpoints_bit_equal));
 }
 

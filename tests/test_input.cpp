@@ -16,8 +16,8 @@
 #include <vector>
 
 #include "backends/backend.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "bin_util.hpp"
 #include "kernels/system.hpp"
 
@@ -27,10 +27,9 @@ namespace fs = std::filesystem;
 namespace {
 
 using jamdem::test::Result;
-using jamdem::test::TempDir;
 using jamdem::test::run_bin;
 using jamdem::test::slurp;
-
+using jamdem::test::TempDir;
 
 // The message of the InputError f throws (a failure if it throws nothing or something else).
 template <class F>
@@ -88,7 +87,7 @@ TEST(InputScene, WrongTypes) {
 }
 
 // BUG (reported, not fixed here): docs/scenes.md promises the allowed range for a wrong
-// type too, but Reader::real / Reader::integer (driver/scene.cpp) only say "expected a
+// type too, but Reader::real / Reader::integer (driver/scene/scene.cpp) only say "expected a
 // number, got string". Enable when fixed.
 TEST(InputScene, WrongTypeMessagesNameTheAllowedRange) {
   expect_all(scene_error("[run]\ndt = \"fast\"\n"), {"bad.toml:2", "run.dt", "(0, inf)"});
@@ -106,7 +105,8 @@ TEST(InputScene, ValuesOutOfRange) {
   expect_all(scene_error("[particles]\nphi = 1.2\n"), {"bad.toml:2", "particles.phi", "(0, 1)"});
   expect_all(scene_error("[particles]\nfractions = [0.5, 1.5]\n"), {"bad.toml:2", "particles.fractions", "[0, 1]"});
   expect_all(scene_error("[particles]\ndiameters = [1.0, -0.5]\n"), {"bad.toml:2", "particles.diameters", "(0, inf)"});
-  expect_all(scene_error("[run]\nintegrator = \"euler\"\n"), {"bad.toml:2", "run.integrator", "euler", "adams", "verlet"});
+  expect_all(scene_error("[run]\nintegrator = \"euler\"\n"),
+             {"bad.toml:2", "run.integrator", "euler", "adams", "verlet"});
   expect_all(scene_error("[contact]\nslip = \"sticky\"\n"), {"bad.toml:2", "contact.slip", "literal", "truncate"});
 }
 
@@ -123,8 +123,7 @@ TEST(InputScene, NanAndInfLiterals) {
     expect_all(m, {"bad.toml:3", "run.dt", "not finite", "(0, inf)"});
   }
   expect_all(scene_error("[contact]\nkn = inf\n"), {"bad.toml:2", "contact.kn", "not finite"});
-  expect_all(scene_error("[particles]\ndiameters = [1.0, nan]\n"),
-             {"bad.toml:2", "particles.diameters", "not finite"});
+  expect_all(scene_error("[particles]\ndiameters = [1.0, nan]\n"), {"bad.toml:2", "particles.diameters", "not finite"});
   expect_all(scene_error("", {"run.dt=nan"}), {"--set run.dt=nan", "run.dt", "not finite"});
 }
 
@@ -155,8 +154,8 @@ TEST(InputScene, SetOfAnUnknownSectionNamesTheSet) {
 
 TEST(InputScene, OverDeterminedBox) {
   const auto m = scene_error("[box]\nwidth = 20\n[particles]\ncount = 100\nphi = 0.4\n");
-  expect_all(m, {"bad.toml:5", "particles.phi", "over-determine", "box.width", "particles.count",
-                 "give two of the three"});
+  expect_all(
+      m, {"bad.toml:5", "particles.phi", "over-determine", "box.width", "particles.count", "give two of the three"});
   // any two of the three are fine
   EXPECT_NO_THROW(parse_scene("[box]\nwidth = 20\n[particles]\ncount = 100\n", "ok.toml", {}));
   EXPECT_NO_THROW(parse_scene("[box]\nwidth = 20\n[particles]\nphi = 0.4\n", "ok.toml", {}));
@@ -203,8 +202,10 @@ struct CsvCase {
   std::string csv_path;
   Scene scene;
   CsvCase(const std::string& csv, const std::string& extra = "", bool write_csv = true) {
-    if (write_csv) csv_path = dir.file("p.csv", csv);
-    else csv_path = (dir.path() / "p.csv").string();
+    if (write_csv)
+      csv_path = dir.file("p.csv", csv);
+    else
+      csv_path = (dir.path() / "p.csv").string();
     scene = parse_scene("[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\n" + extra,
                         (dir.path() / "scene.toml").string(), {}, dir.path().string());
   }
@@ -353,9 +354,10 @@ TEST(InputProtocol, KeysAreCheckedPerKind) {
   expect_all(scene_error("[protocol]\nkind = \"pressure_curve\"\nphi_targets = [0.8, \"x\"]\n"),
              {"bad.toml:3", "protocol.phi_targets", "expected a number"});
   expect_all(input_error([] {
-               parse_scene("[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\n[protocol]\nkind = \"pressure_curve\"\n"
-                           "phi_targets = [0.8]\nsamples = 2\n",
-                           "bad.toml", {});
+               parse_scene(
+                   "[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\n[protocol]\nkind = \"pressure_curve\"\n"
+                   "phi_targets = [0.8]\nsamples = 2\n",
+                   "bad.toml", {});
              }),
              {"bad.toml:8", "protocol.samples", "particles.file"});
   // the biaxial test follows compact or relax
@@ -369,8 +371,8 @@ TEST(InputProtocol, KeysAreCheckedPerKind) {
 
 TEST(InputProtocol, RatesAndBoxResolve) {
   Scene s = parse_scene("[protocol]\nkind = \"compact\"\nphi_target = 0.8\n", "ok.toml", {});
-  EXPECT_NEAR(s.width, 34.440, 5e-4);  // paper.md: W0 = 34.440 for N = 1000 at phi = 0.5
-  EXPECT_NEAR(s.protocol.delta_tau, 1.452e-3 / 1.42e-3, 1e-3);  // paper.md: delta_tau = 1.452e-3 / eps_dot
+  EXPECT_NEAR(s.width, 34.440, 5e-4);                           // docs/model.md: W0 = 34.440 for N = 1000 at phi = 0.5
+  EXPECT_NEAR(s.protocol.delta_tau, 1.452e-3 / 1.42e-3, 1e-3);  // docs/model.md: delta_tau = 1.452e-3 / eps_dot
   s = parse_scene("[protocol]\nkind = \"compact\"\nphi_target = 0.8\ndelta_tau = 2.0\n", "ok.toml", {});
   EXPECT_DOUBLE_EQ(s.protocol.strain_rate, 0.05 / (s.width * 2.0));
   s = parse_scene("[box]\nwidth = 30\nheight = 15\n[particles]\nphi = 0.4\n", "ok.toml", {});
@@ -453,7 +455,8 @@ TEST(InputBinary, InputErrorWithOutWritesNoFile) {
 TEST(InputBinary, BlownUpRunIsRefusedOrAbortedWithTheLastGoodState) {
   const TempDir d("blowup");
   const std::string scene =
-      "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set run.dt=0.3 --set run.adams_order=3 --set particles.count=50 "
+      "run '" JAMDEM_SOURCE_DIR
+      "/driver/scenes/gas.toml' --set run.dt=0.3 --set run.adams_order=3 --set particles.count=50 "
       "--set particles.speed=0.2 --set run.steps=200 --out result.h5 --quiet";
   const auto refused = run_bin(d, scene);
   EXPECT_EQ(refused.rc, 2) << refused.err;
@@ -465,9 +468,9 @@ TEST(InputBinary, BlownUpRunIsRefusedOrAbortedWithTheLastGoodState) {
   EXPECT_TRUE(fs::exists(d.path() / "result.h5"));
   EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
   // the same scene with a sane dt completes and writes the file
-  const auto ok = run_bin(d,
-                          "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set particles.count=50 "
-                          "--set particles.speed=1.0 --set run.steps=20 --out result.h5 --quiet");
+  const auto ok = run_bin(d, "run '" JAMDEM_SOURCE_DIR
+                             "/driver/scenes/gas.toml' --set particles.count=50 "
+                             "--set particles.speed=1.0 --set run.steps=20 --out result.h5 --quiet");
   EXPECT_EQ(ok.rc, 0) << ok.err;
   EXPECT_TRUE(fs::exists(d.path() / "result.h5"));
   EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
@@ -475,8 +478,9 @@ TEST(InputBinary, BlownUpRunIsRefusedOrAbortedWithTheLastGoodState) {
 
 TEST(InputBinary, UnwritableOutputExitsThree) {
   const TempDir d("unwritable");
-  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml' --set particles.count=50 "
-                                 "--set run.steps=5 --out no_such_dir/result.h5 --quiet");
+  const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR
+                            "/driver/scenes/gas.toml' --set particles.count=50 "
+                            "--set run.steps=5 --out no_such_dir/result.h5 --quiet");
   EXPECT_EQ(r.rc, 3);
   expect_all(r.err, {"no_such_dir/result.h5"});
   EXPECT_FALSE(fs::exists(d.path() / "no_such_dir"));

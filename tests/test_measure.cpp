@@ -19,10 +19,10 @@ double segment(double r, double h) { return r * r * std::acos(h / r) - h * std::
 TEST(Measure, ClippedDiskAreaHandCases) {
   const Window w{0.0, 10.0, 0.0, 10.0};
   const double r = 0.5, full = kPi * r * r;
-  EXPECT_DOUBLE_EQ(clipped_disk_area(5, 5, r, w), full);           // inside
-  EXPECT_DOUBLE_EQ(clipped_disk_area(-1, 5, r, w), 0.0);           // outside
-  EXPECT_NEAR(clipped_disk_area(0, 5, r, w), full / 2, 1e-14);     // centre on an edge
-  EXPECT_NEAR(clipped_disk_area(0, 0, r, w), full / 4, 1e-14);     // centre on a corner
+  EXPECT_DOUBLE_EQ(clipped_disk_area(5, 5, r, w), full);        // inside
+  EXPECT_DOUBLE_EQ(clipped_disk_area(-1, 5, r, w), 0.0);        // outside
+  EXPECT_NEAR(clipped_disk_area(0, 5, r, w), full / 2, 1e-14);  // centre on an edge
+  EXPECT_NEAR(clipped_disk_area(0, 0, r, w), full / 4, 1e-14);  // centre on a corner
   EXPECT_NEAR(clipped_disk_area(10, 10, r, w), full / 4, 1e-14);
   // centre 0.2 inside the left edge: the disk minus the segment beyond x = 0
   EXPECT_NEAR(clipped_disk_area(0.2, 5, r, w), full - segment(r, 0.2), 1e-14);

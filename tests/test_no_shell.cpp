@@ -11,33 +11,36 @@
 #include <string>
 #include <vector>
 
-#include "driver/spawn.hpp"
+#include "driver/base/spawn.hpp"
 #include "tests/bin_util.hpp"
 
 namespace fs = std::filesystem;
-using jamdem::test::TempDir;
 using jamdem::test::run_bin;
+using jamdem::test::TempDir;
 
 namespace {
 
 // Every hostile piece at once; a shell reading it would create INJECTED_* files.
-const std::string kHostile = "a 'b' \"c\" $(touch INJECTED_1) `touch INJECTED_2` ;touch INJECTED_3; \xc3\xbc\xe2\x82\xac\nz";
+const std::string kHostile =
+    "a 'b' \"c\" $(touch INJECTED_1) `touch INJECTED_2` ;touch INJECTED_3; \xc3\xbc\xe2\x82\xac\nz";
 
 // kHostile as a TOML basic string body.
 std::string toml_escaped(const std::string& s) {
   std::string o;
   for (const char c : s) {
-    if (c == '"') o += "\\\"";
-    else if (c == '\\') o += "\\\\";
-    else if (c == '\n') o += "\\n";
-    else o += c;
+    if (c == '"')
+      o += "\\\"";
+    else if (c == '\\')
+      o += "\\\\";
+    else if (c == '\n')
+      o += "\\n";
+    else
+      o += c;
   }
   return o;
 }
 
-bool python_has_plots() {
-  return jamdem::test::python_imports("matplotlib, h5py");
-}
+bool python_has_plots() { return jamdem::test::python_imports("matplotlib, h5py"); }
 
 // No INJECTED_* anywhere below the test's folder (the child's working directory is it).
 void expect_nothing_injected(const TempDir& d) {
@@ -50,7 +53,8 @@ void expect_nothing_injected(const TempDir& d) {
 TEST(NoShell, RunChildPassesEveryArgumentAsItIs) {
   const TempDir d("no_shell_child");
   const std::string out = (d.path() / "args.txt").string();
-  const std::string prog = "import sys; open(sys.argv[1], 'w', encoding='utf-8', errors='surrogateescape').write('\\0'.join(sys.argv[2:]))";
+  const std::string prog =
+      "import sys; open(sys.argv[1], 'w', encoding='utf-8', errors='surrogateescape').write('\\0'.join(sys.argv[2:]))";
   const auto r = jamdem::run_child({"/usr/bin/python3", "-c", prog, out, kHostile, "", "x"});
   ASSERT_TRUE(r.ok()) << r.error << " exit " << r.exit_code << " signal " << r.signal;
   std::ifstream in(out, std::ios::binary);
@@ -76,9 +80,10 @@ TEST(NoShell, PackingPictureFromAHostileSceneAndOnResume) {
   const TempDir d("no_shell_run");
   fs::create_directories(d.path() / kHostile);
   const std::string base = kHostile + "/" + kHostile;
-  d.file("s.toml", "[particles]\ncount = 60\nphi = 0.5\nseed = 3\nspeed = 1.0\n[contact]\nmu = 0.4\n"
-                   "[run]\nsteps = 400\n[output]\nhdf5 = \"" + toml_escaped(base + ".h5") + "\"\npng = \"" +
-                   toml_escaped(base + ".png") + "\"\n");
+  d.file("s.toml",
+         "[particles]\ncount = 60\nphi = 0.5\nseed = 3\nspeed = 1.0\n[contact]\nmu = 0.4\n"
+         "[run]\nsteps = 400\n[output]\nhdf5 = \"" +
+             toml_escaped(base + ".h5") + "\"\npng = \"" + toml_escaped(base + ".png") + "\"\n");
   const auto r = run_bin(d, "run s.toml --quiet --checkpoint ck.h5 --every-steps 200");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_GT(fs::file_size(d.path() / (base + ".h5")), 1000u);

@@ -37,13 +37,13 @@ namespace {
 
 struct Impact {
   double m, inertia, d;
-  double vx0, vy0, w0;        // before
-  double vx1, vy1, w1;        // after the contact ended (and the Adams history emptied)
-  int contact_evals = 0;      // force evaluations with a wall force
-  int sliding_evals = 0;      // ... at the Coulomb cap |F^t| = mu |F^n|
-  int sticking_evals = 0;     // ... strictly below it
+  double vx0, vy0, w0;                // before
+  double vx1, vy1, w1;                // after the contact ended (and the Adams history emptied)
+  int contact_evals = 0;              // force evaluations with a wall force
+  int sliding_evals = 0;              // ... at the Coulomb cap |F^t| = mu |F^n|
+  int sticking_evals = 0;             // ... strictly below it
   bool friction_opposes_slip = true;  // sign(F^t) = -sign(slip) whenever F^t != 0
-  double min_slip = 1e9;      // smallest slip speed v_x + w d/2 seen (for a positive start)
+  double min_slip = 1e9;              // smallest slip speed v_x + w d/2 seen (for a positive start)
   double max_abs_fn = 0.0;
   test::HashTrace trace;  // state_hash after every step
 };
@@ -76,8 +76,10 @@ Impact impact(double d, double vx, double vy, const ContactParams& law, Integrat
       ++r.contact_evals;
       r.max_abs_fn = std::max(r.max_abs_fn, std::fabs(fy));
       const double cap = law.mu * fy;
-      if (std::fabs(std::fabs(fx) - cap) <= 1e-12 * cap) ++r.sliding_evals;
-      else if (std::fabs(fx) < cap) ++r.sticking_evals;
+      if (std::fabs(std::fabs(fx) - cap) <= 1e-12 * cap)
+        ++r.sliding_evals;
+      else if (std::fabs(fx) < cap)
+        ++r.sticking_evals;
       const double slip = s.p.vx[0] + s.p.omega[0] * 0.5 * d;
       if (fx != 0.0 && slip != 0.0 && (fx > 0.0) == (slip > 0.0)) r.friction_opposes_slip = false;
       EXPECT_GE(fy, 0.0) << "the clamped normal force pulled at step " << k;
@@ -99,12 +101,12 @@ const char* name(IntegratorKind k) { return k == IntegratorKind::Adams ? "Adams"
 
 // impact() on config and, on a backend other than scalar, the scalar run of the same case,
 // whose bits it must give.
-Impact impact_checked(const char* label, double d, double vx, double vy, const ContactParams& law,
-                      IntegratorKind kind, const test::BackendConfig& config) {
+Impact impact_checked(const char* label, double d, double vx, double vy, const ContactParams& law, IntegratorKind kind,
+                      const test::BackendConfig& config) {
   Impact r = impact(d, vx, vy, law, kind, config);
   if (!test::is_reference(config))
-    test::expect_same_bits(r.trace, impact(d, vx, vy, law, kind, test::reference_config()).trace,
-                           config, std::string(label) + " " + name(kind));
+    test::expect_same_bits(r.trace, impact(d, vx, vy, law, kind, test::reference_config()).trace, config,
+                           std::string(label) + " " + name(kind));
   return r;
 }
 
@@ -113,8 +115,7 @@ double l_contact(const Impact& r, double vx, double w) { return r.inertia * w - 
 
 // ---- gross sliding -------------------------------------------------------------------
 
-class ObliqueSliding
-    : public test::OnEveryBackend<std::tuple<double, IntegratorKind, test::BackendConfig>> {};
+class ObliqueSliding : public test::OnEveryBackend<std::tuple<double, IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(ObliqueSliding, ImpulsesFollowCoulombThroughout) {
   const auto [d, kind, config] = GetParam();
@@ -128,9 +129,8 @@ TEST_P(ObliqueSliding, ImpulsesFollowCoulombThroughout) {
       "[oblique sliding] %s d=%.4f %-6s dv_x=%.9f dv_y=%.9f (ratio %.12f, mu %.1f) "
       "dw=%.9f (predicted -4 mu dv_y/d = %.9f); %d evals, %d at the cap; "
       "L_c %.15f -> %.15f\n",
-      test::describe(config).c_str(), d, name(kind), dvx, dvy, -dvx / dvy, law.mu, dw,
-      -4.0 * law.mu * dvy / d, r.contact_evals, r.sliding_evals, l_contact(r, r.vx0, r.w0),
-      l_contact(r, r.vx1, r.w1));
+      test::describe(config).c_str(), d, name(kind), dvx, dvy, -dvx / dvy, law.mu, dw, -4.0 * law.mu * dvy / d,
+      r.contact_evals, r.sliding_evals, l_contact(r, r.vx0, r.w0), l_contact(r, r.vx1, r.w1));
   ASSERT_GT(r.contact_evals, 10);
   // The normal velocity reverses (the bounce is real) and the contact slides at every
   // force evaluation, friction always opposing the slip, which stays positive.
@@ -146,19 +146,17 @@ TEST_P(ObliqueSliding, ImpulsesFollowCoulombThroughout) {
   EXPECT_LT(dw, 0.0);
   EXPECT_NEAR(dw, -4.0 * law.mu * dvy / d, tol / d);
   // Angular momentum about the contact point is conserved.
-  EXPECT_NEAR(l_contact(r, r.vx1, r.w1), l_contact(r, r.vx0, r.w0),
-              1e-12 * r.m * std::hypot(r.vx0, r.vy0) * r.d);
+  EXPECT_NEAR(l_contact(r, r.vx1, r.w1), l_contact(r, r.vx0, r.w0), 1e-12 * r.m * std::hypot(r.vx0, r.vy0) * r.d);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    DiametersAndIntegrators, ObliqueSliding,
-    ::testing::Combine(::testing::Values(1.0, 1.0 / 1.4),
-                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
-                       ::testing::ValuesIn(test::each_backend())),
-    [](const auto& info) {
-      return std::string(std::get<0>(info.param) == 1.0 ? "Large" : "Small") + "_" +
-             name(std::get<1>(info.param)) + "_" + test::config_name(std::get<2>(info.param));
-    });
+INSTANTIATE_TEST_SUITE_P(DiametersAndIntegrators, ObliqueSliding,
+                         ::testing::Combine(::testing::Values(1.0, 1.0 / 1.4),
+                                            ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
+                                            ::testing::ValuesIn(test::each_backend())),
+                         [](const auto& info) {
+                           return std::string(std::get<0>(info.param) == 1.0 ? "Large" : "Small") + "_" +
+                                  name(std::get<1>(info.param)) + "_" + test::config_name(std::get<2>(info.param));
+                         });
 
 // ---- sticking ------------------------------------------------------------------------
 
@@ -171,8 +169,7 @@ void PrintTo(const StickCase& c, std::ostream* os) {
   *os << c.label << " (mu " << c.mu << ", v = (" << c.vx << ", " << c.vy << "))";
 }
 
-class ObliqueSticking
-    : public test::OnEveryBackend<std::tuple<StickCase, IntegratorKind, test::BackendConfig>> {};
+class ObliqueSticking : public test::OnEveryBackend<std::tuple<StickCase, IntegratorKind, test::BackendConfig>> {};
 
 TEST_P(ObliqueSticking, FrictionBelowCapAndContactAngularMomentumKept) {
   const auto [c, kind, config] = GetParam();
@@ -187,8 +184,8 @@ TEST_P(ObliqueSticking, FrictionBelowCapAndContactAngularMomentumKept) {
   std::printf(
       "[oblique sticking] %s %-10s %-6s J_n=%.6f J_t=%.6f |J_t|/(mu J_n)=%.4f; %d evals: "
       "%d below the cap, %d at it; slip %.6f -> %.6f; L_c %.15f -> %.15f\n",
-      test::describe(config).c_str(), c.label, name(kind), jn, jt, std::fabs(jt) / (law.mu * jn),
-      r.contact_evals, r.sticking_evals, r.sliding_evals, slip0, slip1, l0, l1);
+      test::describe(config).c_str(), c.label, name(kind), jn, jt, std::fabs(jt) / (law.mu * jn), r.contact_evals,
+      r.sticking_evals, r.sliding_evals, slip0, slip1, l0, l1);
   ASSERT_GT(r.contact_evals, 10);
   EXPECT_GT(jn, 0.0);
   // Most of the contact is below the Coulomb cap, and so is the total impulse, strictly.
@@ -203,15 +200,14 @@ TEST_P(ObliqueSticking, FrictionBelowCapAndContactAngularMomentumKept) {
   EXPECT_NEAR(l1, l0, 1e-12 * r.m * std::hypot(r.vx0, r.vy0) * d);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    CasesAndIntegrators, ObliqueSticking,
-    ::testing::Combine(::testing::Values(StickCase{"HighMu", 10.0, 2.0, -0.5},
-                                         StickCase{"SlowSlip", 0.4, 0.05, -1.0}),
-                       ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
-                       ::testing::ValuesIn(test::each_backend())),
-    [](const auto& info) {
-      return std::string(std::get<0>(info.param).label) + "_" + name(std::get<1>(info.param)) +
-             "_" + test::config_name(std::get<2>(info.param));
-    });
+INSTANTIATE_TEST_SUITE_P(CasesAndIntegrators, ObliqueSticking,
+                         ::testing::Combine(::testing::Values(StickCase{"HighMu", 10.0, 2.0, -0.5},
+                                                              StickCase{"SlowSlip", 0.4, 0.05, -1.0}),
+                                            ::testing::Values(IntegratorKind::Adams, IntegratorKind::Verlet),
+                                            ::testing::ValuesIn(test::each_backend())),
+                         [](const auto& info) {
+                           return std::string(std::get<0>(info.param).label) + "_" + name(std::get<1>(info.param)) +
+                                  "_" + test::config_name(std::get<2>(info.param));
+                         });
 
 }  // namespace

@@ -1,4 +1,4 @@
-// The paper's protocol (driver/protocol.hpp): the affine jump, forks against separate runs,
+// The paper's protocol (driver/protocol/protocol.hpp): the affine jump, forks against separate runs,
 // wall against virial pressure, the biaxial moduli of a triangular crystal, phi_c.
 #include <gtest/gtest.h>
 
@@ -9,8 +9,8 @@
 
 #include "backends/backend.hpp"
 #include "bin_util.hpp"
-#include "driver/protocol.hpp"
-#include "driver/setup.hpp"
+#include "driver/protocol/protocol.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/state_hash.hpp"
 #include "test_util.hpp"
 
@@ -83,8 +83,7 @@ TEST(Protocol, NeighbourListStaysCompleteThroughJumps) {
     affine_jump(s, f, f);
     b->step(s);
     std::set<std::pair<std::uint32_t, std::uint32_t>> listed;
-    for (std::size_t k = 0; k < s.nl.size(); ++k)
-      listed.insert(std::minmax(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]));
+    for (std::size_t k = 0; k < s.nl.size(); ++k) listed.insert(std::minmax(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]));
     for (std::size_t i = 0; i < s.p.n; ++i)
       for (std::size_t j = i + 1; j < s.p.n; ++j) {
         const double dx = s.p.x[i] - s.p.x[j], dy = s.p.y[i] - s.p.y[j];
@@ -98,7 +97,7 @@ TEST(Protocol, NeighbourListStaysCompleteThroughJumps) {
   EXPECT_GT(checked, 1000u);  // the packing is dense enough that the check means something
 }
 
-// paper.md item 9: a fork of the one compaction path, relaxed, has the same bits as a
+// docs/model.md, choice 9: a fork of the one compaction path, relaxed, has the same bits as a
 // separate run stopped at that target; on every backend and thread count.
 TEST(Protocol, ForkEqualsSeparateRunStoppedAtTheTarget) {
   const Ran c = run_scene(kSmall, {"protocol.kind=\"pressure_curve\"", "protocol.phi_targets=[0.72, 0.78]"});
@@ -130,12 +129,12 @@ TEST(Protocol, ForkEqualsSeparateRunStoppedAtTheTarget) {
     }
 }
 
-// paper.md item 7: the stop at a static pressure is the first stored jump whose relaxed
+// docs/model.md, choice 7: the stop at a static pressure is the first stored jump whose relaxed
 // fork reaches the target; the jump before it, relaxed, stays below (the bisection closes
 // the bracket to one jump), and the run's state is that fork.
 TEST(Protocol, PressureTargetStopsAtTheFirstJumpWhoseRelaxedPressureReachesIt) {
-  const Ran r = run_scene(kSmall, {"protocol.pressure_target=0.01", "protocol.probe_every=4",
-                                   "protocol.max_relax_steps=2000"});
+  const Ran r =
+      run_scene(kSmall, {"protocol.pressure_target=0.01", "protocol.probe_every=4", "protocol.max_relax_steps=2000"});
   const double target = 0.01;
   ASSERT_TRUE(r.res.pressure_bracketed);
   ASSERT_GE(r.res.probes.size(), 2u);
@@ -174,16 +173,16 @@ TEST(Protocol, PressureProbeSearchFindsTheJumpThatProbingEveryJumpFinds) {
   EXPECT_EQ(hash_hex(state_hash(scan.sys)), hash_hex(state_hash(search.sys)));
   EXPECT_EQ(scan.res.final.pressure, search.res.final.pressure);
   EXPECT_LE(search.res.probes.size(), 5u);
-  std::printf("[probe search] every jump: %zu probes; search (probe_every 8): %zu probes\n",
-              scan.res.probes.size(), search.res.probes.size());
+  std::printf("[probe search] every jump: %zu probes; search (probe_every 8): %zu probes\n", scan.res.probes.size(),
+              search.res.probes.size());
 }
 
 // At a slow rate the dynamic pressure is close to the static one, so the first probe is
 // above the target already: the search looks back 1, 3, 7, ... jumps for one below and
 // closes the bracket to one jump, without probing the oldest stored state.
 TEST(Protocol, PressureProbeSearchLooksBackWhenTheFirstProbeIsAbove) {
-  const Ran r = run_scene(kSmall, {"protocol.pressure_target=0.01", "protocol.strain_rate=3.56e-4",
-                                   "protocol.max_relax_steps=3000"});
+  const Ran r = run_scene(
+      kSmall, {"protocol.pressure_target=0.01", "protocol.strain_rate=3.56e-4", "protocol.max_relax_steps=3000"});
   ASSERT_TRUE(r.res.pressure_bracketed);
   ASSERT_GE(r.res.probes.size(), 2u);
   const Probe& first = r.res.probes.front();
@@ -204,10 +203,10 @@ TEST(Protocol, PressureProbeSearchLooksBackWhenTheFirstProbeIsAbove) {
               static_cast<unsigned long long>(first.jump), static_cast<unsigned long long>(chosen->jump));
 }
 
-// paper.md item 6: on a relaxed packing the mean wall pressure and the interior virial
+// docs/model.md, choice 6: on a relaxed packing the mean wall pressure and the interior virial
 // pressure agree. 1000 frictional disks compacted at 1e-2 to phi 0.86 (p about 0.023).
 // Measured: the virial is 1.9% higher (3.9% on the default job's packing; LAMMPS on the
-// same scene, paper.md: about 4%); asked: within 8%.
+// same scene, docs/model.md: a few percent); asked: within 8%.
 TEST(Protocol, WallPressureEqualsInteriorVirialOnARelaxedPacking) {
   const Ran r = run_scene(R"(
 [particles]
@@ -248,7 +247,8 @@ TEST(Protocol, BiaxialModuliOfATriangularCrystal) {
   int id = 0;
   const double x0 = 0.5 * a, y0 = 0.5 * a;
   for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) csv << id++ << "," << x0 + a * (i + 0.5 * (j % 2)) << "," << y0 + h * j << ",0,0,0,1\n";
+    for (int i = 0; i < nx; ++i)
+      csv << id++ << "," << x0 + a * (i + 0.5 * (j % 2)) << "," << y0 + h * j << ",0,0,0,1\n";
   csv.close();
   const double width = x0 + a * (nx - 0.5) + 0.5 * a, height = y0 + h * (ny - 1) + 0.5 * a;
   char toml[1024];
@@ -269,7 +269,8 @@ enabled = true
 strain = 0.002
 increments = 4
 strain_measure = "interior"
-)", width, height);
+)",
+                width, height);
   const Ran r = run_scene(toml, {}, "scalar", 1, d.path().string());
   ASSERT_EQ(r.res.biaxial.size(), 5u);
   for (const auto& bp : r.res.biaxial) {

@@ -21,10 +21,10 @@
 #include <string>
 #include <vector>
 
-#include "driver/accuracy.hpp"
-#include "driver/check.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/studies/accuracy.hpp"
+#include "driver/scene/check.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/guards.hpp"
 #include "kernels/stability.hpp"
 #include "energy_gas.hpp"
@@ -51,9 +51,12 @@ enum class Mode { Normal, NormalOverdamped, Rotation };
 
 const char* mode_name(Mode mode) {
   switch (mode) {
-    case Mode::Normal: return "normal";
-    case Mode::NormalOverdamped: return "overdamped";
-    default: return "rotation";
+    case Mode::Normal:
+      return "normal";
+    case Mode::NormalOverdamped:
+      return "overdamped";
+    default:
+      return "rotation";
   }
 }
 
@@ -97,8 +100,8 @@ Growth measure(Mode mode, const Method& me, double dt, double amp0) {
   st.integrator = me.kind;
   st.order = me.kind == IntegratorKind::Adams ? me.order : 1;
   st.dt = dt;
-  std::vector<test::Disk> disks{{0, 0.5 * w + (mode == Mode::Rotation ? 0.0 : amp0), 10.0, 0, 0,
-                                 mode == Mode::Rotation ? amp0 : 0.0, kSmall}};
+  std::vector<test::Disk> disks{
+      {0, 0.5 * w + (mode == Mode::Rotation ? 0.0 : amp0), 10.0, 0, 0, mode == Mode::Rotation ? amp0 : 0.0, kSmall}};
   System s;
   test::make_system(s, disks, st);
   s.box = Box{0.0, w, 0.0, 20.0};
@@ -145,8 +148,8 @@ TEST(StabilityAnalysis, PaperSceneIsLimitedByTheSmallTangentialMode) {
     }
   }
   EXPECT_GT(st.limits[0].dt_crit, st.limits[1].dt_crit) << "Verlet beats every Adams order";
-  EXPECT_GT(st.scene.dt_crit, 0.022);                  // adams-3: the paper's dt is stable
-  EXPECT_LT(st.limits[5].dt_crit, 0.022);              // adams-5: it is not
+  EXPECT_GT(st.scene.dt_crit, 0.022);      // adams-3: the paper's dt is stable
+  EXPECT_LT(st.limits[5].dt_crit, 0.022);  // adams-5: it is not
   Scene sc;
   sc.adams_order = 5;
   EXPECT_TRUE(dt_refusal(sc, analyse_stability(sc.law, {kSmall, 1.0}, 1.0, IntegratorKind::Adams, 5)));
@@ -191,8 +194,7 @@ std::string limit_name(const ::testing::TestParamInfo<std::tuple<Method, Mode>>&
 
 INSTANTIATE_TEST_SUITE_P(AllMethods, EngineLimit,
                          ::testing::Combine(::testing::ValuesIn(methods()),
-                                            ::testing::Values(Mode::Normal, Mode::NormalOverdamped,
-                                                              Mode::Rotation)),
+                                            ::testing::Values(Mode::Normal, Mode::NormalOverdamped, Mode::Rotation)),
                          limit_name);
 
 // ---------------------------------------------------------------- the catalogue
@@ -297,8 +299,8 @@ TEST(Extreme, ElasticGasEnergyFollowsTheStabilityRegion) {
   const auto v = test::energy_gas("verlet", "0.022", 20000);
   const auto a3 = test::energy_gas("adams", "0.022", 20000);
   const auto a1 = test::energy_gas("adams", "0.022", 20000, {"run.adams_order=1"});
-  std::printf("[elastic] verlet max %.3e, adams-3 final %+.3e, adams-1 final %+.3e\n", v.max_dev,
-              a3.final_dev, a1.final_dev);
+  std::printf("[elastic] verlet max %.3e, adams-3 final %+.3e, adams-1 final %+.3e\n", v.max_dev, a3.final_dev,
+              a1.final_dev);
   EXPECT_LT(v.max_dev, 1e-2);
   EXPECT_LT(a3.final_dev, 0.0);
   EXPECT_GT(a1.final_dev, 0.0);
@@ -306,7 +308,8 @@ TEST(Extreme, ElasticGasEnergyFollowsTheStabilityRegion) {
   law.eta_n = law.eta_t = law.kt = law.mu = 0.0;
   const SceneStability st1 = analyse_stability(law, {kSmall, 1.0}, 1.0, IntegratorKind::Adams, 1);
   EXPECT_LT(st1.scene.dt_crit, 0.01);
-  EXPECT_LT(st1.scene.dt_crit, 0.1 * analyse_stability(law, {kSmall, 1.0}, 1.0, IntegratorKind::Adams, 3).scene.dt_crit);
+  EXPECT_LT(st1.scene.dt_crit,
+            0.1 * analyse_stability(law, {kSmall, 1.0}, 1.0, IntegratorKind::Adams, 3).scene.dt_crit);
   Scene sc;
   sc.law = law;
   sc.adams_order = 1;
@@ -377,8 +380,9 @@ TEST(Extreme, KtEqualsKnTangentialModeSetsTheLimit) {
   double normal_only = 1e300;
   for (const auto& p : st.pairs) normal_only = std::min(normal_only, critical_dt(kAdams3, p.normal));
   EXPECT_LT(st.scene.dt_crit, normal_only);
-  const std::string text = "[particles]\ncount = 256\nphi = 0.85\nplacement = \"lattice\"\n[contact]\nkt = 1.0\nmu = 10.0\n"
-                           "[run]\nadams_order = 3\n";
+  const std::string text =
+      "[particles]\ncount = 256\nphi = 0.85\nplacement = \"lattice\"\n[contact]\nkt = 1.0\nmu = 10.0\n"
+      "[run]\nadams_order = 3\n";
   System pair = from_scene(text, {"run.dt=" + std::to_string(0.9 * st.scene.dt_crit)});
   EXPECT_TRUE(run_guarded(pair, 3000)) << "0.9 x the pair limit: the collective mode grows";
   const Scene sc = parse_scene(text, "case", {});
@@ -421,7 +425,8 @@ TEST(Extreme, NoParticlesAndOneParticle) {
   System none = from_scene("[particles]\ncount = 0\n");
   EXPECT_FALSE(run_guarded(none, 100));
   EXPECT_EQ(make_backend("scalar", 1)->observe(none).kinetic_energy, 0.0);
-  const SceneStability st0 = analyse_stability(ContactParams{}, distinct_diameters(none), 1.0, IntegratorKind::Adams, 3);
+  const SceneStability st0 =
+      analyse_stability(ContactParams{}, distinct_diameters(none), 1.0, IntegratorKind::Adams, 3);
   EXPECT_TRUE(st0.pairs.empty());
   EXPECT_FALSE(dt_refusal(Scene{}, st0));
   System rest = from_scene("[particles]\ncount = 1\n");
@@ -504,7 +509,8 @@ TEST(Extreme, BoxWiderThanMemoryAllowsACellGrid) {
   test::Setup st;
   st.width = 1e12;
   System s;
-  test::make_system(s, {{0, 4.0, 5.0, 0.5, 0, 0, 1.0}, {1, 6.0, 5.0, -0.5, 0, 0, 1.0}, {2, 9.0, 9.0, 0, 0, 0, 1.0}}, st);
+  test::make_system(s, {{0, 4.0, 5.0, 0.5, 0, 0, 1.0}, {1, 6.0, 5.0, -0.5, 0, 0, 1.0}, {2, 9.0, 9.0, 0, 0, 0, 1.0}},
+                    st);
   auto b = make_backend("scalar", 1);
   for (int k = 0; k < 400; ++k) b->step(s);
   EXPECT_LE(s.grid.num_cells(), CellGrid::kMaxCellsPerParticle * 3 + 64);

@@ -15,9 +15,9 @@
 #include <string>
 
 #include "backends/backend.hpp"
-#include "driver/check.hpp"
-#include "driver/protocol.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/check.hpp"
+#include "driver/protocol/protocol.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/measure.hpp"
 #include "kernels/stability.hpp"
 #include "kernels/state_hash.hpp"
@@ -99,11 +99,11 @@ TEST(Static, CompactionToTheTargetEndsInAStaticBalancedPacking) {
   const Packing& p = packing();
   ASSERT_TRUE(p.res.has_final);
   const Relaxed& f = p.res.final;
-  std::printf("[static] phi %.4f p %.4e z %.3f (%.3f without rattlers) steps %llu force %.2e torque %.2e KE_net %.2e "
-              "KE_rattlers %.2e dt/limit %.3f\n",
-              f.m.phi, f.pressure, f.m.z, f.m.z_no_rattlers, static_cast<unsigned long long>(f.relax.steps),
-              f.relax.force_imbalance, f.relax.torque_imbalance, f.relax.ke_network, f.relax.ke_rattlers,
-              f.dt_over_limit);
+  std::printf(
+      "[static] phi %.4f p %.4e z %.3f (%.3f without rattlers) steps %llu force %.2e torque %.2e KE_net %.2e "
+      "KE_rattlers %.2e dt/limit %.3f\n",
+      f.m.phi, f.pressure, f.m.z, f.m.z_no_rattlers, static_cast<unsigned long long>(f.relax.steps),
+      f.relax.force_imbalance, f.relax.torque_imbalance, f.relax.ke_network, f.relax.ke_rattlers, f.dt_over_limit);
   EXPECT_GT(f.m.z_no_rattlers, 4.0);
   EXPECT_NEAR(f.pressure, 0.06, 0.01);
   // The probes that close the bracket end before the guard, static. The search's early
@@ -164,17 +164,20 @@ TEST(Static, BoundIsSafeForThePackingTheProtocolMakes) {
   const NetworkStiffness own = network_stiffness(s);
   EXPECT_LE(own.lambda_n, bound.lambda_n);
   EXPECT_LE(own.lambda_t, bound.lambda_t);
-  for (const auto& [kind, order] : std::vector<std::pair<IntegratorKind, int>>{
-           {IntegratorKind::Verlet, 1}, {IntegratorKind::Adams, 1}, {IntegratorKind::Adams, 2}, {IntegratorKind::Adams, 3}}) {
-    const double b = analyse_stability(p.scene.law, distinct_diameters(s), p.scene.density, kind, order, &bound, true)
-                         .scene.dt_crit;
+  for (const auto& [kind, order] : std::vector<std::pair<IntegratorKind, int>>{{IntegratorKind::Verlet, 1},
+                                                                               {IntegratorKind::Adams, 1},
+                                                                               {IntegratorKind::Adams, 2},
+                                                                               {IntegratorKind::Adams, 3}}) {
+    const double b =
+        analyse_stability(p.scene.law, distinct_diameters(s), p.scene.density, kind, order, &bound, true).scene.dt_crit;
     const double mine = own_limit(p.sys, p.scene, kind, order);
     EXPECT_LE(b, mine) << "order " << order;
   }
   // the default integrator: dt 0.022 below 0.7 of the bound
   Scene def = parse_scene("", "default", {});
-  const double b1 = analyse_stability(def.law, distinct_diameters(s), def.density, def.integrator, def.adams_order,
-                                      &bound, true).scene.dt_crit;
+  const double b1 =
+      analyse_stability(def.law, distinct_diameters(s), def.density, def.integrator, def.adams_order, &bound, true)
+          .scene.dt_crit;
   EXPECT_LT(def.dt, 0.7 * b1);
   EXPECT_LT(def.dt, own_limit(p.sys, p.scene, def.integrator, def.adams_order));
   // the command line on the packing written out
@@ -280,8 +283,8 @@ TEST(Static, FireRelaxesInFewerStepsWithTheSameBitsOnEveryBackend) {
   const test::TempDir d("static_fire");
   write_packing(d, p.sys);
   auto relax = [&](const std::string& how, const std::string& backend) {
-    const auto r = test::run_bin(d, "run packing.toml --json --quiet --backend " + backend +
-                                        " --set protocol.relaxation=" + how);
+    const auto r =
+        test::run_bin(d, "run packing.toml --json --quiet --backend " + backend + " --set protocol.relaxation=" + how);
     EXPECT_EQ(r.rc, 0) << r.err;
     std::smatch m;
     std::map<std::string, std::string> v;

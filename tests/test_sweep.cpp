@@ -15,10 +15,10 @@
 #include <thread>
 
 #include "bin_util.hpp"
-#include "driver/checkpoint.hpp"
-#include "driver/setup.hpp"
-#include "driver/sweep.hpp"
-#include "driver/sweep_internal.hpp"
+#include "driver/output/checkpoint.hpp"
+#include "driver/scene/setup.hpp"
+#include "driver/sweep/sweep.hpp"
+#include "driver/sweep/sweep_internal.hpp"
 
 namespace jamdem {
 namespace {
@@ -32,7 +32,8 @@ std::string curve_sweep(const std::string& rates = "[1e-2, 5e-3]", int samples =
   return "[sweep]\nscene = \"" + kCurveScene + "\"\nsamples = " + std::to_string(samples) +
          "\n\n[set]\n\"particles.count\" = 60\n\"protocol.max_relax_steps\" = 500\n"
          "\"protocol.phi_targets\" = [0.74, 0.78, 0.82]\n\n[grid]\ncontact.mu = [0.0, 0.4]\n"
-         "\"protocol.strain_rate\" = " + rates + "\n";
+         "\"protocol.strain_rate\" = " +
+         rates + "\n";
 }
 
 // Compaction to a static pressure and the biaxial test, both slip rules.
@@ -66,15 +67,18 @@ TEST(SweepParse, ErrorsNameFileLineKeyAndWhatIsAllowed) {
       {ok_head + "[grid]\n\"contact.mu\" = []\n", "key 'grid.contact.mu'", "the axis is empty", false},
       {ok_head + "[grid]\nmu = [0.1]\n", "key 'grid.mu'", "section.key", false},
       {ok_head + "[grid]\n\"contact.mu\" = [0.1, 0.1]\n", "key 'grid.contact.mu'", "given twice", false},
-      {ok_head + "[set]\n\"contact.mu\" = 0.1\n[grid]\n\"contact.mu\" = [0.2]\n", "bad.toml:6", "also given under [set]", false},
+      {ok_head + "[set]\n\"contact.mu\" = 0.1\n[grid]\n\"contact.mu\" = [0.2]\n", "bad.toml:6",
+       "also given under [set]", false},
       {ok_head + "[grid]\n\"protocol.samples\" = [1, 2]\n", "key 'grid.protocol.samples'", "sweep.samples", false},
       {ok_head + "[set]\n\"output.hdf5\" = \"x.h5\"\n", "key 'set.output.hdf5'", "--out", false},
-      {"[sweep]\nscene = \"no_such_scene.toml\"\n", "bad.toml:2: key 'sweep.scene'", "cannot read the scene file", false},
-      {ok_head + "[grid]\n\"contact.mu\" = [0.4, -1.0]\n", "bad.toml:4: [grid] contact.mu: grid point 1 (contact.mu = -1.0)",
-       "out of range; allowed range [0, inf)", true},
+      {"[sweep]\nscene = \"no_such_scene.toml\"\n", "bad.toml:2: key 'sweep.scene'", "cannot read the scene file",
+       false},
+      {ok_head + "[grid]\n\"contact.mu\" = [0.4, -1.0]\n",
+       "bad.toml:4: [grid] contact.mu: grid point 1 (contact.mu = -1.0)", "out of range; allowed range [0, inf)", true},
       {ok_head + "[grid]\n\"contact.slip\" = [\"literal\", \"bogus\"]\n", "bad.toml:4: [grid] contact.slip",
        "one of: literal, truncate", true},
-      {ok_head + "[grid]\n\"contact.muu\" = [0.4]\n", "[grid] contact.muu", "unknown key; allowed keys in [contact]", true},
+      {ok_head + "[grid]\n\"contact.muu\" = [0.4]\n", "[grid] contact.muu", "unknown key; allowed keys in [contact]",
+       true},
       {ok_head + "[set]\n\"run.dt\" = 0.5\n", "bad.toml: grid point 0", "--force", true},
       {ok_head + "[sweep]\n", "bad.toml", "TOML syntax error", false},
   };
@@ -108,7 +112,8 @@ TEST(SweepParse, DottedKeysAxesInFileOrderAndTheDefinitionReadsBack) {
   ASSERT_EQ(ov.size(), 5u);
   EXPECT_EQ(ov[3], "contact.mu=0.4");
   EXPECT_EQ(ov[4], "protocol.strain_rate=0.005");
-  const SweepSpec s = parse_sweep("[grid]\n\"contact.slip\" = [\"literal\", \"truncate\"]\n\"particles.seed\" = [3, 9]\n", "s.toml");
+  const SweepSpec s =
+      parse_sweep("[grid]\n\"contact.slip\" = [\"literal\", \"truncate\"]\n\"particles.seed\" = [3, 9]\n", "s.toml");
   EXPECT_EQ(s.scene_name, "<default scene>");
   EXPECT_EQ(s.axes[0].type, GridAxis::Type::String);
   EXPECT_EQ(s.axes[1].type, GridAxis::Type::Integer);
@@ -132,8 +137,10 @@ TEST(SweepSeeds, FromTheTaskIndexAlone) {
   }
   EXPECT_EQ(first_positions.size(), 3u);  // one start per sample, the same at every grid point
   // a seed axis: the grid value is the base seed
-  const SweepPlan ps = plan_sweep(parse_sweep("[sweep]\nsamples = 2\n[set]\n\"particles.count\" = 50\n"
-                                              "[grid]\n\"particles.seed\" = [10, 20]\n", "s.toml"));
+  const SweepPlan ps =
+      plan_sweep(parse_sweep("[sweep]\nsamples = 2\n[set]\n\"particles.count\" = 50\n"
+                             "[grid]\n\"particles.seed\" = [10, 20]\n",
+                             "s.toml"));
   std::vector<std::int64_t> seeds;
   for (const auto& t : ps.tasks) seeds.push_back(t.seed);
   EXPECT_EQ(seeds, (std::vector<std::int64_t>{10, 11, 20, 21}));
@@ -152,8 +159,8 @@ TEST(SweepSeeds, TaskEqualsJamdemRunWithItsOverrides) {
   for (std::string ov; is >> ov;) args += " --set '" + ov + "'";
   const auto res = test::run_bin(d, args);
   ASSERT_EQ(res.rc, 0) << res.err;
-  EXPECT_NE(res.out.find("\"state_hash\":\"" + r.tasks[t].state_hash + "\""), std::string::npos)
-      << r.sets[t] << "\n" << res.out;
+  EXPECT_NE(res.out.find("\"state_hash\":\"" + r.tasks[t].state_hash + "\""), std::string::npos) << r.sets[t] << "\n"
+                                                                                                 << res.out;
   EXPECT_NE(r.tasks[6].state_hash, r.tasks[7].state_hash);  // the samples differ
 }
 
@@ -273,7 +280,8 @@ TEST(SweepRun, InterruptedAndResumedEqualsUninterrupted) {
 TEST(SweepRun, KilledAndResumedEqualsUninterrupted) {
   TempDir d("sweep_kill");
   // 16 tasks of 150 disks: long enough to be killed midway
-  const std::string text = "[sweep]\nscene = \"" + kCurveScene + "\"\nsamples = 4\n[set]\n\"particles.count\" = 150\n"
+  const std::string text = "[sweep]\nscene = \"" + kCurveScene +
+                           "\"\nsamples = 4\n[set]\n\"particles.count\" = 150\n"
                            "\"protocol.max_relax_steps\" = 1500\n\"protocol.phi_targets\" = [0.74, 0.78, 0.82]\n"
                            "[grid]\ncontact.mu = [0.0, 0.4]\n\"protocol.strain_rate\" = [1e-2, 5e-3]\n";
   d.file("k.toml", text);
@@ -325,7 +333,7 @@ TEST(SweepRun, RefusesToResumeAnotherSweepOrAForeignFile) {
     EXPECT_NE(m.find("line 12"), std::string::npos) << m;
   }
   EXPECT_TRUE(before == h5_dataset_contents(opt.out));  // untouched
-  {  // a second sweep on a file being written
+  {                                                     // a second sweep on a file being written
     const sweep_detail::OutLock held(opt.out);
     try {
       run_sweep(parse_sweep(curve_sweep("[1e-2, 5e-3]"), "a.toml"), opt);
@@ -354,9 +362,10 @@ TEST(SweepRun, RefusesToResumeAnotherSweepOrAForeignFile) {
 TEST(SweepRun, AFailedTaskIsRecordedAndNotRetried) {
   TempDir d("sweep_fail");
   // phi_max = 0.6: the compaction passes it before the target pressure and gives up
-  d.file("f.toml", "[sweep]\nscene = \"default\"\n[set]\n\"particles.count\" = 60\n"
-                   "\"protocol.max_relax_steps\" = 300\n\"protocol.pressure_target\" = 0.002\n"
-                   "\"biaxial.enabled\" = false\n[grid]\n\"protocol.phi_max\" = [0.6, 0.9]\n");
+  d.file("f.toml",
+         "[sweep]\nscene = \"default\"\n[set]\n\"particles.count\" = 60\n"
+         "\"protocol.max_relax_steps\" = 300\n\"protocol.pressure_target\" = 0.002\n"
+         "\"biaxial.enabled\" = false\n[grid]\n\"protocol.phi_max\" = [0.6, 0.9]\n");
   auto r = test::run_bin(d, "sweep f.toml --out f.h5");
   EXPECT_EQ(r.rc, 3) << r.err;
   EXPECT_NE(r.out.find("task 0 failed: compaction passed protocol.phi_max"), std::string::npos) << r.out;
@@ -387,8 +396,7 @@ TEST(SweepRun, TaskResultsSurviveTheirByteForm) {
 }
 
 TEST(SweepRun, Python3H5pyReadsTheFile) {
-  if (!test::python_imports("h5py"))
-    GTEST_SKIP() << "/usr/bin/python3 without h5py (.ci/setup installs python3-h5py)";
+  if (!test::python_imports("h5py")) GTEST_SKIP() << "/usr/bin/python3 without h5py (.ci/setup installs python3-h5py)";
   TempDir d("sweep_py");
   SweepOptions opt;
   opt.quiet = true;
@@ -424,11 +432,13 @@ TEST(SweepRun, Python3H5pyReadsTheFile) {
 // runs of 100 disks (3000 steps): several checkpoints each at kCkSteps.
 constexpr std::uint64_t kCkSteps = 700;
 std::string ck_curve_sweep() {
-  return "[sweep]\nscene = \"" + kCurveScene + "\"\n[set]\n\"particles.count\" = 60\n\"protocol.max_relax_steps\" = 500\n"
+  return "[sweep]\nscene = \"" + kCurveScene +
+         "\"\n[set]\n\"particles.count\" = 60\n\"protocol.max_relax_steps\" = 500\n"
          "\"protocol.phi_targets\" = [0.74, 0.78, 0.82]\n[grid]\ncontact.mu = [0.0, 0.4]\n";
 }
 std::string ck_run_sweep() {
-  return "[sweep]\nscene = \"" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml\"\n[set]\n\"particles.count\" = 100\n"
+  return "[sweep]\nscene = \"" JAMDEM_SOURCE_DIR
+         "/driver/scenes/gas.toml\"\n[set]\n\"particles.count\" = 100\n"
          "\"run.steps\" = 3000\n\"run.dt\" = 0.01\n[grid]\ncontact.mu = [0.4, 0.2]\n";
 }
 
@@ -509,9 +519,10 @@ TEST(SweepCheckpoint, AHaltedTaskResumesFromItsCheckpointToTheUninterruptedResul
 TEST(SweepCheckpoint, AKilledTaskResumesFromItsCheckpointToTheUninterruptedResult) {
   TempDir d("sweep_ck_kill");
   // one task of 800 disks compacted slowly: about 1 s, 12 checkpoints at 5000 steps
-  d.file("k.toml", "[sweep]\nscene = \"" + kCurveScene + "\"\n[set]\n\"particles.count\" = 800\n"
-                   "\"protocol.max_relax_steps\" = 3000\n\"protocol.phi_targets\" = [0.74, 0.78, 0.82]\n"
-                   "\"protocol.strain_rate\" = 1e-4\n[grid]\ncontact.mu = [0.4]\n");
+  d.file("k.toml", "[sweep]\nscene = \"" + kCurveScene +
+                       "\"\n[set]\n\"particles.count\" = 800\n"
+                       "\"protocol.max_relax_steps\" = 3000\n\"protocol.phi_targets\" = [0.74, 0.78, 0.82]\n"
+                       "\"protocol.strain_rate\" = 1e-4\n[grid]\ncontact.mu = [0.4]\n");
   const std::string out = (d.path() / "k.h5").string();
   const std::string ckpt = task_checkpoint_dir(out) + "/000000.h5";
   const pid_t pid = fork();
@@ -578,18 +589,19 @@ TEST(SweepCheckpoint, ARefusedCheckpointFallsBackToPrevOrTheTaskStartsOver) {
         hsize_t size = 0;
         haddr_t offset = HADDR_UNDEF;
       } best;
-      H5Ovisit(f, H5_INDEX_NAME, H5_ITER_NATIVE,
-               [](hid_t root, const char* name, const H5O_info_t* info, void* data) -> herr_t {
-                 if (info->type != H5O_TYPE_DATASET) return 0;
-                 const hid_t ds = H5Dopen2(root, name, H5P_DEFAULT);
-                 const hsize_t size = H5Dget_storage_size(ds);
-                 const haddr_t off = H5Dget_offset(ds);
-                 auto* b = static_cast<Best*>(data);
-                 if (off != HADDR_UNDEF && size > b->size) *b = {size, off + size / 2};
-                 H5Dclose(ds);
-                 return 0;
-               },
-               &best);
+      H5Ovisit(
+          f, H5_INDEX_NAME, H5_ITER_NATIVE,
+          [](hid_t root, const char* name, const H5O_info_t* info, void* data) -> herr_t {
+            if (info->type != H5O_TYPE_DATASET) return 0;
+            const hid_t ds = H5Dopen2(root, name, H5P_DEFAULT);
+            const hsize_t size = H5Dget_storage_size(ds);
+            const haddr_t off = H5Dget_offset(ds);
+            auto* b = static_cast<Best*>(data);
+            if (off != HADDR_UNDEF && size > b->size) *b = {size, off + size / 2};
+            H5Dclose(ds);
+            return 0;
+          },
+          &best);
       H5Fclose(f);
       at = best.offset;
     }
@@ -607,7 +619,12 @@ TEST(SweepCheckpoint, ARefusedCheckpointFallsBackToPrevOrTheTaskStartsOver) {
   const std::vector<Case> cases = {
       {"corrupted", [&] { corrupt(file); }, "falling back to the previous checkpoint " + prev,
        static_cast<std::int64_t>(prev_at)},
-      {"both corrupted", [&] { corrupt(file); corrupt(prev); }, "the task starts over", -1},
+      {"both corrupted",
+       [&] {
+         corrupt(file);
+         corrupt(prev);
+       },
+       "the task starts over", -1},
       {"another task's",
        [&] {
          std::filesystem::rename(file, ck.path(1 - halted));
@@ -667,8 +684,8 @@ TEST(SweepCheckpoint, ACheckpointThatCannotBeWrittenDoesNotFailTheTask) {
 #ifdef JAMDEM_HAVE_MPI
 // `jamdem sweep ARGS` under mpirun with np ranks in d; the exit status.
 int mpi_sweep(const TempDir& d, int np, const std::string& args) {
-  std::vector<std::string> argv{JAMDEM_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "-np", std::to_string(np),
-                                JAMDEM_BIN, "sweep"};
+  std::vector<std::string> argv{
+      JAMDEM_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "-np", std::to_string(np), JAMDEM_BIN, "sweep"};
   for (auto& w : test::shell_words(args)) argv.push_back(w);
   const std::string log = (d.path() / "mpi.txt").string();
   const ChildResult c = run_child(argv, {d.path().string(), log, log});

@@ -24,9 +24,7 @@ namespace jamdem {
 // "# GetParam() = ..." that gtest_discover_tests appends to the ctest names of suites with
 // named parameters): without it, a scoped enum prints as "1-byte object <00>". ADL finds
 // PrintTo only in the enum's own namespace, hence jamdem, not jamdem::test.
-inline void PrintTo(IntegratorKind k, std::ostream* os) {
-  *os << (k == IntegratorKind::Adams ? "Adams" : "Verlet");
-}
+inline void PrintTo(IntegratorKind k, std::ostream* os) { *os << (k == IntegratorKind::Adams ? "Adams" : "Verlet"); }
 
 }  // namespace jamdem
 
@@ -73,7 +71,7 @@ inline void make_system(System& s, const std::vector<Disk>& disks, const Setup& 
 
 inline double disk_mass(double d, double rho = 1.0) { return std::numbers::pi * d * d / 4.0 * rho; }
 
-// Closed-form linear spring-dashpot collision (paper.md): restitution and contact time.
+// Closed-form linear spring-dashpot collision (docs/model.md): restitution and contact time.
 struct Closed {
   double e, t_contact;
 };
@@ -102,9 +100,7 @@ struct BackendConfig {
 };
 
 // gtest prints the parameter (failure messages, the ctest names): "omp-simd:avx2 x2".
-inline void PrintTo(const BackendConfig& c, std::ostream* os) {
-  *os << c.backend << " x" << c.threads;
-}
+inline void PrintTo(const BackendConfig& c, std::ostream* os) { *os << c.backend << " x" << c.threads; }
 
 // Its part of a test name: "omp_simd_avx2_t2".
 inline std::string config_name(const BackendConfig& c) {
@@ -122,8 +118,7 @@ inline bool is_reference(const BackendConfig& c) { return c.backend == "scalar";
 // else at the best this CPU runs (plain "omp-simd"). Whether this CPU runs one is left to
 // the test, which skips it (unavailable()), so the list and the test names are the build's
 // on every CPU.
-inline std::vector<BackendConfig> backend_configs(const std::vector<int>& threads,
-                                                  bool threaded_isas) {
+inline std::vector<BackendConfig> backend_configs(const std::vector<int>& threads, bool threaded_isas) {
   std::vector<BackendConfig> out;
   for (const auto& b : list_backends()) {
     if (!b.compiled) continue;
@@ -167,9 +162,7 @@ inline std::string unavailable(const BackendConfig& c) {
 template <class Param>
 class OnEveryBackend : public testing::TestWithParam<Param> {
  protected:
-  static const BackendConfig& config() {
-    return config_of(testing::TestWithParam<Param>::GetParam());
-  }
+  static const BackendConfig& config() { return config_of(testing::TestWithParam<Param>::GetParam()); }
   void SetUp() override {
     const std::string why = unavailable(config());
     if (!why.empty()) GTEST_SKIP() << why;
@@ -216,10 +209,10 @@ inline void expect_same_bits(const HashTrace& got, const HashTrace& ref, const B
   if (got.h == ref.h) return;
   std::size_t k = 0;
   while (k < got.h.size() && k < ref.h.size() && got.h[k] == ref.h[k]) ++k;
-  ADD_FAILURE() << c.backend << " x" << c.threads << " differs from scalar in " << what << ": "
-                << got.h.size() << " vs " << ref.h.size() << " states recorded, first "
-                << "difference at recorded state " << k << " (0-based: "
-                << (k < got.h.size() ? hash_hex(got.h[k]) : std::string("none")) << " vs "
+  ADD_FAILURE() << c.backend << " x" << c.threads << " differs from scalar in " << what << ": " << got.h.size()
+                << " vs " << ref.h.size() << " states recorded, first "
+                << "difference at recorded state " << k
+                << " (0-based: " << (k < got.h.size() ? hash_hex(got.h[k]) : std::string("none")) << " vs "
                 << (k < ref.h.size() ? hash_hex(ref.h[k]) : std::string("none")) << "), final "
                 << (got.h.empty() ? std::string("none") : hash_hex(got.h.back())) << " vs "
                 << (ref.h.empty() ? std::string("none") : hash_hex(ref.h.back()));

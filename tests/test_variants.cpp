@@ -7,8 +7,8 @@
 #include <string>
 
 #include "backends/backend.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "kernels/state_hash.hpp"
 
 using namespace jamdem;
@@ -49,15 +49,15 @@ std::vector<Config> configs() {
 std::string gas(double mu, const char* integrator, std::uint64_t steps, const char* kernel,
                 const std::string& particles = "", const std::string& contact = "") {
   return "[particles]\ncount = 1000\nphi = 0.5\nspeed = 1.0\nseed = 5\n" + particles +
-         "[contact]\nmu = " + std::to_string(mu) + "\n" + contact + "[run]\nintegrator = \"" +
-         integrator + "\"\nsteps = " + std::to_string(steps) + "\nkernel = \"" + kernel + "\"\n";
+         "[contact]\nmu = " + std::to_string(mu) + "\n" + contact + "[run]\nintegrator = \"" + integrator +
+         "\"\nsteps = " + std::to_string(steps) + "\nkernel = \"" + kernel + "\"\n";
 }
 
-std::string dense(const char* kernel, const std::string& particles = "",
-                  const std::string& contact = "") {
+std::string dense(const char* kernel, const std::string& particles = "", const std::string& contact = "") {
   return "[box]\nwidth = 26.0\n[particles]\ncount = 900\nplacement = \"lattice\"\nallow_overlap = true\n"
-         "seed = 3\nspeed = 0.2\n" + particles + "[contact]\nmu = 0.0\n" + contact +
-         "[run]\nsteps = 1500\nkernel = \"" + std::string(kernel) + "\"\n";
+         "seed = 3\nspeed = 0.2\n" +
+         particles + "[contact]\nmu = 0.0\n" + contact + "[run]\nsteps = 1500\nkernel = \"" + std::string(kernel) +
+         "\"\n";
 }
 
 const std::string kOneSize = "diameters = [0.85]\n";

@@ -16,13 +16,12 @@ struct LaneKernels {
   // Pairs [k0, k1): adds the touching pairs to fx, fy, tq in list order (+F to i, -F to
   // j); with advance, u^t and contact flags. Slots with boundary[slot] != 0 are not written
   // but recorded in side (boundary may be null: every slot written).
-  void (*pair_forces)(const StepView&, bool advance, std::size_t k0, std::size_t k1,
-                      const std::uint8_t* boundary, SideBuffer* side);
+  void (*pair_forces)(const StepView&, bool advance, std::size_t k0, std::size_t k1, const std::uint8_t* boundary,
+                      SideBuffer* side);
   // Slots [i0, i1): adds the four walls (in order) to fx, fy, tq; with advance, wall history.
   void (*walls)(const StepView&, bool advance, std::size_t i0, std::size_t i1);
   // Slots [i0, i1): max |r - r_ref|^2, NaN if any is NaN.
-  double (*max_disp2)(const StepView&, const double* x_ref, const double* y_ref, std::size_t i0,
-                      std::size_t i1);
+  double (*max_disp2)(const StepView&, const double* x_ref, const double* y_ref, std::size_t i0, std::size_t i1);
   void (*verlet_first)(const StepView&, std::size_t i0, std::size_t i1);
   void (*verlet_second)(const StepView&, std::size_t i0, std::size_t i1);
   void (*adams_store)(const StepView&, std::size_t i0, std::size_t i1, int slot);

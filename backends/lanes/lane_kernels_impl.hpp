@@ -122,10 +122,8 @@ struct Impl {
   };
   struct Stage {
     alignas(64) std::int64_t k[kChunk + 8], i[kChunk + 8], j[kChunk + 8];
-    alignas(64) double dx[kChunk + 8], dy[kChunk + 8], di[kChunk + 8], dj[kChunk + 8],
-        r2[kChunk + 8];
-    alignas(64) double fx[kChunk + 8], fy[kChunk + 8], ti[kChunk + 8], tj[kChunk + 8],
-        u[kChunk + 8];
+    alignas(64) double dx[kChunk + 8], dy[kChunk + 8], di[kChunk + 8], dj[kChunk + 8], r2[kChunk + 8];
+    alignas(64) double fx[kChunk + 8], fy[kChunk + 8], ti[kChunk + 8], tj[kChunk + 8], u[kChunk + 8];
   };
 
   // Diameters of the lanes' slots: loaded, or the variant's one diameter.
@@ -139,8 +137,7 @@ struct Impl {
   // Pass 1 over [k0, k1) (at most kChunk pairs); returns the number staged.
   // F: the kernel variant's features (kernels/features.hpp).
   template <class F>
-  static std::size_t stage_touching(const StepView& v, bool advance, std::size_t k0,
-                                    std::size_t k1, Stage& st) {
+  static std::size_t stage_touching(const StepView& v, bool advance, std::size_t k0, std::size_t k1, Stage& st) {
     std::size_t ns = 0;
     for (std::size_t k = k0; k < k1; k += W) {
       const std::size_t cnt = std::min<std::size_t>(W, k1 - k);
@@ -219,9 +216,8 @@ struct Impl {
         const auto kk = L::load_index64(st.k + q);
         const Fetch fk = Fetch::make(kk, st.k[q], v.npairs);
         const T spin = (di * fi(v.omega, ii) + dj * fj(v.omega, jj)) * T(0.5);
-        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta,
-                                   fi(v.vx, ii) - fj(v.vx, jj), fi(v.vy, ii) - fj(v.vy, jj),
-                                   spin, T(0.5) * di, T(0.5) * dj, fk(v.ut, kk));
+        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta, fi(v.vx, ii) - fj(v.vx, jj),
+                                         fi(v.vy, ii) - fj(v.vy, jj), spin, T(0.5) * di, T(0.5) * dj, fk(v.ut, kk));
         L::store(st.fx + q, r.fx);
         L::store(st.fy + q, r.fy);
         L::store(st.ti + q, r.ti);
@@ -234,8 +230,7 @@ struct Impl {
           dvx = fi(v.vx, ii) - fj(v.vx, jj);
           dvy = fi(v.vy, ii) - fj(v.vy, jj);
         }
-        const auto r = contact_law<T, F>(v.law, 0.0, g.nx, g.ny, g.delta, dvx, dvy, zero, zero,
-                                         zero, zero);
+        const auto r = contact_law<T, F>(v.law, 0.0, g.nx, g.ny, g.delta, dvx, dvy, zero, zero, zero, zero);
         L::store(st.fx + q, r.fx);
         L::store(st.fy + q, r.fy);
       }
@@ -245,8 +240,8 @@ struct Impl {
   // Adds (fx, fy, tq) to slot i, or records it in side when i is a boundary slot. Without
   // Tq (no friction: torques are +-0) tq is not touched.
   template <bool Tq = true>
-  static void add_to(const StepView& v, const std::uint8_t* boundary, SideBuffer* side,
-                     std::size_t i, double fx, double fy, double tq) {
+  static void add_to(const StepView& v, const std::uint8_t* boundary, SideBuffer* side, std::size_t i, double fx,
+                     double fy, double tq) {
     if (boundary && boundary[i]) {
       const std::size_t e = side->n++;
       side->slot[e] = static_cast<std::uint32_t>(i);
@@ -263,8 +258,8 @@ struct Impl {
   // Pairs [k0, k1): the touching pairs added to fx, fy, tq in list order (the reference
   // order); no per-pair buffers are written or read back. -F is added as the negated value:
   // a - b and a + (-b) are the same IEEE operation.
-  static void pair_forces(const StepView& v, bool advance, std::size_t k0, std::size_t k1,
-                          const std::uint8_t* boundary, SideBuffer* side) {
+  static void pair_forces(const StepView& v, bool advance, std::size_t k0, std::size_t k1, const std::uint8_t* boundary,
+                          SideBuffer* side) {
     with_features(v.friction, v.damping, v.polydisperse,
                   [&]<class F>() { pair_forces_t<F>(v, advance, k0, k1, boundary, side); });
   }
@@ -322,8 +317,7 @@ struct Impl {
   }
 
   static void walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
-    with_features(v.friction, v.damping, v.polydisperse,
-                  [&]<class F>() { walls_t<F>(v, advance, i0, i1); });
+    with_features(v.friction, v.damping, v.polydisperse, [&]<class F>() { walls_t<F>(v, advance, i0, i1); });
   }
 
   // The wall kernel works like the pair kernel: pass 1 tests every slot of a chunk against
@@ -339,14 +333,12 @@ struct Impl {
     static constexpr std::size_t kCap = kNumWalls * kWallChunk + 8;
     alignas(64) std::int64_t slot[kCap];
     alignas(64) int wall[kCap];
-    alignas(64) double nx[kCap], ny[kCap], delta[kCap], half_d[kCap], vx[kCap], vy[kCap],
-        spin[kCap], u[kCap];
+    alignas(64) double nx[kCap], ny[kCap], delta[kCap], half_d[kCap], vx[kCap], vy[kCap], spin[kCap], u[kCap];
     alignas(64) double fx[kCap], fy[kCap], tq[kCap], u_new[kCap];
   };
 
   template <class F>
-  static std::size_t stage_walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1,
-                                 WallStage& st) {
+  static std::size_t stage_walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1, WallStage& st) {
     using ops::select;
     std::size_t ns = 0;
     for (std::size_t i = i0; i < i1; i += W) {
@@ -428,9 +420,9 @@ struct Impl {
       for (std::size_t q = 0; q < ns; q += W) {
         const T u_old = F::friction ? L::load(st.u + q) : T(0.0);
         const T spin = F::friction ? L::load(st.spin + q) : T(0.0);
-        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, L::load(st.nx + q),
-                                         L::load(st.ny + q), L::load(st.delta + q), L::load(st.vx + q),
-                                         L::load(st.vy + q), spin, L::load(st.half_d + q), T(0.0), u_old);
+        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, L::load(st.nx + q), L::load(st.ny + q),
+                                         L::load(st.delta + q), L::load(st.vx + q), L::load(st.vy + q), spin,
+                                         L::load(st.half_d + q), T(0.0), u_old);
         L::store(st.fx + q, r.fx);
         L::store(st.fy + q, r.fy);
         if constexpr (F::friction) {
@@ -452,8 +444,7 @@ struct Impl {
 
   // max over [i0, i1) of |r - r_ref|^2, NaN if any is NaN (a maximum has no order, so
   // any grouping gives the same value).
-  static double max_disp2(const StepView& v, const double* xr, const double* yr,
-                          std::size_t i0, std::size_t i1) {
+  static double max_disp2(const StepView& v, const double* xr, const double* yr, std::size_t i0, std::size_t i1) {
     using ops::select;
     T m(0.0);
     unsigned nan = 0;
@@ -578,27 +569,48 @@ struct Impl {
 
   static void adams_predict(const StepView& v, std::size_t i0, std::size_t i1, int m) {
     switch (m) {
-      case 1: adams_predict_m<1>(v, i0, i1); break;
-      case 2: adams_predict_m<2>(v, i0, i1); break;
-      case 3: adams_predict_m<3>(v, i0, i1); break;
-      case 4: adams_predict_m<4>(v, i0, i1); break;
-      default: adams_predict_m<5>(v, i0, i1); break;
+      case 1:
+        adams_predict_m<1>(v, i0, i1);
+        break;
+      case 2:
+        adams_predict_m<2>(v, i0, i1);
+        break;
+      case 3:
+        adams_predict_m<3>(v, i0, i1);
+        break;
+      case 4:
+        adams_predict_m<4>(v, i0, i1);
+        break;
+      default:
+        adams_predict_m<5>(v, i0, i1);
+        break;
     }
   }
 
   static void adams_correct(const StepView& v, std::size_t i0, std::size_t i1, int m, int new_slot) {
     switch (m) {
-      case 1: adams_correct_m<1>(v, i0, i1, new_slot); break;
-      case 2: adams_correct_m<2>(v, i0, i1, new_slot); break;
-      case 3: adams_correct_m<3>(v, i0, i1, new_slot); break;
-      case 4: adams_correct_m<4>(v, i0, i1, new_slot); break;
-      default: adams_correct_m<5>(v, i0, i1, new_slot); break;
+      case 1:
+        adams_correct_m<1>(v, i0, i1, new_slot);
+        break;
+      case 2:
+        adams_correct_m<2>(v, i0, i1, new_slot);
+        break;
+      case 3:
+        adams_correct_m<3>(v, i0, i1, new_slot);
+        break;
+      case 4:
+        adams_correct_m<4>(v, i0, i1, new_slot);
+        break;
+      default:
+        adams_correct_m<5>(v, i0, i1, new_slot);
+        break;
     }
   }
 
   static LaneKernels table(const char* isa) {
-    return LaneKernels{isa, W, &pair_forces, &walls, &max_disp2, &verlet_first, &verlet_second,
-                       &adams_store, &adams_predict, &adams_correct};
+    return LaneKernels{
+        isa,           W, &pair_forces, &walls, &max_disp2, &verlet_first, &verlet_second, &adams_store, &adams_predict,
+        &adams_correct};
   }
 };
 

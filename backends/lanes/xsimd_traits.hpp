@@ -47,8 +47,10 @@ struct Traits<xsimd::batch<double, A>> {
   // template arguments that rule out its own AVX-512/AVX2 overloads, and falls back to a
   // lane-by-lane insert that is several times slower.
   [[gnu::always_inline]] static B gather(const double* base, const Index& i) {
-    if constexpr (W == 8) return B(_mm512_i64gather_pd(static_cast<__m512i>(i), base, 8));
-    else return B(_mm256_i64gather_pd(base, static_cast<__m256i>(i), 8));
+    if constexpr (W == 8)
+      return B(_mm512_i64gather_pd(static_cast<__m512i>(i), base, 8));
+    else
+      return B(_mm256_i64gather_pd(base, static_cast<__m256i>(i), 8));
   }
   [[gnu::always_inline]] static Mask first_lanes(std::size_t cnt) {
     alignas(64) static constexpr double iota[8] = {0, 1, 2, 3, 4, 5, 6, 7};
@@ -63,8 +65,8 @@ struct Traits<xsimd::batch<double, A>> {
       _mm512_storeu_pd(dst, _mm512_maskz_compress_pd(static_cast<__mmask8>(bits), v));
     } else {
       const __m256i perm = _mm256_load_si256(reinterpret_cast<const __m256i*>(kPerm4.p[bits & 15u]));
-      _mm256_storeu_pd(dst, _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(
-                                _mm256_castpd_si256(static_cast<__m256d>(v)), perm)));
+      _mm256_storeu_pd(
+          dst, _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(static_cast<__m256d>(v)), perm)));
     }
   }
   [[gnu::always_inline]] static void compress_index(const Index& i, unsigned bits, std::int64_t* dst) {
@@ -72,22 +74,22 @@ struct Traits<xsimd::batch<double, A>> {
       _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(static_cast<__mmask8>(bits), static_cast<__m512i>(i)));
     } else {
       const __m256i perm = _mm256_load_si256(reinterpret_cast<const __m256i*>(kPerm4.p[bits & 15u]));
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst),
-                          _mm256_permutevar8x32_epi32(static_cast<__m256i>(i), perm));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), _mm256_permutevar8x32_epi32(static_cast<__m256i>(i), perm));
     }
   }
   [[gnu::always_inline]] static Index iota_index(std::size_t k) {
     if constexpr (W == 8) {
-      return Index(_mm512_add_epi64(_mm512_set1_epi64(static_cast<long long>(k)),
-                                    _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0)));
+      return Index(
+          _mm512_add_epi64(_mm512_set1_epi64(static_cast<long long>(k)), _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0)));
     } else {
-      return Index(_mm256_add_epi64(_mm256_set1_epi64x(static_cast<long long>(k)),
-                                    _mm256_set_epi64x(3, 2, 1, 0)));
+      return Index(_mm256_add_epi64(_mm256_set1_epi64x(static_cast<long long>(k)), _mm256_set_epi64x(3, 2, 1, 0)));
     }
   }
   [[gnu::always_inline]] static Index load_index64(const std::int64_t* p) {
-    if constexpr (W == 8) return Index(_mm512_loadu_si512(p));
-    else return Index(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+    if constexpr (W == 8)
+      return Index(_mm512_loadu_si512(p));
+    else
+      return Index(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
   }
   // Window loads: when every index of a vector lies in [first, first + kWindow), two
   // contiguous loads and a two-register permute fetch the same values as a gather, at a
@@ -107,8 +109,7 @@ struct Traits<xsimd::batch<double, A>> {
   [[gnu::always_inline]] static B load_window(const double* base, const Index& i, std::int64_t first) {
     if constexpr (W == 8) {
       const __m512i local = _mm512_sub_epi64(static_cast<__m512i>(i), _mm512_set1_epi64(first));
-      return B(_mm512_permutex2var_pd(_mm512_loadu_pd(base + first), local,
-                                      _mm512_loadu_pd(base + first + 8)));
+      return B(_mm512_permutex2var_pd(_mm512_loadu_pd(base + first), local, _mm512_loadu_pd(base + first + 8)));
     } else {
       return gather(base, i);
     }
@@ -136,8 +137,7 @@ struct Traits<xsimd::batch<double, A>> {
       const __mmask8 in_b = _mm512_cmplt_epu64_mask(w.lb, width);
       w.in_b = static_cast<__mmask8>(~in_a);
       const auto lim = static_cast<std::int64_t>(bound);
-      w.ok = static_cast<__mmask8>(in_a | in_b) == 0xFF && w.a >= 0 && w.a + kWindow <= lim &&
-             w.b + kWindow <= lim;
+      w.ok = static_cast<__mmask8>(in_a | in_b) == 0xFF && w.a >= 0 && w.a + kWindow <= lim && w.b + kWindow <= lim;
     } else {
       w.ok = false;
     }
@@ -145,10 +145,8 @@ struct Traits<xsimd::batch<double, A>> {
   }
   [[gnu::always_inline]] static B load_window2(const double* base, const Window2& w, const Index& i) {
     if constexpr (W == 8) {
-      const __m512d ra = _mm512_permutex2var_pd(_mm512_loadu_pd(base + w.a), w.la,
-                                                _mm512_loadu_pd(base + w.a + 8));
-      const __m512d rb = _mm512_permutex2var_pd(_mm512_loadu_pd(base + w.b), w.lb,
-                                                _mm512_loadu_pd(base + w.b + 8));
+      const __m512d ra = _mm512_permutex2var_pd(_mm512_loadu_pd(base + w.a), w.la, _mm512_loadu_pd(base + w.a + 8));
+      const __m512d rb = _mm512_permutex2var_pd(_mm512_loadu_pd(base + w.b), w.lb, _mm512_loadu_pd(base + w.b + 8));
       return B(_mm512_mask_blend_pd(w.in_b, ra, rb));
     } else {
       return gather(base, i);
@@ -156,8 +154,10 @@ struct Traits<xsimd::batch<double, A>> {
   }
   // Lane l of the mask as bit l.
   [[gnu::always_inline]] static unsigned bits(const Mask& m) {
-    if constexpr (W == 8) return static_cast<unsigned>(static_cast<__mmask8>(m));
-    else return static_cast<unsigned>(_mm256_movemask_pd(static_cast<__m256d>(m)));
+    if constexpr (W == 8)
+      return static_cast<unsigned>(static_cast<__mmask8>(m));
+    else
+      return static_cast<unsigned>(_mm256_movemask_pd(static_cast<__m256d>(m)));
   }
 };
 

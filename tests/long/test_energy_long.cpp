@@ -14,8 +14,8 @@
 #include <string>
 
 #include "backends/backend.hpp"
-#include "driver/scene.hpp"
-#include "driver/setup.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
 #include "../energy_gas.hpp"
 
 using namespace jamdem;
@@ -24,10 +24,10 @@ namespace {
 
 test::EnergyRun energy_gas(const char* integrator, const char* dt, std::uint64_t steps) {
   const test::EnergyRun r = test::energy_gas(integrator, dt, steps);
-  std::printf("[energy long] %-6s dt=%s %llu steps: E0 = %.6f, max |E-E0|/E0 = %.3e, final "
-              "(E-E0)/E0 = %+.3e, %.1f s\n",
-              integrator, dt, static_cast<unsigned long long>(steps), r.e0, r.max_dev,
-              r.final_dev, r.seconds);
+  std::printf(
+      "[energy long] %-6s dt=%s %llu steps: E0 = %.6f, max |E-E0|/E0 = %.3e, final "
+      "(E-E0)/E0 = %+.3e, %.1f s\n",
+      integrator, dt, static_cast<unsigned long long>(steps), r.e0, r.max_dev, r.final_dev, r.seconds);
   return r;
 }
 

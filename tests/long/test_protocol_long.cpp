@@ -10,8 +10,8 @@
 #include <cstdio>
 
 #include "backends/backend.hpp"
-#include "driver/protocol.hpp"
-#include "driver/setup.hpp"
+#include "driver/protocol/protocol.hpp"
+#include "driver/scene/setup.hpp"
 
 using namespace jamdem;
 
@@ -28,7 +28,8 @@ strain_rate = 1.42e-3
 phi_targets = [0.80, 0.81, 0.82, 0.825, 0.83, 0.835, 0.84, 0.845, 0.85, 0.855, 0.86, 0.865, 0.87, 0.88]
 max_relax_steps = 50000
 samples = 3
-)", "long.toml", {});
+)",
+                               "long.toml", {});
   System s;
   build_system(sc, s);
   auto b = make_backend("scalar", 1);

@@ -18,9 +18,10 @@ using namespace jamdem;
 TEST(StabilityLong, ElasticGasOverAMillionSteps) {
   const test::EnergyRun v = test::energy_gas("verlet", "0.022", 1000000);
   const test::EnergyRun a = test::energy_gas("adams", "0.022", 1000000);
-  std::printf("[eta=0, 1e6 steps] verlet max |dE|/E %.3e final %+.3e (%.0f s); adams-3 max %.3e "
-              "final %+.3e (%.0f s)\n",
-              v.max_dev, v.final_dev, v.seconds, a.max_dev, a.final_dev, a.seconds);
+  std::printf(
+      "[eta=0, 1e6 steps] verlet max |dE|/E %.3e final %+.3e (%.0f s); adams-3 max %.3e "
+      "final %+.3e (%.0f s)\n",
+      v.max_dev, v.final_dev, v.seconds, a.max_dev, a.final_dev, a.seconds);
   ASSERT_TRUE(std::isfinite(v.final_dev) && std::isfinite(a.final_dev));
   // Verlet: a drift, but bounded and far below the Adams loss.
   EXPECT_LT(v.max_dev, 0.15);

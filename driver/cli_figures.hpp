@@ -1,9 +1,0 @@
-#pragma once
-// Command-line wiring of `jamdem figures` (driver/figures.hpp), kept out of main.cpp.
-#include <CLI/CLI.hpp>
-
-namespace jamdem {
-
-void add_figures_cli(CLI::App& app);
-
-}  // namespace jamdem

@@ -1,0 +1,131 @@
+#include "driver/output/hdf5_out.hpp"
+
+#include "driver/base/atomic_file.hpp"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+#include <stdexcept>
+
+#include "driver/base/h5.hpp"
+#include "kernels/state_hash.hpp"
+#include "kernels/step_kernels.hpp"
+
+namespace jamdem {
+
+namespace {
+
+constexpr int kSchemaVersion = 2;
+
+using h5::check;
+
+hid_t group(hid_t f, const char* name) {
+  return check(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create a group");
+}
+
+void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeries& ts, const std::string& summary_json,
+                    const ExtraGroups& extra) {
+  h5::put_attr<std::int64_t>(f, "schema_version", kSchemaVersion);
+  h5::put_attr(f, "engine", "jamdem " JAMDEM_VERSION);
+  h5::put_attr(f, "summary", summary_json);
+  h5::put_string(f, "scene", scene.resolved_toml());
+
+  // /state in id order
+  const Particles& p = s.p;
+  std::vector<std::uint32_t> order(p.n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return p.id[a] < p.id[b]; });
+  auto pick = [&](const AlignedVector<double>& a) {
+    std::vector<double> v(p.n);
+    for (std::size_t k = 0; k < p.n; ++k) v[k] = a[order[k]];
+    return v;
+  };
+  {
+    const hid_t g = group(f, "state");
+    std::vector<std::uint32_t> ids(p.n);
+    for (std::size_t k = 0; k < p.n; ++k) ids[k] = p.id[order[k]];
+    h5::put(g, "id", ids);
+    h5::put(g, "x", pick(p.x));
+    h5::put(g, "y", pick(p.y));
+    h5::put(g, "vx", pick(p.vx));
+    h5::put(g, "vy", pick(p.vy));
+    h5::put(g, "theta", pick(p.theta));
+    h5::put(g, "omega", pick(p.omega));
+    h5::put(g, "diameter", pick(p.diameter));
+    h5::put(g, "box", std::vector<double>{s.box.xlo, s.box.xhi, s.box.ylo, s.box.yhi});
+    h5::put_attr<std::uint64_t>(g, "step", s.step);
+    h5::put_attr<double>(g, "time", s.time());
+    h5::put_attr(g, "state_hash", hash_hex(state_hash(s)));
+    H5Gclose(g);
+  }
+  // /contacts at the final state; the wall partner j is -1 - wall (left, right, bottom, top)
+  {
+    std::vector<std::int64_t> ci, cj;
+    std::vector<double> fn, ft, ut;
+    LawResult<double> r;  // dt = 0: the forces implied by the stored u^t
+    for (std::size_t k = 0; k < s.nl.size(); ++k) {
+      if (!kernels::observe_pair(s, k, r)) continue;
+      ci.push_back(p.id[s.nl.i[k]]);
+      cj.push_back(p.id[s.nl.j[k]]);
+      fn.push_back(r.fn);
+      ft.push_back(r.ft);
+      ut.push_back(s.variant.friction ? s.nl.ut[k] : 0.0);
+    }
+    for (std::size_t i = 0; i < p.n; ++i)
+      for (int w = 0; w < kNumWalls; ++w) {
+        if (!kernels::observe_wall(s, i, w, r)) continue;
+        ci.push_back(p.id[i]);
+        cj.push_back(-1 - w);
+        fn.push_back(r.fn);
+        ft.push_back(r.ft);
+        ut.push_back(s.variant.friction ? s.wall.ut[w][i] : 0.0);
+      }
+    const hid_t g = group(f, "contacts");
+    h5::put(g, "i", ci);
+    h5::put(g, "j", cj);
+    h5::put(g, "fn", fn);
+    h5::put(g, "ft", ft);
+    h5::put(g, "ut", ut);
+    H5Gclose(g);
+  }
+  {
+    const hid_t g = group(f, "timeseries");
+    h5::put(g, "step", ts.step);
+    h5::put(g, "time", ts.time);
+    h5::put(g, "kinetic_energy", ts.kinetic_energy);
+    h5::put(g, "potential_energy", ts.potential_energy);
+    h5::put(g, "n_contacts", ts.n_contacts);
+    h5::put(g, "pressure_wall", ts.pressure_wall);
+    H5Gclose(g);
+  }
+  if (extra) extra(f);
+  h5::put_attr(f, "status", "complete");
+}
+
+}  // namespace
+
+void write_run_h5(const std::string& path, const Scene& scene, const System& s, const TimeSeries& ts,
+                  const std::string& summary_json, const ExtraGroups& extra) {
+  AtomicFile out(path, ".partial");
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported by us, once
+  const hid_t f = H5Fcreate(out.temp().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (f < 0) throw std::runtime_error(path + ": cannot create the output file (directory missing or not writable?)");
+  try {
+    write_contents(f, scene, s, ts, summary_json, extra);
+  } catch (...) {
+    H5Fclose(f);
+    throw;
+  }
+  if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0 || H5Fclose(f) < 0)
+    throw std::runtime_error(path + ": cannot finish writing the output file (disk full?)");
+  try {
+    out.commit();
+  } catch (const AtomicWriteError& e) {
+    throw std::runtime_error(path + ": the finished output was not put in place: " + e.what());
+  }
+}
+
+}  // namespace jamdem

@@ -1,0 +1,193 @@
+#pragma once
+// The paper's protocol (docs/scenes.md, [protocol] and [biaxial]): compaction by jumps with
+// an affine remap, relaxation to rest, the static-pressure stop by bracketing and bisection
+// on stored states, p(phi) curves from forked copies, and the quasi-static biaxial test.
+// Everything here acts on a System through the Backend interface (step, observe) and the
+// deterministic measurements of kernels/measure.hpp, so every backend gives the same bits.
+#include "driver/base/errors.hpp"
+#include "driver/run/guard_words.hpp"
+#include <cstdint>
+#include <stdexcept>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "backends/backend.hpp"
+#include "driver/output/hdf5_out.hpp"
+#include "driver/scene/scene.hpp"
+#include "kernels/guards.hpp"
+#include "kernels/measure.hpp"
+
+namespace jamdem {
+
+// The run began and cannot go on (non-finite state, phi_max passed): exit status 3.
+class RunFailure : public Error {
+ public:
+  explicit RunFailure(const std::string& what) : Error(what, Exit::Failed) {}
+};
+
+// Moves the walls about the box centre by the factors (sx, sy) and gives every disk centre
+// the same affine map; velocities, spins and u^t are left as they are (docs/model.md,
+// choice 4). The Adams history is restarted (IntegratorState::restart): the next step begins with
+// an evaluation at the new positions. The neighbour list needs no forced rebuild: the
+// remap moves centres, ensure_list measures that displacement against the positions of
+// the last build like any other, and rebuilds (with a cell grid sized for the new box)
+// once a disk has moved skin/2; every pair that can touch is still in the list.
+void affine_jump(System& s, double sx, double sy);
+
+struct RelaxResult {
+  std::uint64_t steps = 0;  // steps spent relaxing
+  // Static by the scene's criterion (protocol.static_criterion; false: the
+  // max_relax_steps guard was hit first).
+  bool reached = false;
+  double kinetic_energy = 0;  // total (translational + rotational), at the end
+  // The relative change of the judged pressure over the last 1000 steps, |p - p_1000| / p
+  // (NaN with fewer than 1000 steps).
+  double pressure_drift = std::numeric_limits<double>::quiet_NaN();
+  // The paper's literal criterion at the end, always reported: total KE < ke_threshold.
+  bool literal_static = false;
+  // The load-bearing network at the end (kernels/measure.hpp, NetworkBalance).
+  double force_imbalance = 0, torque_imbalance = 0, ke_network = 0, ke_rattlers = 0;
+  // No load-bearing network at every judgement over 10,000 steps: the relaxation ended
+  // there, not static (disks may move) but without static stress (Relaxed::pressure = 0).
+  bool unjammed = false;
+};
+
+// A measured, relaxed state.
+struct Relaxed {
+  Measurement m;
+  RelaxResult relax;
+  double pressure = 0;     // the pressure the protocol judges by (wall mean or virial); 0 when unjammed
+  std::uint64_t hash = 0;  // state_hash of the relaxed state
+  // The stability limit of the scene's integrator on this packing's own contact network
+  // (and its isolated contact types), docs/stability.md; dt_over_limit = run.dt / dt_crit.
+  double dt_crit = std::numeric_limits<double>::infinity();
+  double dt_over_limit = 0;
+};
+
+struct CompactionSample {
+  std::uint64_t jump, step;
+  double time, width, height, phi, pressure_wall;  // dynamic wall pressure after the jump
+};
+
+struct Probe {  // a relaxed fork of the compaction path (pressure_target)
+  std::uint64_t jump;
+  double phi_before_relax;
+  Relaxed r;
+};
+
+struct CurvePoint {  // pressure_curve
+  double phi_target;
+  std::uint64_t jump;
+  std::uint64_t sample;  // 0 .. protocol.samples - 1 (particles.seed + sample)
+  Relaxed r;
+};
+
+struct PhiC {
+  double fit = std::numeric_limits<double>::quiet_NaN();  // linear low-pressure branch at p = 0
+  double fit_error = std::numeric_limits<double>::quiet_NaN();
+  std::size_t fit_points = 0;
+  double slope = std::numeric_limits<double>::quiet_NaN();
+  double threshold = std::numeric_limits<double>::quiet_NaN();  // first crossing of phi_c_threshold
+  double threshold_error = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct BiaxialPoint {
+  double eps_yy;                            // imposed: 1 - H / H0 (compression positive)
+  double sigma_xx, sigma_yy;                // stress of the chosen kind, compression positive
+  double eps_xx_interior, eps_yy_interior;  // fitted to the disks of the interior window
+  Relaxed r;
+};
+
+// Isotropic 2D moduli from stress increments against strain increments (both from the
+// start of the test): least squares, through the origin, of
+//   d_sigma_xx = C11 e_xx + C12 e_yy,  d_sigma_yy = C12 e_xx + C11 e_yy
+// over all increments; nu = C12 / C11 and E = (1 - nu^2) C11. With e_xx = 0 (the box
+// strain, the side walls held) this is nu = d_sigma_xx / d_sigma_yy and
+// E = (1 - nu^2) d_sigma_yy / d_eps_yy of the paper.
+struct Moduli {
+  double c11, c12, E, nu;
+};
+Moduli isotropic_moduli(const std::vector<double>& exx, const std::vector<double>& eyy, const std::vector<double>& dsxx,
+                        const std::vector<double>& dsyy);
+
+struct ProtocolResult {
+  bool has_final = false;  // final holds the measurement of the relaxed packing
+  Relaxed final;
+  std::vector<CompactionSample> compaction;
+  std::vector<Probe> probes;
+  bool pressure_bracketed = false;  // pressure_target: a probe below the target was found
+  std::vector<CurvePoint> curve;
+  std::vector<PhiC> phi_c_samples;  // per sample, each with its own fit and interval errors
+  PhiC phi_c;                       // one sample: its estimate; several: mean and sample SD
+  std::vector<BiaxialPoint> biaxial;
+  double E = std::numeric_limits<double>::quiet_NaN();
+  double nu = std::numeric_limits<double>::quiet_NaN();
+  std::uint64_t relax_guard_hits = 0;  // relaxations that stopped at max_relax_steps
+  std::uint64_t relaxations = 0;
+  std::uint64_t relax_steps_total = 0;     // on the main path and in forks
+  std::uint64_t steps_total = 0;           // every step run, main path and forks
+  std::vector<std::uint64_t> relax_steps;  // steps of each relaxation, in the order run
+  std::uint64_t literal_static = 0;        // relaxations that also met total KE < ke_threshold
+  std::uint64_t unjammed = 0;              // relaxations that ended unjammed (not guard hits)
+  double dt_over_limit = 0;                // the largest over every measured packing
+};
+
+// min, median (the lower middle one), max of the steps of the relaxations; zeros when none.
+struct StepStats {
+  std::uint64_t min = 0, median = 0, max = 0;
+};
+StepStats step_stats(std::vector<std::uint64_t> steps);
+
+class RunGuard;      // driver/run/run_guard.hpp
+class Checkpointer;  // driver/output/checkpoint.hpp
+class Archive;
+struct Bag;
+
+// Checkpoint contents (driver/output/checkpoint.hpp): the results of a protocol so far.
+void io(Archive& a, Measurement& m);
+void io(Archive& a, Relaxed& r);
+void io(Archive& a, PhiC& c);
+void io(Archive& a, ProtocolResult& r);
+
+// Thrown when a guard stops a protocol run.
+struct GuardStop : Error {
+  GuardFailure failure;
+  explicit GuardStop(const GuardFailure& f) : Error(guard_message(f), Exit::Failed), failure(f) {}
+};
+
+// Runs the protocol of the scene on sys (which ends as the last state of the run: the
+// relaxed packing, or the last biaxial increment). Main-path steps are sampled into ts
+// every `every` steps. Throws RunFailure (non-finite state, phi_max passed). With a guard
+// (the run loop's, driver/run/run_guard.hpp), every step on the main path and in forks is
+// checked as the run loop checks its steps, a failure throws GuardStop, and each main-path
+// sample that passed is kept as the last good state. With checkpoints, the whole state
+// (main system, forks, stored states, counters, results so far) is checkpointed when due;
+// with resume (a checkpoint read into a bag, whose system and time series are already in
+// sys and ts), the protocol continues where that checkpoint was taken (docs/checkpoint.md).
+ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts, std::uint64_t every,
+                            bool progress, RunGuard* guard = nullptr, Checkpointer* checkpoints = nullptr,
+                            Bag* resume = nullptr);
+
+// phi_c from a p(phi) curve (docs/model.md, choice 8).
+PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p, double threshold, double fit_max);
+
+// "12 s", "3.5 min", "2.1 h"; "unknown" for a negative or non-finite time.
+std::string fmt_seconds(double s);
+
+// Several samples: each estimate is the mean over samples of the finite ones, its error
+// their sample standard deviation (NaN with fewer than two); fit_points is the total.
+PhiC pool_phi_c(const std::vector<PhiC>& per);
+
+// Least-squares line y = slope x + intercept (NaN slope with fewer than two distinct x).
+struct LineFit {
+  std::size_t n = 0;
+  double slope = std::numeric_limits<double>::quiet_NaN();
+  double intercept = std::numeric_limits<double>::quiet_NaN();
+  double mean_x = 0, mean_y = 0, sxx = 0, ssr = 0;  // ssr: sum of squared residuals
+};
+LineFit line_fit(const std::vector<double>& x, const std::vector<double>& y);
+double ls_slope(const std::vector<double>& x, const std::vector<double>& y);
+
+}  // namespace jamdem

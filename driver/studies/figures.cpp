@@ -1,0 +1,287 @@
+// `jamdem figures`: the three sweeps behind the paper's Figs. 2-5, their projected run
+// time, the runs (resumable), and the plot script (docs/results.md).
+#include "driver/studies/figures.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "backends/backend.hpp"
+#include "driver/base/atomic_file.hpp"
+#include "driver/scene/check.hpp"
+#include "driver/protocol/protocol.hpp"
+#include "driver/base/spawn.hpp"
+#include "driver/scene/scene.hpp"
+#include "driver/scene/setup.hpp"
+#include "driver/sweep/sweep.hpp"
+
+namespace jamdem {
+
+namespace fs = std::filesystem;
+
+FiguresProfile figures_profile(const std::string& name) {
+  FiguresProfile p;
+  p.name = name;
+  // p(phi) forks: below, through and above phi_c at mu = 0.4 (about 0.80-0.82) and mu = 0
+  // (0.84)
+  p.phi_targets = {0.76, 0.78, 0.80, 0.81, 0.815, 0.82, 0.825, 0.83, 0.835, 0.84, 0.845, 0.85, 0.86, 0.87};
+  if (name == "quick") {
+    // the paper's four, one faster and one four times slower
+    p.rates = {1e-2, 1.42e-3, 3.56e-4, 1.78e-4, 4.45e-5, 1.1e-5};
+    p.samples_curves = 4;
+    p.samples_moduli = 4;
+    p.max_relax_steps = 200000;
+  } else if (name == "paper") {
+    // the paper's sample counts (20 for Fig. 2, 40 for Fig. 4) and rates down to 1e-6
+    p.rates = {1e-2, 1.42e-3, 3.56e-4, 1.78e-4, 4.45e-5, 1e-5, 3.16e-6, 1e-6};
+    p.samples_curves = 20;
+    p.samples_moduli = 40;
+    p.max_relax_steps = 200000;
+    p.phi_targets = {0.76,  0.78,   0.79, 0.80,   0.805, 0.81, 0.815, 0.82, 0.825, 0.83,
+                     0.835, 0.8375, 0.84, 0.8425, 0.845, 0.85, 0.855, 0.86, 0.87};
+  } else if (name == "smoke") {  // the test suite's: 150 disks, seconds
+    p.count = 150;
+    p.rates = {1e-2, 5e-3, 1.42e-3, 3.56e-4};
+    p.samples_curves = 2;
+    p.samples_moduli = 2;
+    p.max_relax_steps = 1500;
+    p.biaxial_increments = 3;
+  } else {
+    throw std::invalid_argument("unknown profile '" + name + "'; allowed: quick, paper, smoke");
+  }
+  return p;
+}
+
+namespace {
+
+std::string num(double x) {  // shortest round-trip literal, always with a '.' or exponent
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  std::string s(buf, r.ptr);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s;
+}
+
+std::string list(const std::vector<double>& v) {
+  std::string s = "[";
+  for (std::size_t k = 0; k < v.size(); ++k) s += (k ? ", " : "") + num(v[k]);
+  return s + "]";
+}
+
+const char* const kDisks =
+    "[particles]\ncount = %d\nphi = 0.5\ndiameters = [1.0, 0.7142857142857143]\nfractions = [0.5, 0.5]\n"
+    "seed = 1\n\n[contact]\nkn = 1.0\nkt = 0.1\neta_n = 0.35\neta_t = 0.35\nmu = 0.4\nslip = \"literal\"\n\n"
+    "[run]\ndt = 0.022\nintegrator = \"adams\"\n\n";
+
+std::string disks(const FiguresProfile& p) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, kDisks, p.count);
+  return buf;
+}
+
+struct SweepFile {
+  std::string name;  // curves_mu0 ...
+  std::string text;
+};
+
+// The two base scenes and three sweeps of a profile (written into the output folder, so
+// the runs can be repeated with `jamdem sweep` alone).
+std::vector<std::pair<std::string, std::string>> scene_files(const FiguresProfile& p) {
+  const std::string head = "# jamdem figures, profile " + p.name + " (docs/results.md)\n";
+  std::string curves =
+      head + "# p(phi): one compaction; at each target a relaxed fork (Figs. 2, 3)\n" + disks(p) +
+      "[protocol]\nkind = \"pressure_curve\"\nstrain_rate = 1.42e-3\nphi_targets = " + list(p.phi_targets) +
+      "\nmax_relax_steps = " + std::to_string(p.max_relax_steps) + "\n";
+  std::string moduli =
+      head + "# compaction to the static pressure 0.025, then the biaxial test (Figs. 4, 5)\n" + disks(p) +
+      "[protocol]\nkind = \"compact\"\nstrain_rate = 1.42e-3\npressure_target = 0.025\n"
+      "max_relax_steps = " +
+      std::to_string(p.max_relax_steps) +
+      "\n\n[biaxial]\nenabled = true\nstrain = 0.01\nincrements = " + std::to_string(p.biaxial_increments) + "\n";
+  return {{"scene_curves.toml", curves}, {"scene_moduli.toml", moduli}};
+}
+
+std::vector<SweepFile> sweep_files(const FiguresProfile& p) {
+  const std::string head = "# jamdem figures, profile " + p.name + " (docs/results.md)\n";
+  const std::string rates = "\"protocol.strain_rate\" = " + list(p.rates) + "\n";
+  const std::string slips = "\"contact.slip\" = [\"literal\", \"truncate\"]\n";
+  auto sweep = [&](const char* scene, int samples) {
+    return std::string("[sweep]\nscene = \"") + scene + "\"\nsamples = " + std::to_string(samples) + "\n\n";
+  };
+  return {
+      {"curves_mu0", head + "# p(phi) and phi_c of frictionless disks over the strain rate\n" +
+                         sweep("scene_curves.toml", p.samples_curves) + "[set]\n\"contact.mu\" = 0.0\n\n[grid]\n" +
+                         rates},
+      {"curves_mu04", head + "# p(phi) and phi_c at mu = 0.4, both slip rules, over the strain rate\n" +
+                          sweep("scene_curves.toml", p.samples_curves) + "[grid]\n" + slips + rates},
+      {"moduli", head + "# E, nu and psi_6 at p = 0.025, mu = 0.4, both slip rules, over the strain rate\n" +
+                     sweep("scene_moduli.toml", p.samples_moduli) + "[grid]\n" + slips + rates},
+  };
+}
+
+void write_file(const fs::path& path, const std::string& text) { write_file_atomic(path.string(), text); }
+
+// Particle-steps a task will take: the compaction to its last goal plus its relaxations,
+// each at the length measured for the network criterion (docs/scenes.md, [protocol]), capped
+// by the guard: a jammed packing of the paper's disks takes about 75,000 steps (the default
+// job, adams-1: median 72,500, 42,900 to 99,700), a fork below jamming ends unjammed
+// after its 10,000-step window. A compaction to a static pressure relaxes about 3 probes
+// before the biaxial increments (2 to 5 measured on the moduli scene from 1e-2 to 3.56e-4,
+// docs/scenes.md); a p(phi) fork is below jamming under phi 0.80 (mu > 0) or 0.84 (mu = 0).
+double projected_particle_steps(const Scene& sc) {
+  constexpr double kJammed = 75000, kUnjammed = 10100;
+  const auto& pr = sc.protocol;
+  const double phi0 = sc.phi > 0 ? sc.phi : 0.5;
+  const double cap = static_cast<double>(pr.max_relax_steps);
+  double goal = 0.87, relax_steps = 0;
+  if (pr.kind == Scene::Kind::PressureCurve) {
+    goal = pr.phi_targets.empty() ? goal : pr.phi_targets.back();
+    const double phi_j = sc.law.mu > 0 ? 0.80 : 0.84;
+    for (double t : pr.phi_targets) relax_steps += std::min(cap, t < phi_j ? kUnjammed : kJammed);
+  } else {
+    relax_steps = (3.0 + (sc.biaxial.enabled ? sc.biaxial.increments : 0)) * std::min(cap, kJammed);
+  }
+  const double compaction = std::max(0.0, 1.0 - std::sqrt(phi0 / goal)) / (pr.strain_rate * sc.dt);
+  return static_cast<double>(sc.count) * (compaction + relax_steps);
+}
+
+// Particle-steps per second of one task's backend on a dense packing of the profile's
+// disks (phi 0.84 on a lattice, overlaps allowed): about 0.5 s of stepping.
+double measure_throughput(const FiguresProfile& p, const std::string& backend) {
+  std::string text = disks(p);
+  const auto at = text.find("phi = 0.5\n");
+  text.replace(at, 10, "phi = 0.84\nplacement = \"lattice\"\nallow_overlap = true\n");
+  text += "steps = 1000000\n";
+  System s;
+  build_system(parse_scene(text, "<figures throughput>", {}), s);
+  auto b = make_backend(backend, 1);
+  return measure_throughput(*b, s, 50, ~std::uint64_t{0}, 0.5).rate;
+}
+
+fs::path plot_script() {
+  std::error_code ec;
+  const auto exe = fs::read_symlink("/proc/self/exe", ec);
+  return exe.parent_path() / "jamdem_figures.py";
+}
+
+}  // namespace
+
+int figures_command(const FiguresOptions& opt) {
+  FiguresProfile prof;
+  try {
+    prof = figures_profile(opt.profile);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "jamdem: error: --profile: %s\n", e.what());
+    return 2;
+  }
+  const fs::path dir = opt.out;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "jamdem: error: --out %s: %s\n", dir.c_str(), ec.message().c_str());
+    return 2;
+  }
+  const auto sweeps = sweep_files(prof);
+  int status = 0;
+  if (!opt.plot_only) {
+    std::vector<SweepSpec> specs;
+    try {
+      for (const auto& [name, text] : scene_files(prof)) write_file(dir / name, text);
+      for (const auto& s : sweep_files(prof)) {
+        write_file(dir / (s.name + ".toml"), s.text);
+        specs.push_back(parse_sweep(s.text, (dir / (s.name + ".toml")).string(), fs::absolute(dir).string()));
+      }
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+      return 2;
+    }
+    // the projection, from this machine's measured throughput
+    const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+    const int workers = opt.workers > 0 ? opt.workers : cores;
+    double rate = 0;
+    try {
+      rate = measure_throughput(prof, opt.backend);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+      return 2;
+    }
+    double total_ps = 0;
+    std::size_t pending = 0, all = 0;
+    std::printf(
+        "jamdem figures, profile %s: %d disks, strain rates %s, %d samples (p(phi)) and %d (moduli), "
+        "relaxations up to %d steps\n",
+        prof.name.c_str(), prof.count, list(prof.rates).c_str(), prof.samples_curves, prof.samples_moduli,
+        prof.max_relax_steps);
+    for (std::size_t k = 0; k < specs.size(); ++k) {
+      SweepPlan plan;
+      std::vector<std::size_t> todo;
+      try {
+        plan = plan_sweep(specs[k]);
+        todo = pending_tasks(plan, (dir / (sweeps[k].name + ".h5")).string());
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+        return 2;
+      }
+      double ps = 0;
+      for (auto t : todo) ps += projected_particle_steps(plan.tasks[t].scene);
+      std::printf("  %-12s %4zu tasks, %4zu to run, %.3g particle-steps\n", sweeps[k].name.c_str(), plan.tasks.size(),
+                  todo.size(), ps);
+      total_ps += ps;
+      pending += todo.size();
+      all += plan.tasks.size();
+    }
+    const double eff = static_cast<double>(
+        std::min<std::size_t>(static_cast<std::size_t>(workers), std::max<std::size_t>(pending, 1)));
+    const double projected = total_ps / (rate * eff);
+    std::printf(
+        "  projected run time %s: %.3g particle-steps at %.3g particle-steps/s per task (measured, "
+        "backend %s) x %d tasks at once\n",
+        fmt_seconds(projected).c_str(), total_ps, rate, opt.backend.c_str(), static_cast<int>(eff));
+    std::fflush(stdout);
+    if (opt.dry_run) return 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::size_t k = 0; k < specs.size(); ++k) {
+      SweepOptions so;
+      so.out = (dir / (sweeps[k].name + ".h5")).string();
+      so.workers = opt.workers;
+      so.backend = opt.backend;
+      so.quiet = opt.quiet;
+      try {
+        const SweepResult r = run_sweep(specs[k], so);
+        if (r.failed() > 0) {
+          std::fprintf(stderr, "jamdem figures: %s: %zu of %zu tasks failed (see /summary/message)\n",
+                       sweeps[k].name.c_str(), r.failed(), r.tasks.size());
+          status = 3;
+        }
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+        return 2;
+      }
+    }
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("  ran in %s (projected %s)\n", fmt_seconds(el).c_str(), fmt_seconds(projected).c_str());
+  }
+  const fs::path script = plot_script();
+  if (!fs::exists(script) || !fs::exists("/usr/bin/python3")) {
+    std::fprintf(stderr, "jamdem: error: no figures: needs /usr/bin/python3 and %s (the sweep results are written)\n",
+                 script.c_str());
+    return code(Exit::NoPlot);
+  }
+  const std::vector<std::string> argv{"/usr/bin/python3", script.string(), dir.string()};
+  if (!run_child(argv).ok()) {
+    std::fprintf(stderr, "jamdem: error: the plot script failed: %s (the sweep results are written)\n",
+                 shell_quoted(argv).c_str());
+    return code(Exit::NoPlot);
+  }
+  return status;
+}
+
+}  // namespace jamdem

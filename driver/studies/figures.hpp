@@ -1,0 +1,38 @@
+#pragma once
+// `jamdem figures` (docs/results.md): the sweeps behind the paper's Figs. 2-5, run (or
+// resumed, or reused) with driver/sweep/sweep.hpp, then drawn and tabulated by the script
+// bin/jamdem_figures.py (driver/studies/figures.py) under /usr/bin/python3.
+#include <string>
+#include <vector>
+
+namespace jamdem {
+
+// A profile: what the sweeps run. quick: minutes on two cores, each figure's trend;
+// paper: the paper's sample counts and rates down to 1e-6; smoke: a few seconds (tests).
+struct FiguresProfile {
+  std::string name;
+  int count = 1000;           // disks
+  std::vector<double> rates;  // protocol.strain_rate, fastest first
+  int samples_curves = 1;     // per point of the p(phi) sweeps (Figs. 2, 3)
+  int samples_moduli = 1;     // per point of the moduli sweep (Figs. 4, 5)
+  int max_relax_steps = 20000;
+  int biaxial_increments = 5;
+  std::vector<double> phi_targets;  // where p(phi) forks are relaxed
+};
+FiguresProfile figures_profile(const std::string& name);  // throws std::invalid_argument
+
+struct FiguresOptions {
+  std::string profile = "quick";
+  std::string out = "figures";  // folder: scenes, sweeps, result files, figures, tables
+  int workers = 0;              // 0: the sweep's rule (one task per core at N = 1000)
+  std::string backend = "auto";
+  bool quiet = false;
+  bool dry_run = false;    // write the sweeps and print the projection only
+  bool plot_only = false;  // draw from the result files already there
+};
+
+// Exit status: 0 done, 2 bad input or refused resume, 3 a task failed (figures drawn from
+// the rest), 4 the plot script failed.
+int figures_command(const FiguresOptions& opt);
+
+}  // namespace jamdem

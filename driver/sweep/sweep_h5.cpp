@@ -1,0 +1,514 @@
+// The sweep result file (docs/sweep.md, "Schema of the result file") and the byte form of
+// a task result for MPI messages. Both go through the column tables of sweep_internal.hpp.
+#include <fcntl.h>
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <stdexcept>
+
+#include "driver/base/atomic_file.hpp"
+#include "driver/base/h5.hpp"
+#include "driver/sweep/sweep.hpp"
+#include "driver/sweep/sweep_internal.hpp"
+
+namespace jamdem {
+
+namespace fs = std::filesystem;
+using namespace sweep_detail;
+
+namespace {
+
+constexpr std::int64_t kSweepSchema = 1;
+constexpr const char* kFormat = "jamdem-sweep";
+
+using h5::Handle;
+using h5::native;
+using h5::put_attr;
+using h5::string_type;
+using H5Fail = h5::Error;
+
+// Object creation without modification times, so that equal results make equal files
+// (the *_untracked writers).
+Handle dataset_props() {
+  Handle p(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create dataset properties");
+  H5Pset_obj_track_times(p, 0);
+  return p;
+}
+
+hid_t make_group(hid_t loc, const std::string& name) {
+  Handle p(H5Pcreate(H5P_GROUP_CREATE), H5Pclose, "create group properties");
+  H5Pset_obj_track_times(p, 0);
+  return H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, p, H5P_DEFAULT);
+}
+
+template <class T>
+void put_untracked(hid_t loc, const std::string& name, const std::vector<T>& v) {
+  h5::put(loc, name, v, dataset_props());
+}
+
+void put_strings_untracked(hid_t loc, const std::string& name, const std::vector<std::string>& v, bool scalar = false) {
+  h5::put_strings(loc, name, v, scalar, dataset_props());
+}
+
+bool has(hid_t loc, const std::string& name) { return H5Lexists(loc, name.c_str(), H5P_DEFAULT) > 0; }
+
+std::size_t length(hid_t ds) {
+  Handle space(H5Dget_space(ds), H5Sclose, "read a dataspace");
+  return static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
+}
+
+template <class T>
+std::vector<T> get(hid_t loc, const std::string& name) {
+  Handle ds(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose, "open dataset " + name);
+  std::vector<T> v(length(ds));
+  if (!v.empty() && H5Dread(ds, native<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+    throw H5Fail("HDF5: cannot read " + name);
+  return v;
+}
+
+std::vector<std::string> read_vlen_strings(hid_t ds) {
+  Handle type = string_type();
+  std::vector<char*> p(length(ds), nullptr);
+  if (!p.empty() && H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data()) < 0)
+    throw H5Fail("HDF5: cannot read a string dataset");
+  std::vector<std::string> out;
+  for (char* c : p) out.emplace_back(c ? c : "");
+  if (!p.empty()) {
+    Handle space(H5Dget_space(ds), H5Sclose, "read a dataspace");
+    H5Dvlen_reclaim(type, space, H5P_DEFAULT, p.data());
+  }
+  return out;
+}
+
+std::vector<std::string> get_strings(hid_t loc, const std::string& name) {
+  Handle ds(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose, "open dataset " + name);
+  return read_vlen_strings(ds);
+}
+
+std::string get_attr_string(hid_t loc, const char* name) {
+  if (H5Aexists(loc, name) <= 0) return "";
+  Handle a(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose, std::string("open attribute ") + name);
+  Handle type = string_type();
+  char* p = nullptr;
+  if (H5Aread(a, type, &p) < 0) throw H5Fail(std::string("HDF5: cannot read attribute ") + name);
+  std::string s = p ? p : "";
+  Handle space(H5Aget_space(a), H5Sclose, "read a dataspace");
+  H5Dvlen_reclaim(type, space, H5P_DEFAULT, &p);
+  return s;
+}
+
+std::int64_t get_attr_int(hid_t loc, const char* name) {
+  Handle a(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose, std::string("open attribute ") + name);
+  std::int64_t v = 0;
+  if (H5Aread(a, H5T_NATIVE_INT64, &v) < 0) throw H5Fail(std::string("HDF5: cannot read attribute ") + name);
+  return v;
+}
+
+// Rows of a struct as one dataset per column.
+template <class Row, std::size_t NR, std::size_t NI>
+void put_rows(hid_t g, const std::vector<Row>& rows, const RealField<Row> (&reals)[NR],
+              const IntField<Row> (&ints)[NI]) {
+  for (const auto& f : reals) {
+    std::vector<double> v;
+    for (const Row& r : rows) v.push_back(r.*f.p);
+    put_untracked(g, f.name, v);
+  }
+  for (const auto& f : ints) {
+    std::vector<std::int64_t> v;
+    for (const Row& r : rows) v.push_back(r.*f.p);
+    put_untracked(g, f.name, v);
+  }
+}
+
+template <class Row, std::size_t NR, std::size_t NI>
+std::vector<Row> get_rows(hid_t g, const RealField<Row> (&reals)[NR], const IntField<Row> (&ints)[NI]) {
+  std::vector<Row> rows;
+  bool sized = false;
+  auto size = [&](std::size_t n, const char* name) {
+    if (!sized)
+      rows.resize(n);
+    else if (rows.size() != n)
+      throw H5Fail(std::string("column ") + name + " has another length than the others");
+    sized = true;
+  };
+  for (const auto& f : reals) {
+    const auto v = get<double>(g, f.name);
+    size(v.size(), f.name);
+    for (std::size_t k = 0; k < v.size(); ++k) rows[k].*f.p = v[k];
+  }
+  for (const auto& f : ints) {
+    const auto v = get<std::int64_t>(g, f.name);
+    size(v.size(), f.name);
+    for (std::size_t k = 0; k < v.size(); ++k) rows[k].*f.p = v[k];
+  }
+  return rows;
+}
+
+std::string task_group(std::size_t t) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%06zu", t);
+  return b;
+}
+
+void write_contents(hid_t f, const SweepResult& r) {
+  const SweepSpec& sp = r.spec;
+  const std::size_t n = r.tasks.size();
+  put_attr(f, "format", std::string(kFormat));
+  put_attr(f, "schema_version", kSweepSchema);
+  put_attr(f, "engine", std::string("jamdem " JAMDEM_VERSION));
+  put_attr(f, "identity", r.identity);
+  put_attr(f, "tasks_total", static_cast<std::int64_t>(n));
+  put_attr(f, "tasks_done", static_cast<std::int64_t>(r.done()));
+  put_attr(f, "status", std::string(r.done() == n ? "complete" : "partial"));
+
+  {
+    Handle g(make_group(f, "sweep"), H5Gclose, "create group /sweep");
+    put_strings_untracked(g, "definition", {sp.definition()}, true);
+    put_strings_untracked(g, "scene", {sp.scene_text}, true);
+    std::vector<std::string> keys;
+    for (const auto& a : sp.axes) keys.push_back(a.key);
+    put_strings_untracked(g, "keys", keys);
+    put_attr(g, "samples", static_cast<std::int64_t>(sp.samples));
+    put_attr(g, "points", static_cast<std::int64_t>(sp.points()));
+    Handle ax(make_group(g, "axes"), H5Gclose, "create group /sweep/axes");
+    for (const auto& a : sp.axes) {
+      if (a.type == GridAxis::Type::Real)
+        put_untracked(ax, a.key, a.reals);
+      else if (a.type == GridAxis::Type::Integer || a.type == GridAxis::Type::Boolean)
+        put_untracked(ax, a.key, a.integers);
+      else
+        put_strings_untracked(ax, a.key, a.strings);
+    }
+  }
+
+  Handle s(make_group(f, "summary"), H5Gclose, "create group /summary");
+  std::vector<std::int64_t> task(n), point(n), sample(n), seed(n);
+  std::vector<std::string> set(n), status(n), message(n), hash(n);
+  std::vector<std::vector<std::size_t>> levels(n);
+  // The task -> (point, sample) map is the spec's alone (sweep.hpp, TaskInfo).
+  for (std::size_t t = 0; t < n; ++t) {
+    task[t] = static_cast<std::int64_t>(t);
+    point[t] = static_cast<std::int64_t>(t / sp.samples);
+    sample[t] = static_cast<std::int64_t>(t % sp.samples);
+    levels[t] = sp.levels(t / sp.samples);
+    status[t] = status_name(r.tasks[t].status);
+    message[t] = r.tasks[t].message;
+    hash[t] = r.tasks[t].state_hash;
+  }
+  for (std::size_t t = 0; t < n; ++t) {
+    seed[t] = r.seeds.empty() ? -1 : r.seeds[t];
+    set[t] = r.sets.empty() ? "" : r.sets[t];
+  }
+  put_untracked(s, "task", task);
+  put_untracked(s, "point", point);
+  put_untracked(s, "sample", sample);
+  put_untracked(s, "seed", seed);
+  for (std::size_t a = 0; a < sp.axes.size(); ++a) {
+    const GridAxis& ax = sp.axes[a];
+    if (ax.type == GridAxis::Type::Real) {
+      std::vector<double> v;
+      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.reals[levels[t][a]]);
+      put_untracked(s, ax.key, v);
+    } else if (ax.type == GridAxis::Type::Integer || ax.type == GridAxis::Type::Boolean) {
+      std::vector<std::int64_t> v;
+      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.integers[levels[t][a]]);
+      put_untracked(s, ax.key, v);
+    } else {
+      std::vector<std::string> v;
+      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.strings[levels[t][a]]);
+      put_strings_untracked(s, ax.key, v);
+    }
+  }
+  put_strings_untracked(s, "set", set);
+  put_strings_untracked(s, "status", status);
+  put_strings_untracked(s, "message", message);
+  put_rows(s, r.tasks, kTaskReals, kTaskInts);
+  put_strings_untracked(s, "state_hash", hash);
+
+  Handle tg(make_group(f, "tasks"), H5Gclose, "create group /tasks");
+  for (std::size_t t = 0; t < n; ++t) {
+    const TaskResult& tr = r.tasks[t];
+    if (tr.status != TaskStatus::Ok) continue;
+    Handle g(make_group(tg, task_group(t)), H5Gclose, "create a task group");
+    if (!tr.curve.empty()) {
+      Handle c(make_group(g, "curve"), H5Gclose, "create a curve group");
+      put_rows(c, tr.curve, kCurveReals, kCurveInts);
+    }
+    if (!tr.biaxial.empty()) {
+      Handle b(make_group(g, "biaxial"), H5Gclose, "create a biaxial group");
+      put_rows(b, tr.biaxial, kBiaxialReals, kBiaxialInts);
+    }
+  }
+
+  Handle tm(make_group(f, "timing"), H5Gclose, "create group /timing");
+  std::vector<double> wall(n), cpu(n), tcpu(n);
+  std::vector<std::int64_t> threads(n), resumes(n), resumed_from(n), checkpoints(n);
+  std::vector<std::string> worker(n);
+  for (std::size_t t = 0; t < n; ++t) {
+    const TaskResult& tr = r.tasks[t];
+    wall[t] = tr.wall_seconds;
+    threads[t] = tr.threads;
+    resumes[t] = tr.resumes;
+    resumed_from[t] = tr.resumed_from;
+    checkpoints[t] = tr.checkpoints;
+    cpu[t] = tr.threads > 0 ? tr.wall_seconds * static_cast<double>(tr.threads) : kNaN;
+    tcpu[t] = tr.thread_cpu_seconds;
+    worker[t] = tr.worker;
+  }
+  put_untracked(tm, "wall_seconds", wall);
+  put_untracked(tm, "cpu_seconds", cpu);
+  put_untracked(tm, "thread_cpu_seconds", tcpu);
+  put_untracked(tm, "threads", threads);
+  put_strings_untracked(tm, "worker", worker);
+  put_untracked(tm, "resumes", resumes);
+  put_untracked(tm, "resumed_from", resumed_from);
+  put_untracked(tm, "checkpoints", checkpoints);
+}
+
+}  // namespace
+
+void write_sweep_h5(const std::string& path, const SweepResult& r) {
+  AtomicFile out(path);
+  const std::string& tmp = out.temp();
+  try {
+    Handle f(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose, "create " + tmp);
+    write_contents(f, r);
+    if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0) throw H5Fail("HDF5: cannot flush " + tmp);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("cannot write the sweep result ") + path + ": " + e.what());
+  }
+  try {
+    out.commit();
+  } catch (const AtomicWriteError& e) {
+    throw std::runtime_error(std::string("cannot write the sweep result ") + path + ": " + e.what());
+  }
+}
+
+SweepResult read_sweep_h5(const std::string& path) {
+  SweepResult r;
+  try {
+    H5E_BEGIN_TRY {
+      const hid_t probe = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+      if (probe < 0)
+        throw InputError(path +
+                         ": not an HDF5 file (or unreadable); it is not a jamdem sweep result, refusing to overwrite "
+                         "it; give another --out");
+      H5Fclose(probe);
+    }
+    H5E_END_TRY;
+    Handle f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open " + path);
+    if (get_attr_string(f, "format") != kFormat)
+      throw InputError(path +
+                       ": an HDF5 file but not a jamdem sweep result (no format = \"jamdem-sweep\"); refusing to "
+                       "overwrite it; give another --out");
+    const std::int64_t version = get_attr_int(f, "schema_version");
+    if (version != kSweepSchema)
+      throw InputError(path + ": sweep schema_version " + std::to_string(version) + ", this jamdem reads " +
+                       std::to_string(kSweepSchema));
+    r.identity = get_attr_string(f, "identity");
+    const std::size_t n = static_cast<std::size_t>(get_attr_int(f, "tasks_total"));
+    {
+      Handle g(H5Gopen2(f, "sweep", H5P_DEFAULT), H5Gclose, "open /sweep");
+      const std::string def = get_strings(g, "definition").at(0);
+      const std::string scene = get_strings(g, "scene").at(0);
+      r.spec = parse_sweep_with_scene(def, path + ":/sweep/definition", scene);
+    }
+    if (r.spec.tasks() != n) throw InputError(path + ": tasks_total does not match /sweep/definition");
+    Handle s(H5Gopen2(f, "summary", H5P_DEFAULT), H5Gclose, "open /summary");
+    r.tasks = get_rows(s, kTaskReals, kTaskInts);
+    if (r.tasks.size() != n) throw InputError(path + ": /summary does not have tasks_total rows");
+    const auto status = get_strings(s, "status"), message = get_strings(s, "message"),
+               hash = get_strings(s, "state_hash"), set = get_strings(s, "set");
+    const auto seed = get<std::int64_t>(s, "seed");
+    r.seeds = seed;
+    r.sets = set;
+    Handle tm(H5Gopen2(f, "timing", H5P_DEFAULT), H5Gclose, "open /timing");
+    const auto wall = get<double>(tm, "wall_seconds"), tcpu = get<double>(tm, "thread_cpu_seconds");
+    const auto threads = get<std::int64_t>(tm, "threads");
+    const auto worker = get_strings(tm, "worker");
+    // written since task checkpoints (absent from older files: -1)
+    const auto optional = [&](const char* name) {
+      return has(tm, name) ? get<std::int64_t>(tm, name) : std::vector<std::int64_t>(n, -1);
+    };
+    const auto resumes = optional("resumes"), resumed_from = optional("resumed_from"),
+               checkpoints = optional("checkpoints");
+    Handle tg(H5Gopen2(f, "tasks", H5P_DEFAULT), H5Gclose, "open /tasks");
+    for (std::size_t t = 0; t < n; ++t) {
+      TaskResult& tr = r.tasks[t];
+      tr.status = status[t] == "ok" ? TaskStatus::Ok : status[t] == "failed" ? TaskStatus::Failed : TaskStatus::Pending;
+      tr.message = message[t];
+      tr.state_hash = hash[t];
+      tr.wall_seconds = wall[t];
+      tr.thread_cpu_seconds = tcpu[t];
+      tr.threads = threads[t];
+      tr.worker = worker[t];
+      tr.resumes = resumes.at(t);
+      tr.resumed_from = resumed_from.at(t);
+      tr.checkpoints = checkpoints.at(t);
+      if (tr.status != TaskStatus::Ok || !has(tg, task_group(t))) continue;
+      Handle g(H5Gopen2(tg, task_group(t).c_str(), H5P_DEFAULT), H5Gclose, "open a task group");
+      if (has(g, "curve")) {
+        Handle c(H5Gopen2(g, "curve", H5P_DEFAULT), H5Gclose, "open a curve group");
+        tr.curve = get_rows(c, kCurveReals, kCurveInts);
+      }
+      if (has(g, "biaxial")) {
+        Handle b(H5Gopen2(g, "biaxial", H5P_DEFAULT), H5Gclose, "open a biaxial group");
+        tr.biaxial = get_rows(b, kBiaxialReals, kBiaxialInts);
+      }
+    }
+  } catch (const H5Fail& e) {
+    throw InputError(path + ": a damaged sweep result file: " + e.what());
+  } catch (const std::out_of_range& e) {
+    throw InputError(path + ": a damaged sweep result file: an empty string dataset");
+  }
+  return r;
+}
+
+namespace {
+
+struct Visit {
+  std::string skip;
+  std::map<std::string, std::string> out;
+  std::string error;
+};
+
+herr_t visit_link(hid_t g, const char* name, const H5L_info_t*, void* data) {
+  auto& v = *static_cast<Visit*>(data);
+  const std::string path = std::string("/") + name;
+  if (!v.skip.empty() && path.rfind(v.skip, 0) == 0) return 0;
+  try {
+    Handle obj(H5Oopen(g, name, H5P_DEFAULT), H5Oclose, "open " + path);
+    if (H5Iget_type(obj) != H5I_DATASET) return 0;
+    Handle ft(H5Dget_type(obj), H5Tclose, "read the type of " + path);
+    std::string bytes;
+    if (H5Tis_variable_str(ft) > 0) {
+      for (const auto& s : read_vlen_strings(obj)) {
+        const std::uint64_t len = s.size();
+        bytes.append(reinterpret_cast<const char*>(&len), sizeof len);
+        bytes += s;
+      }
+    } else {
+      Handle nt(H5Tget_native_type(ft, H5T_DIR_ASCEND), H5Tclose, "a native type for " + path);
+      bytes.resize(length(obj) * H5Tget_size(nt));
+      if (!bytes.empty() && H5Dread(obj, nt, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data()) < 0)
+        throw H5Fail("HDF5: cannot read " + path);
+    }
+    v.out[path] = std::move(bytes);
+  } catch (const std::exception& e) {
+    v.error = e.what();
+    return -1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+std::map<std::string, std::string> h5_dataset_contents(const std::string& path, const std::string& skip_prefix) {
+  Handle f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open " + path);
+  Visit v;
+  v.skip = skip_prefix;
+  if (H5Lvisit(f, H5_INDEX_NAME, H5_ITER_INC, visit_link, &v) < 0)
+    throw std::runtime_error(path + ": " + (v.error.empty() ? "cannot visit its objects" : v.error));
+  return v.out;
+}
+
+// ---------------------------------------------------------------------------------------
+// Bytes (MPI)
+
+namespace {
+
+struct Out {
+  std::string b;
+  template <class T>
+  void pod(T x) {
+    b.append(reinterpret_cast<const char*>(&x), sizeof x);
+  }
+  void str(const std::string& s) {
+    pod<std::uint64_t>(s.size());
+    b += s;
+  }
+};
+
+struct In {
+  const std::string& b;
+  std::size_t at = 0;
+  template <class T>
+  T pod() {
+    if (at + sizeof(T) > b.size()) throw std::runtime_error("a task result message is cut short");
+    T x;
+    std::memcpy(&x, b.data() + at, sizeof x);
+    at += sizeof x;
+    return x;
+  }
+  std::string str() {
+    const auto n = pod<std::uint64_t>();
+    if (at + n > b.size()) throw std::runtime_error("a task result message is cut short");
+    std::string s = b.substr(at, n);
+    at += n;
+    return s;
+  }
+};
+
+template <class Row, std::size_t NR, std::size_t NI>
+void out_row(Out& o, const Row& r, const RealField<Row> (&reals)[NR], const IntField<Row> (&ints)[NI]) {
+  for (const auto& f : reals) o.pod(r.*f.p);
+  for (const auto& f : ints) o.pod(r.*f.p);
+}
+template <class Row, std::size_t NR, std::size_t NI>
+void in_row(In& in, Row& r, const RealField<Row> (&reals)[NR], const IntField<Row> (&ints)[NI]) {
+  for (const auto& f : reals) r.*f.p = in.pod<double>();
+  for (const auto& f : ints) r.*f.p = in.pod<std::int64_t>();
+}
+
+}  // namespace
+
+std::string serialize_task(std::size_t index, const TaskResult& r) {
+  Out o;
+  o.pod<std::uint32_t>(0x4a535732);  // "JSW2"
+  o.pod<std::uint64_t>(index);
+  o.pod<std::int32_t>(static_cast<std::int32_t>(r.status));
+  o.str(r.message);
+  o.str(r.state_hash);
+  o.str(r.worker);
+  o.pod(r.wall_seconds);
+  o.pod(r.thread_cpu_seconds);
+  o.pod(r.threads);
+  o.pod(r.resumes);
+  o.pod(r.resumed_from);
+  o.pod(r.checkpoints);
+  out_row(o, r, kTaskReals, kTaskInts);
+  o.pod<std::uint64_t>(r.curve.size());
+  for (const auto& c : r.curve) out_row(o, c, kCurveReals, kCurveInts);
+  o.pod<std::uint64_t>(r.biaxial.size());
+  for (const auto& b : r.biaxial) out_row(o, b, kBiaxialReals, kBiaxialInts);
+  return o.b;
+}
+
+std::size_t deserialize_task(const std::string& bytes, TaskResult& r) {
+  In in{bytes};
+  if (in.pod<std::uint32_t>() != 0x4a535732) throw std::runtime_error("not a task result message");
+  const auto index = in.pod<std::uint64_t>();
+  r = TaskResult{};
+  r.status = static_cast<TaskStatus>(in.pod<std::int32_t>());
+  r.message = in.str();
+  r.state_hash = in.str();
+  r.worker = in.str();
+  r.wall_seconds = in.pod<double>();
+  r.thread_cpu_seconds = in.pod<double>();
+  r.threads = in.pod<std::int64_t>();
+  r.resumes = in.pod<std::int64_t>();
+  r.resumed_from = in.pod<std::int64_t>();
+  r.checkpoints = in.pod<std::int64_t>();
+  in_row(in, r, kTaskReals, kTaskInts);
+  r.curve.resize(in.pod<std::uint64_t>());
+  for (auto& c : r.curve) in_row(in, c, kCurveReals, kCurveInts);
+  r.biaxial.resize(in.pod<std::uint64_t>());
+  for (auto& b : r.biaxial) in_row(in, b, kBiaxialReals, kBiaxialInts);
+  if (in.at != bytes.size()) throw std::runtime_error("a task result message has trailing bytes");
+  return static_cast<std::size_t>(index);
+}
+
+}  // namespace jamdem
