@@ -13,12 +13,13 @@ void add_figures_cli(CLI::App& app) {
       app.add_subcommand("figures",
                          "Run (or resume, or reuse) the sweeps behind the paper's Figs. 2-5 and draw them with error "
                          "bars, fitted laws, a CSV and a markdown table of every number (docs/results.md)");
-  fig->add_option("--profile", fo->profile,
-                  "quick: 4 samples, 6 strain rates 1e-2 .. 1.1e-5, 20-30 minutes on two cores (relaxations to "
-                  "static); paper: the paper's "
-                  "20 and 40 samples and rates down to 1e-6 (about 8 h projected on two cores here; the projection is "
-                  "printed first); "
-                  "smoke: 150 disks, seconds (for tests)")
+  fig->add_option(
+         "--profile", fo->profile,
+         "quick: 4 samples, 6 strain rates 1e-2 .. 1.1e-5, about 20 minutes on two cores (relaxations to "
+         "static); paper: the paper's "
+         "20 and 40 samples and rates down to 1e-6 (about 7.5 h projected on two cores here; the projection is "
+         "printed first); "
+         "smoke: 150 disks, seconds (for tests)")
       ->capture_default_str()
       ->check(CLI::IsMember({"quick", "paper", "smoke"}));
   fig->add_option("--out", fo->out, "Folder for the scenes, sweeps, result files (HDF5), figures and tables")
