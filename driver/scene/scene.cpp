@@ -155,6 +155,12 @@ class Reader {
       fail(*v, k,
            "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + type_name(*v));
     const auto x = v->as_integer();
+    // The TOML reader saturates a literal beyond 64 bits to the extreme value: refuse it
+    // rather than run with a number the file does not hold.
+    if (x == std::numeric_limits<std::int64_t>::max() || x == std::numeric_limits<std::int64_t>::min())
+      fail(*v, k,
+           "value does not fit in a 64-bit integer (|value| < 2^63 - 1); allowed range [" + std::to_string(lo) + ", " +
+               std::to_string(hi) + "]");
     if (x < lo || x > hi)
       fail(*v, k,
            "value " + std::to_string(x) + " is out of range; allowed range [" + std::to_string(lo) + ", " +
