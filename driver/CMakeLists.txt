@@ -12,6 +12,7 @@ add_library(jamdem_driver
   output/hdf5_out.cpp
   run/guard_words.cpp
   run/run_guard.cpp
+  run/stop.cpp
   protocol/protocol.cpp
   protocol/protocol_h5.cpp
   sweep/sweep.cpp

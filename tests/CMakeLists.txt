@@ -33,7 +33,9 @@ add_test(NAME kill_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.sh
          --bin $<TARGET_FILE:jamdem> --trials 3 --seed 11 --every-steps 500)
 add_test(NAME kill_resume_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.sh
          --bin $<TARGET_FILE:jamdem> --trials 20 --seed 7)
-set_tests_properties(kill_resume PROPERTIES TIMEOUT 300 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+add_test(NAME interrupt_resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume.sh
+         --bin $<TARGET_FILE:jamdem> --trials 3 --seed 5 --every-steps 500 --signal INT)
+set_tests_properties(kill_resume interrupt_resume PROPERTIES TIMEOUT 300 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 set_tests_properties(kill_resume_long PROPERTIES LABELS long TIMEOUT 1800 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
 # The driver's folders include only downward, in the order of driver/README.md.

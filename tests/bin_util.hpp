@@ -1,6 +1,7 @@
 #pragma once
 // Helpers for tests that run the jamdem binary (JAMDEM_BIN) in a temporary directory.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -45,6 +46,27 @@ struct Result {
   int rc;
   std::string out, err;
 };
+
+// A string attribute of the root group of an HDF5 file ("" when the file or the attribute is missing).
+inline std::string root_attr(const fs::path& file, const char* name) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t f = H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) return "";
+  std::string out;
+  const hid_t a = H5Aopen(f, name, H5P_DEFAULT);
+  if (a >= 0) {
+    const hid_t t = H5Tcopy(H5T_C_S1);
+    H5Tset_size(t, H5T_VARIABLE);
+    H5Tset_cset(t, H5T_CSET_UTF8);
+    char* p = nullptr;
+    if (H5Aread(a, t, &p) >= 0 && p) out = p;
+    if (p) H5free_memory(p);
+    H5Tclose(t);
+    H5Aclose(a);
+  }
+  H5Fclose(f);
+  return out;
+}
 
 inline std::string slurp(const fs::path& p) {
   std::ifstream in(p);

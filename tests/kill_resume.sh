@@ -3,10 +3,13 @@
 # random moments (up to --kills times per trial, while it steps or while it writes a
 # checkpoint), resumed with `jamdem run --resume` each time, and its final state_hash is
 # compared with that of the uninterrupted run. Exit 0 only when every trial was killed at
-# least once and ended identical.
+# least once and ended identical. With --signal INT or TERM the run is asked to stop
+# instead: each stop must end with status 130 or 143, a message that says how to continue
+# and the --out file marked interrupted, before the resume.
 #
 #   tests/kill_resume.sh [--bin build/bin/jamdem] [--trials 20] [--kills 3] [--seed 1]
-#                        [--scene FILE] [--every-steps 200] [--backend auto] [-- EXTRA RUN ARGS]
+#                        [--scene FILE] [--every-steps 200] [--backend auto] [--signal KILL]
+#                        [-- EXTRA RUN ARGS]
 #
 # The default scene is a small compaction to a static pressure with probes, bisection and a
 # biaxial test, so kills land in the compaction, in relaxing forks, in the bisection and in
@@ -20,6 +23,7 @@ seed=1
 scene=""
 every=200
 backend=auto
+signal=KILL
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -30,8 +34,9 @@ while [ $# -gt 0 ]; do
     --scene) scene="$2"; shift 2 ;;
     --every-steps) every="$2"; shift 2 ;;
     --backend) backend="$2"; shift 2 ;;
+    --signal) signal="$2"; shift 2 ;;
     --) shift; extra=("$@"); break ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
     *) echo "kill_resume.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -76,6 +81,7 @@ window=$(( $(now_ms) - t0 ))
 echo "kill_resume: reference hash $ref; a checkpointed run takes ${window} ms; $trials trials, up to $kills kills each"
 
 identical=0
+bad_stops=0
 unkilled=0
 total_kills=0
 write_kills=0
@@ -92,10 +98,10 @@ for t in $(seq 1 "$trials"); do
     rc=1
     while :; do
       if [ -e "$cp" ] || [ -e "$cp.prev" ]; then
-        args=(run --resume "$cp" --backend "$backend" --json --quiet)
+        args=(run --resume "$cp" --backend "$backend" --json --quiet --out "$d/o.h5")
         resumes=$((resumes + 1))
       else
-        args=(run "$scene" --backend "$backend" --json --quiet --checkpoint "$cp" --every-steps "$every" "${extra[@]}")
+        args=(run "$scene" --backend "$backend" --json --quiet --out "$d/o.h5" --checkpoint "$cp" --every-steps "$every" "${extra[@]}")
       fi
       started=$(now_ms)
       "$bin" "${args[@]}" > "$d/out.json" 2> "$d/err.txt" &
@@ -103,8 +109,17 @@ for t in $(seq 1 "$trials"); do
       if [ "$n_kills" -lt "$kills" ]; then
         ms=$(( (RANDOM * 32768 + RANDOM) % window ))
         sleep "$(printf '%d.%03d' $((ms / 1000)) $((ms % 1000)))"
-        if kill -9 "$pid" 2> /dev/null; then
+        if kill -s "$signal" "$pid" 2> /dev/null; then
           wait "$pid" 2> /dev/null
+          src=$?
+          if [ "$signal" != KILL ] && [ "$src" -ne 0 ]; then  # 0: it ended before the signal
+            want=$([ "$signal" = TERM ] && echo 143 || echo 130)
+            st=$(/usr/bin/python3 -c 'import h5py,sys; print(h5py.File(sys.argv[1],"r").attrs["status"])' "$d/o.h5" 2>&1)
+            if [ "$src" -ne "$want" ] || ! grep -q -- "--resume" "$d/err.txt" || [ "$st" != interrupted ]; then
+              echo "trial $t: SIG$signal gave status $src (want $want), file status '$st', message: $(tail -1 "$d/err.txt")"
+              bad_stops=$((bad_stops + 1))
+            fi
+          fi
           n_kills=$((n_kills + 1))
           [ -e "$cp.tmp" ] && write_kills=$((write_kills + 1))  # killed while writing a checkpoint
           continue
@@ -133,5 +148,5 @@ for t in $(seq 1 "$trials"); do
   echo "trial $t: $n_kills kills, $resumes resumes, hash $h: $verdict"
   rm -rf "$d"
 done
-echo "kill_resume: $trials trials, $identical identical, $total_kills kills ($write_kills during a checkpoint write), $unkilled trials never killed"
-[ "$identical" -eq "$trials" ] && [ "$unkilled" -eq 0 ]
+echo "kill_resume: $trials trials, $identical identical, $total_kills SIG$signal ($write_kills during a checkpoint write), $unkilled trials never stopped, $bad_stops stops not reported as asked"
+[ "$identical" -eq "$trials" ] && [ "$unkilled" -eq 0 ] && [ "$bad_stops" -eq 0 ]

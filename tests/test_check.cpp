@@ -21,27 +21,6 @@ void expect_has(const std::string& text, const std::vector<std::string>& parts) 
   for (const auto& p : parts) EXPECT_NE(text.find(p), std::string::npos) << "missing '" << p << "' in:\n" << text;
 }
 
-// A variable-length string attribute of the file root, or "" when absent.
-std::string root_attr(const fs::path& file, const char* name) {
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  const hid_t f = H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  if (f < 0) return "";
-  std::string out;
-  const hid_t a = H5Aopen(f, name, H5P_DEFAULT);
-  if (a >= 0) {
-    const hid_t t = H5Tcopy(H5T_C_S1);
-    H5Tset_size(t, H5T_VARIABLE);
-    H5Tset_cset(t, H5T_CSET_UTF8);
-    char* p = nullptr;
-    if (H5Aread(a, t, &p) >= 0 && p) out = p;
-    if (p) H5free_memory(p);
-    H5Tclose(t);
-    H5Aclose(a);
-  }
-  H5Fclose(f);
-  return out;
-}
-
 std::string hash_of(const std::string& out) {
   const auto k = out.find("\"state_hash\":\"");
   return k == std::string::npos ? "" : out.substr(k + 14, 16);

@@ -10,15 +10,18 @@ namespace jamdem {
 
 enum class Exit : int {
   Done = 0,
-  Finding = 1,     // a diagnostic tool found what it looks for (a divergence between backends)
-  BadInput = 2,    // the command line, a scene, a particle file, a sweep file, a checkpoint that
-                   // cannot be resumed, a dt above the stability limit (without --force)
-  Failed = 3,      // the work began and failed: a guard stopped it, an error, an output or
-                   // checkpoint that could not be written, a sweep task that failed
-  Incomplete = 4,  // stopped before the end with every result so far kept (a sweep with
-                   // tasks not run); run it again to go on
-  NoPlot = 5,      // the results are written, the pictures are not (no /usr/bin/python3 with
-                   // matplotlib, or the plot script failed)
+  Finding = 1,        // a diagnostic tool found what it looks for (a divergence between backends)
+  BadInput = 2,       // the command line, a scene, a particle file, a sweep file, a checkpoint that
+                      // cannot be resumed, a dt above the stability limit (without --force)
+  Failed = 3,         // the work began and failed: a guard stopped it, an error, an output or
+                      // checkpoint that could not be written, a sweep task that failed
+  Incomplete = 4,     // stopped before the end with every result so far kept (a sweep with
+                      // tasks not run); run it again to go on
+  NoPlot = 5,         // the results are written, the pictures are not (no /usr/bin/python3 with
+                      // matplotlib, or the plot script failed)
+  Interrupted = 130,  // SIGINT (Ctrl-C) stopped `jamdem run` at a step: the state is written,
+                      // marked interrupted, a checkpoint too where checkpoints are on
+  Terminated = 143,   // the same for SIGTERM (128 + the signal's number, as a shell reports it)
 };
 constexpr int code(Exit e) { return static_cast<int>(e); }
 

@@ -9,6 +9,7 @@
 #include "driver/cli/cli_figures.hpp"
 #include "driver/cli/cli_stability.hpp"
 #include "driver/cli/run.hpp"
+#include "driver/run/stop.hpp"
 #include "driver/scene/scene.hpp"
 #include "driver/sweep/sweep.hpp"
 
@@ -172,6 +173,7 @@ int main(int argc, char** argv) {
         return code(Exit::BadInput);
       }
       if (!ro.checkpoint.path.empty() && !pace && ro.resume.empty()) ro.checkpoint.every_seconds = 300;
+      jamdem::install_stop_handlers();  // SIGINT, SIGTERM: stop at the next step, write what there is
       return jamdem::run_command(ro);
     }
     if (*sweep) {

@@ -18,6 +18,7 @@
 #include "driver/protocol/protocol.hpp"
 #include "driver/protocol/protocol_h5.hpp"
 #include "driver/run/run_guard.hpp"
+#include "driver/run/stop.hpp"
 #include "driver/scene/setup.hpp"
 #include "kernels/state_hash.hpp"
 
@@ -142,6 +143,31 @@ RunOutcome bad_input(const std::exception& e, RunOutcome& outcome) {
 
 }  // namespace
 
+namespace {
+
+// A run stopped by SIGINT or SIGTERM: the state reached is written to out (when there is
+// one) marked interrupted, with the time series so far; the checkpoint, where checkpoints
+// are on, was saved before the step loop threw. Returns the exit status (130, 143).
+int report_interrupted(const Interrupted& e, const std::string& out, const std::string& checkpoint, const Scene& scene,
+                       const System& sys, const TimeSeries& ts) {
+  std::cerr << "jamdem: " << e.signal_name() << ": the run stopped at step " << sys.step;
+  if (!out.empty()) {
+    try {
+      write_aborted_h5(out, scene, sys, ts, "interrupted", e.what(), sys.step, "interrupted");
+      std::cerr << "; the state of that step is in " << out << " (status = \"interrupted\")";
+    } catch (const std::exception& w) {
+      std::cerr << "; " << out << " could not be written: " << w.what();
+    }
+  }
+  if (!checkpoint.empty())
+    std::cerr << "; continue with `jamdem run --resume " << checkpoint << "`\n";
+  else
+    std::cerr << "; a run with --checkpoint FILE can be continued after an interruption\n";
+  return code(e.status());
+}
+
+}  // namespace
+
 int run_command(const RunOptions& opt) { return run_scene(opt).status; }
 
 RunOutcome run_scene(const RunOptions& opt) {
@@ -258,6 +284,10 @@ RunOutcome run_scene(const RunOptions& opt) {
       const std::uint64_t first = sys.step;
       auto save = [&] { cp.save(sys.step, [&](Archive& a) { io_run_state(a, sys, ts); }); };
       while (sys.step < scene.steps) {
+        if (stop_requested()) {  // SIGINT, SIGTERM: stop before the next step
+          if (cp.enabled()) save();
+          throw Interrupted(stop_signal());
+        }
         backend->step(sys);
         if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, guard_message(*f), sys.step, out, scene, ts));
         if (sys.step % every == 0 || sys.step == scene.steps) {
@@ -298,6 +328,8 @@ RunOutcome run_scene(const RunOptions& opt) {
     wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   } catch (const CheckpointHalt&) {
     return finish(4);
+  } catch (const Interrupted& e) {
+    return finish(report_interrupted(e, out, cp.enabled() ? cpo.path : std::string(), scene, sys, ts));
   } catch (const CheckpointError& e) {
     std::cerr << "jamdem: error: run stopped at step " << sys.step << ": " << e.what()
               << "; free space and continue with `jamdem run --resume " << cpo.path << "`\n";

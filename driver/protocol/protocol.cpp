@@ -1,6 +1,7 @@
 #include "driver/protocol/protocol.hpp"
 
 #include "driver/run/run_guard.hpp"
+#include "driver/run/stop.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -282,15 +283,18 @@ class Runner {
   double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
 
   // One step; main: on the path the time series samples. A checkpoint, when due, is taken
-  // before the step, where every loop has its counters in the frames above.
+  // before the step, where every loop has its counters in the frames above. A stop request
+  // (SIGINT, SIGTERM) is taken there too: a checkpoint where they are on, then Interrupted.
   void step(System& s, bool main) {
-    if (cp_ && cp_->due(res_.steps_total))
+    const bool stop = stop_requested();
+    if (cp_ && (stop || cp_->due(res_.steps_total)))
       cp_->save(res_.steps_total, [&](Archive& a) {
         io_run_state(a, *main_, ts_);
         a.push("protocol");
         io(a);
         a.pop();
       });
+    if (stop) throw Interrupted(stop_signal());
     b_.step(s);
     ++res_.steps_total;
     if (guard_)

@@ -47,17 +47,18 @@ int RunGuard::abort(const std::string& kind, const std::string& message, std::ui
 }
 
 void write_aborted_h5(const std::string& path, const Scene& scene, const System& good, const TimeSeries& ts,
-                      const std::string& kind, const std::string& reason, std::uint64_t abort_step) {
-  AtomicFile out(path, ".aborted");
+                      const std::string& kind, const std::string& reason, std::uint64_t abort_step,
+                      const std::string& status) {
+  AtomicFile out(path, "." + status);
   const std::string& tmp = out.temp();
-  const std::string summary = "{\"status\":\"aborted\",\"abort_step\":" + std::to_string(abort_step) +
+  const std::string summary = "{\"status\":\"" + status + "\",\"abort_step\":" + std::to_string(abort_step) +
                               ",\"state_step\":" + std::to_string(good.step) + ",\"state_hash\":\"" +
                               hash_hex(state_hash(good)) + "\"}";
   write_run_h5(tmp, scene, good, ts, summary);
   const hid_t f = H5Fopen(tmp.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   if (f < 0) throw std::runtime_error(tmp + ": cannot reopen to mark it aborted");
   try {
-    h5::put_attr(f, "status", "aborted");
+    h5::put_attr(f, "status", status);
     h5::put_attr(f, "abort_kind", kind);
     h5::put_attr(f, "abort_reason", reason);
     const hid_t space = H5Screate(H5S_SCALAR);

@@ -43,9 +43,11 @@ class RunGuard {
   bool have_good_ = false;
 };
 
-// Writes path as write_run_h5 does, then marks it: status = "aborted", abort_kind,
-// abort_reason, abort_step (the step that failed; /state holds the good state).
+// Writes path as write_run_h5 does, then marks it: status ("aborted" after a failed guard,
+// "interrupted" after a stop request), abort_kind, abort_reason, abort_step (the step that
+// failed or was reached; /state holds the good state).
 void write_aborted_h5(const std::string& path, const Scene& scene, const System& good, const TimeSeries& ts,
-                      const std::string& kind, const std::string& reason, std::uint64_t abort_step);
+                      const std::string& kind, const std::string& reason, std::uint64_t abort_step,
+                      const std::string& status = "aborted");
 
 }  // namespace jamdem
