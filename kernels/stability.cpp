@@ -70,12 +70,23 @@ std::vector<double> one_step(const Method& me, double dt, const ModeModel& mo, c
 
 double spectral_radius(const Method& me, double dt, const ModeModel& mo) {
   const int n = me.kind == IntegratorKind::Verlet ? 3 : 2 + 2 * me.order;
+  // The map in balanced units, D^-1 A D, with D scaling S by 1/omega_0 and the stored
+  // accelerations by omega_0: the same eigenvalues, but entries of one size. Unbalanced (a
+  // stiff mode: k dt next to dt), its two eigenvalues near 1 (omega_0 dt small) came out
+  // with errors of about sqrt(eps), enough to call a stable step unstable.
+  const double w = mo.omega0() > 0.0 && std::isfinite(mo.omega0()) ? mo.omega0() : 1.0;
+  std::vector<double> d(n, 1.0);  // S, v, then stored (dS, dv) pairs, or Verlet's a
+  d[0] = 1.0 / w;
+  if (me.kind == IntegratorKind::Verlet)
+    d[2] = w;
+  else
+    for (int j = 0; j < me.order; ++j) d[2 + 2 * j + 1] = w;
   Eigen::MatrixXd a(n, n);
   for (int col = 0; col < n; ++col) {
     std::vector<double> e(n, 0.0);
-    e[col] = 1.0;
+    e[col] = d[col];
     const auto r = one_step(me, dt, mo, e);
-    for (int row = 0; row < n; ++row) a(row, col) = r[row];
+    for (int row = 0; row < n; ++row) a(row, col) = r[row] / d[row];
   }
   Eigen::EigenSolver<Eigen::MatrixXd> es(a, false);
   double rho = 0.0;
@@ -92,14 +103,21 @@ bool mode_stable(const Method& me, double dt, const ModeModel& mo) {
 }
 
 double critical_dt(const Method& me, const ModeModel& mo) {
-  double dt = 1e-4 / mo.omega0();
-  if (!mode_stable(me, dt, mo)) return 0.0;
-  while (mode_stable(me, dt * 1.05, mo)) {
+  const double w = mo.omega0();
+  // No motion to resolve (an infinitely heavy disk, a mode without stiffness or damping):
+  // no limit. Stiffer than any step this arithmetic can hold: no stable step.
+  if (!(w > 0.0)) return std::numeric_limits<double>::infinity();
+  if (!std::isfinite(w)) return 0.0;
+  double dt = 1e-4 / w;
+  if (!(dt > 0.0) || !std::isfinite(dt) || !mode_stable(me, dt, mo)) return 0.0;
+  // Geometric scan (at most log(1e10) / log(1.05), about 472, steps), then bisection
+  // (about 30 halvings to 1e-9; bounded for subnormal or rounding-stuck ends).
+  for (int k = 0; mode_stable(me, dt * 1.05, mo); ++k) {
     dt *= 1.05;
-    if (dt > 1e6 / mo.omega0()) return dt;  // never unstable (not met by these methods)
+    if (dt > 1e6 / w || k > 1000) return dt;  // never unstable (not met by these methods)
   }
   double lo = dt, hi = dt * 1.05;
-  while (hi - lo > 1e-9 * lo) {
+  for (int k = 0; k < 200 && hi - lo > 1e-9 * lo; ++k) {
     const double mid = 0.5 * (lo + hi);
     (mode_stable(me, mid, mo) ? lo : hi) = mid;
   }

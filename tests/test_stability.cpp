@@ -14,6 +14,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <chrono>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -555,4 +556,31 @@ TEST(Guards, NonFiniteStepAndHistory) {
   System t = s;
   t.p.x[0] = std::numeric_limits<double>::infinity();
   EXPECT_FALSE(check_guards(t, off));
+}
+
+// critical_dt answers for every value a scene may hold: stiffness over mass from 1e-12 to
+// beyond the largest double (a kn of 1e308 over a small disk's mass is +inf), with and
+// without damping, for every integrator; each answer is a number >= 0 or +inf (no limit),
+// found quickly. (A stiffness over mass of +inf once made the scan multiply dt = 0 forever.)
+TEST(StabilityAnalysis, CriticalDtTerminatesOverTheWholeAcceptedRange) {
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<Method> methods{{IntegratorKind::Verlet, 1}};
+  for (int m = 1; m <= 5; ++m) methods.push_back({IntegratorKind::Adams, m});
+  for (const Method& me : methods)
+    for (double k : {0.0, 1e-12, 1e-6, 1.0, 1e8, 1e100, 1e300, 1e308 / 0.1, inf})
+      for (double c : {0.0, 0.35, 1e6})
+        for (bool spring : {false, true}) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const double dc = critical_dt(me, {k, c, spring});
+          const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          EXPECT_FALSE(std::isnan(dc)) << me.name() << " k/m " << k << " c/m " << c;
+          EXPECT_GE(dc, 0.0) << me.name() << " k/m " << k << " c/m " << c;
+          EXPECT_LT(took, 2.0) << me.name() << " k/m " << k << " c/m " << c;
+        }
+  // The ends that have a plain answer: no motion, no limit; infinitely stiff, no stable step.
+  EXPECT_EQ(critical_dt(methods[0], {0.0, 0.0, false}), inf);
+  EXPECT_EQ(critical_dt(methods[0], {inf, 0.0, false}), 0.0);
+  // Undamped Verlet keeps its closed form 2 / omega_0 far from k/m = 1.
+  for (double k : {1e-6, 1e-2, 1e8, 1e12})
+    EXPECT_NEAR(critical_dt(methods[0], {k, 0.0, false}) * std::sqrt(k), 2.0, 1e-6) << "k/m " << k;
 }
