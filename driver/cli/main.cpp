@@ -154,6 +154,8 @@ int main(int argc, char** argv) {
   }
   try {
     app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {  // a subcommand run from its callback finished with this status
+    return e.get_exit_code();
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);
     std::cerr << "jamdem: error: " << e.what() << " (jamdem " << (argc > 1 && argv[1][0] != '-' ? argv[1] : "")
