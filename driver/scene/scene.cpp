@@ -50,6 +50,14 @@ std::string fmt_num(double x) {
   return os.str();
 }
 
+// Three significant digits, for derived numbers in messages.
+std::string fmt_short(double x) {
+  std::ostringstream os;
+  os.precision(3);
+  os << x;
+  return os.str();
+}
+
 [[noreturn]] void fail(const toml::value& v, const std::string& key, const std::string& what) {
   throw InputError(where(v) + ": key '" + key + "': " + what);
 }
@@ -316,6 +324,16 @@ void parse_protocol(const Reader& r, Scene& s) {
            has_tau ? "protocol.delta_tau" : "protocol.strain_rate",
            "gives delta_tau = " + fmt_num(pr.delta_tau) + ", below one time step run.dt = " + fmt_num(s.dt) +
                "; jumps would come faster than steps");
+    // The jump schedule counts steps in 64 bits: at most box.width / delta_w jumps of
+    // delta_tau / dt steps each must stay below 2^62, i.e. strain_rate * dt >= 2^-62.
+    const double max_steps = std::ldexp(1.0, 62);
+    if (!((s.width / pr.delta_w) * (pr.delta_tau / s.dt) < max_steps))
+      fail(*r.get("protocol", has_tau ? "delta_tau" : "strain_rate"),
+           has_tau ? "protocol.delta_tau" : "protocol.strain_rate",
+           "gives one jump every " + fmt_short(pr.delta_tau / s.dt) + " steps; the schedule of up to " +
+               fmt_short(s.width / pr.delta_w) + " jumps must stay below 2^62 steps: " +
+               (has_tau ? "delta_tau <= " + fmt_short(max_steps * s.dt * pr.delta_w / s.width)
+                        : "strain_rate >= " + fmt_short(1.0 / (max_steps * s.dt))));
   }
   r.real("protocol", "phi_max", Range{0.0, 1.0, true, true}, pr.phi_max);
   const Range unit_open{0.0, 1.0, true, true};
