@@ -618,3 +618,18 @@ TEST(CheckpointDisk, FullTmpfsGivesAClearErrorAndKeepsTheLastCheckpoint) {
 }
 
 }  // namespace
+
+// The outputs stored in a checkpoint are where the first run would write them: a resume
+// started in another directory writes the first run's relative --out there, not in its own.
+TEST(CheckpointOutputs, RelativeOutputsResumeToTheFirstRunsDirectory) {
+  test::TempDir first("ckpt_first"), other("ckpt_other");
+  first.file("s.toml", "[particles]\ncount = 50\nseed = 2\n[run]\nsteps = 300\n");
+  const auto r1 = test::run_bin(first, "run s.toml --out o.h5 --checkpoint c.h5 --every-steps 100 --quiet");
+  ASSERT_EQ(r1.rc, 0) << r1.err;
+  ASSERT_TRUE(fs::exists(first.path() / "o.h5"));
+  fs::remove(first.path() / "o.h5");
+  const auto r2 = test::run_bin(other, "run --resume " + (first.path() / "c.h5").string() + " --quiet");
+  ASSERT_EQ(r2.rc, 0) << r2.err;
+  EXPECT_TRUE(fs::exists(first.path() / "o.h5"));
+  EXPECT_FALSE(fs::exists(other.path() / "o.h5"));
+}

@@ -16,6 +16,7 @@
 #include <map>
 #include <memory>
 #include <stdexcept>
+#include <filesystem>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -199,10 +200,11 @@ class Checkpointer {
   bool saved_at(std::uint64_t counter) const { return have_last_ && last_ == counter; }
   std::size_t written() const { return written_; }
   // Where the run writes its output (--out, --png or the scene's [output]), stored so that
-  // a resumed run writes the same files.
-  void set_outputs(std::string out, std::string png) {
-    out_ = std::move(out);
-    png_ = std::move(png);
+  // a resumed run writes the same files: made absolute here, so that a resume started in
+  // another directory writes them where the first run would have.
+  void set_outputs(const std::string& out, const std::string& png) {
+    out_ = out.empty() ? out : std::filesystem::absolute(out).lexically_normal().string();
+    png_ = png.empty() ? png : std::filesystem::absolute(png).lexically_normal().string();
   }
   const CheckpointOptions& options() const { return opt_; }
 
