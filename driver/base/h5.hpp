@@ -24,6 +24,11 @@ inline hid_t check(hid_t id, const std::string& what) {
   return id;
 }
 
+// A new group name in loc (its handle; the caller closes it with H5Gclose).
+inline hid_t create_group(hid_t loc, const char* name) {
+  return check(H5Gcreate2(loc, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create a group");
+}
+
 // An HDF5 handle closed on scope exit.
 class Handle {
  public:

@@ -20,12 +20,6 @@ namespace {
 
 constexpr int kSchemaVersion = 2;
 
-using h5::check;
-
-hid_t group(hid_t f, const char* name) {
-  return check(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create a group");
-}
-
 void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeries& ts, const std::string& summary_json,
                     const ExtraGroups& extra) {
   h5::put_attr<std::int64_t>(f, "schema_version", kSchemaVersion);
@@ -44,7 +38,7 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
     return v;
   };
   {
-    const hid_t g = group(f, "state");
+    const hid_t g = h5::create_group(f, "state");
     std::vector<std::uint32_t> ids(p.n);
     for (std::size_t k = 0; k < p.n; ++k) ids[k] = p.id[order[k]];
     h5::put(g, "id", ids);
@@ -83,7 +77,7 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
         ft.push_back(r.ft);
         ut.push_back(s.variant.friction ? s.wall.ut[w][i] : 0.0);
       }
-    const hid_t g = group(f, "contacts");
+    const hid_t g = h5::create_group(f, "contacts");
     h5::put(g, "i", ci);
     h5::put(g, "j", cj);
     h5::put(g, "fn", fn);
@@ -92,7 +86,7 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
     H5Gclose(g);
   }
   {
-    const hid_t g = group(f, "timeseries");
+    const hid_t g = h5::create_group(f, "timeseries");
     h5::put(g, "step", ts.step);
     h5::put(g, "time", ts.time);
     h5::put(g, "kinetic_energy", ts.kinetic_energy);

@@ -11,10 +11,6 @@ namespace {
 
 using h5::check;
 
-hid_t group(hid_t f, const char* name) {
-  return check(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create a group");
-}
-
 // rows x cols, row-major.
 void write_mat(hid_t loc, const char* name, std::size_t rows, std::size_t cols, const std::vector<double>& v) {
   const hsize_t dims[2] = {rows, cols};
@@ -80,7 +76,7 @@ void write_relaxed(hid_t g, const std::vector<const Relaxed*>& rs) {
 void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
   h5::put_attr(f, "protocol", kind_name(scene.protocol.kind));
   {
-    const hid_t g = group(f, "relaxations");
+    const hid_t g = h5::create_group(f, "relaxations");
     h5::put(g, "steps", r.relax_steps);
     const StepStats st = step_stats(r.relax_steps);
     h5::put_attr<std::int64_t>(g, "steps_min", static_cast<std::int64_t>(st.min));
@@ -93,12 +89,12 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
     H5Gclose(g);
   }
   if (r.has_final) {
-    const hid_t g = group(f, "measurements");
+    const hid_t g = h5::create_group(f, "measurements");
     write_relaxed(g, {&r.final});
     H5Gclose(g);
   }
   if (!r.compaction.empty()) {
-    const hid_t g = group(f, "compaction");
+    const hid_t g = h5::create_group(f, "compaction");
     std::vector<std::uint64_t> jump, step;
     std::vector<double> time, width, height, phi, p;
     for (const auto& c : r.compaction) {
@@ -125,7 +121,7 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
   // A group of relaxed states with the jump each was forked at: `jump` and the
   // measurement arrays; returns the open group for the caller's own datasets.
   auto forks = [&](const char* name, const auto& items) {
-    const hid_t g = group(f, name);
+    const hid_t g = h5::create_group(f, name);
     std::vector<std::uint64_t> jump;
     std::vector<const Relaxed*> rs;
     for (const auto& it : items) {
@@ -175,7 +171,7 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
     H5Gclose(g);
   }
   if (!r.biaxial.empty()) {
-    const hid_t g = group(f, "biaxial");
+    const hid_t g = h5::create_group(f, "biaxial");
     std::vector<double> eps, sxx, syy, exx_in, eyy_in;
     std::vector<const Relaxed*> rs;
     for (const auto& b : r.biaxial) {

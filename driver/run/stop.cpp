@@ -17,6 +17,8 @@ extern "C" void on_stop_signal(int sig) {
   std::signal(SIGTERM, SIG_DFL);
 }
 
+const char* name_of(int sig) { return sig == SIGTERM ? "SIGTERM" : sig == SIGINT ? "SIGINT" : "a signal"; }
+
 }  // namespace
 
 void install_stop_handlers() {
@@ -29,14 +31,9 @@ int stop_signal() { return g_stop.load(std::memory_order_relaxed); }
 void request_stop(int sig) { g_stop.store(sig, std::memory_order_relaxed); }
 
 Interrupted::Interrupted(int sig)
-    : Error(std::string("interrupted by ") + (sig == SIGTERM  ? "SIGTERM"
-                                              : sig == SIGINT ? "SIGINT"
-                                                              : "a signal"),
-            sig == SIGTERM ? Exit::Terminated : Exit::Interrupted),
+    : Error(std::string("interrupted by ") + name_of(sig), sig == SIGTERM ? Exit::Terminated : Exit::Interrupted),
       sig_(sig) {}
 
-const char* Interrupted::signal_name() const {
-  return sig_ == SIGTERM ? "SIGTERM" : sig_ == SIGINT ? "SIGINT" : "a signal";
-}
+const char* Interrupted::signal_name() const { return name_of(sig_); }
 
 }  // namespace jamdem

@@ -43,17 +43,10 @@ std::string where(const toml::value& v) {
   return os.str();
 }
 
-std::string fmt_num(double x) {
+// x with `digits` significant digits (17: as read back exactly; 3 for derived numbers in messages).
+std::string fmt_num(double x, int digits = 17) {
   std::ostringstream os;
-  os.precision(17);
-  os << x;
-  return os.str();
-}
-
-// Three significant digits, for derived numbers in messages.
-std::string fmt_short(double x) {
-  std::ostringstream os;
-  os.precision(3);
+  os.precision(digits);
   os << x;
   return os.str();
 }
@@ -330,10 +323,10 @@ void parse_protocol(const Reader& r, Scene& s) {
     if (!((s.width / pr.delta_w) * (pr.delta_tau / s.dt) < max_steps))
       fail(*r.get("protocol", has_tau ? "delta_tau" : "strain_rate"),
            has_tau ? "protocol.delta_tau" : "protocol.strain_rate",
-           "gives one jump every " + fmt_short(pr.delta_tau / s.dt) + " steps; the schedule of up to " +
-               fmt_short(s.width / pr.delta_w) + " jumps must stay below 2^62 steps: " +
-               (has_tau ? "delta_tau <= " + fmt_short(max_steps * s.dt * pr.delta_w / s.width)
-                        : "strain_rate >= " + fmt_short(1.0 / (max_steps * s.dt))));
+           "gives one jump every " + fmt_num(pr.delta_tau / s.dt, 3) + " steps; the schedule of up to " +
+               fmt_num(s.width / pr.delta_w, 3) + " jumps must stay below 2^62 steps: " +
+               (has_tau ? "delta_tau <= " + fmt_num(max_steps * s.dt * pr.delta_w / s.width, 3)
+                        : "strain_rate >= " + fmt_num(1.0 / (max_steps * s.dt), 3)));
   }
   r.real("protocol", "phi_max", Range{0.0, 1.0, true, true}, pr.phi_max);
   const Range unit_open{0.0, 1.0, true, true};
