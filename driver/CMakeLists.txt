@@ -9,14 +9,27 @@ add_library(jamdem_driver
   scene/scene.cpp
   scene/setup.cpp
   output/checkpoint.cpp
+  output/checkpoint_file.cpp
+  output/checkpoint_state.cpp
   output/hdf5_out.cpp
   run/guard_words.cpp
   run/run_guard.cpp
+  run/step_loop.cpp
   run/stop.cpp
+  protocol/biaxial.cpp
+  protocol/compact.cpp
+  protocol/curve.cpp
+  protocol/fits.cpp
+  protocol/pressure_search.cpp
   protocol/protocol.cpp
+  protocol/protocol_state.cpp
+  protocol/relax.cpp
   protocol/protocol_h5.cpp
   sweep/sweep.cpp
   sweep/sweep_h5.cpp
+  sweep/sweep_plan.cpp
+  sweep/sweep_spec.cpp
+  sweep/sweep_task.cpp
   studies/accuracy.cpp
   studies/divergence.cpp
   studies/figures.cpp
@@ -38,7 +51,7 @@ target_compile_definitions(jamdem_driver PUBLIC JAMDEM_VERSION="${PROJECT_VERSIO
 target_compile_definitions(jamdem_driver PRIVATE
   JAMDEM_PLOT_ACCURACY="${PROJECT_SOURCE_DIR}/bench/plot_accuracy.py")
 
-add_executable(jamdem cli/main.cpp cli/cli_figures.cpp cli/cli_stability.cpp)
+add_executable(jamdem cli/main.cpp cli/cli_figures.cpp cli/cli_run.cpp cli/cli_stability.cpp)
 target_link_libraries(jamdem PRIVATE jamdem_driver CLI11::CLI11)
 
 # The picture of a packing (`--png`): the binary runs the copy next to itself.

@@ -1,4 +1,4 @@
-// The command line of issue 6: `jamdem check`, the dt refusal of `jamdem run`, the guards
+// The command line of the stability checks: `jamdem check`, the dt refusal of `jamdem run`, the guards
 // and their aborted output, `jamdem accuracy` (docs/stability.md, docs/accuracy.md).
 #include <gtest/gtest.h>
 #include <hdf5.h>

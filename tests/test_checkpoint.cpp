@@ -15,6 +15,7 @@
 
 #include "backends/backend.hpp"
 #include "bin_util.hpp"
+#include "stop_util.hpp"
 #include "driver/output/checkpoint.hpp"
 #include "driver/output/hdf5_out.hpp"
 #include "driver/cli/run.hpp"
@@ -71,17 +72,21 @@ RunOptions options(const std::string& scene, const std::vector<std::string>& set
 }
 
 // Runs with checkpoints every `every` steps, stopping after each checkpoint (as if
-// killed) and resuming, until the run finishes. Returns the final outcome and how many
-// times it stopped; `inspect` sees the checkpoint after each stop.
+// killed; test::StopAfterCheckpoints) and resuming, until the run finishes. Returns the
+// final outcome and how many times it stopped; `inspect` sees the checkpoint after each
+// stop. The checkpoint of a run's end stops nothing (no step follows it).
 template <class F>
 RunOutcome run_interrupted(RunOptions o, const std::string& cp, std::uint64_t every, int* stops, F inspect,
                            const std::vector<std::string>& backends = {}) {
   o.checkpoint.path = cp;
   o.checkpoint.every_steps = every;
-  o.checkpoint.halt_after = 1;
-  RunOutcome r = run_scene(o);
+  auto run = [](const RunOptions& opt) {
+    test::StopAfterCheckpoints stop(1);
+    return run_scene(opt);
+  };
+  RunOutcome r = run(o);
   *stops = 0;
-  while (r.status == 4 && *stops < 10000) {
+  while (r.status == 130 && *stops < 10000) {
     ++*stops;
     inspect(cp);
     RunOptions again = o;
@@ -91,7 +96,7 @@ RunOutcome run_interrupted(RunOptions o, const std::string& cp, std::uint64_t ev
     again.checkpoint.path.clear();  // go on at the checkpoint's file and pace
     again.checkpoint.every_steps = 0;
     if (!backends.empty()) again.backend = backends[*stops % backends.size()];
-    r = run_scene(again);
+    r = run(again);
   }
   return r;
 }
@@ -178,7 +183,7 @@ TEST_P(CheckpointBackends, ResumedRunsEndWithTheUninterruptedHash) {
     int stops = 0;
     const RunOutcome res = run_interrupted(o, (d.path() / "c.h5").string(), 450, &stops, [](const std::string&) {});
     ASSERT_EQ(res.status, 0);
-    EXPECT_EQ(stops, 5);  // 450, 900, 1350, 1800 and the end (2000), resumed with nothing left to run
+    EXPECT_EQ(stops, 4);  // 450, 900, 1350, 1800 (the end, 2000, is checkpointed too)
     if (sets == lean) {
       EXPECT_NE(full.summary_json.find("\"kernel\":\"frictionless-norotation-undamped-monodisperse\""),
                 std::string::npos)
@@ -208,7 +213,7 @@ TEST(Checkpoint, ResumesOnAnotherBackend) {
   const RunOutcome res = run_interrupted(
       o, (d.path() / "c.h5").string(), 500, &stops, [](const std::string&) {}, others);
   ASSERT_EQ(res.status, 0);
-  EXPECT_EQ(stops, 4);  // 500, 1000, 1500, 2000 (the end)
+  EXPECT_EQ(stops, 3);  // 500, 1000, 1500 (and 2000, the end, which stops nothing)
   EXPECT_EQ(res.state_hash, full.state_hash);
 }
 
@@ -238,9 +243,12 @@ TEST(Checkpoint, EverySecondsPaceResumesToTheSameHash) {
   RunOptions o = options(scene, {"run.steps=4000"});
   o.checkpoint.path = (d.path() / "c.h5").string();
   o.checkpoint.every_seconds = 0.005;
-  o.checkpoint.halt_after = 2;
-  const RunOutcome first = run_scene(o);
-  ASSERT_TRUE(first.status == 4 || first.status == 0) << first.status;
+  RunOutcome first;
+  {
+    test::StopAfterCheckpoints stop(2);
+    first = run_scene(o);
+  }
+  ASSERT_TRUE(first.status == 130 || first.status == 0) << first.status;
   if (first.status == 0) GTEST_SKIP() << "the run ended before two checkpoints were due";
   Bag b = read_checkpoint_file(o.checkpoint.path);
   std::printf("[every-seconds] halted at step %llu\n", static_cast<unsigned long long>(bag_u64(b, "system/step")));
@@ -266,9 +274,12 @@ TEST(Checkpoint, ResumedRunWritesTheOutputFilesOfTheRun) {
   o.out = (d.path() / "run.h5").string();
   o.checkpoint.path = (d.path() / "c.h5").string();
   o.checkpoint.every_steps = 700;
-  o.checkpoint.halt_after = 1;
-  ASSERT_EQ(run_scene(o).status, 4);
-  EXPECT_FALSE(fs::exists(o.out));
+  {
+    test::StopAfterCheckpoints stop(1);
+    ASSERT_EQ(run_scene(o).status, 130);
+  }
+  ASSERT_TRUE(fs::exists(o.out));  // the state where it stopped, marked interrupted
+  EXPECT_EQ(test::root_attr(o.out, "status"), "interrupted");
   RunOptions again = options("", {});
   again.resume = o.checkpoint.path;
   const RunOutcome r = run_scene(again);
@@ -345,7 +356,7 @@ INSTANTIATE_TEST_SUITE_P(
     testing::Values(ProtocolCase{"compact_phi_biaxial",
                                  kCompact,
                                  {"protocol.phi_target=0.8", "biaxial.enabled=true", "biaxial.increments=2"},
-                                 900,
+                                 400,
                                  {"compaction", "relax", "biaxial"}},
                     ProtocolCase{"compact_pressure",
                                  kCompact,
@@ -376,8 +387,8 @@ struct TwoCheckpoints {
     RunOptions o = options(scene, {});
     o.checkpoint.path = cp;
     o.checkpoint.every_steps = 500;
-    o.checkpoint.halt_after = 3;
-    EXPECT_EQ(run_scene(o).status, 4);
+    test::StopAfterCheckpoints stop(3);
+    EXPECT_EQ(run_scene(o).status, 130);
   }
   RunOutcome resume(std::string* err) const {
     RunOptions o = options("", {});

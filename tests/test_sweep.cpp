@@ -1,6 +1,7 @@
 // jamdem sweep (docs/sweep.md): the sweep file, task seeds, identical results whatever the
 // worker count, rank count or interruption, resume and its refusal, the result file.
 #include <gtest/gtest.h>
+#include <fcntl.h>
 #include <hdf5.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -15,6 +16,7 @@
 #include <thread>
 
 #include "bin_util.hpp"
+#include "stop_util.hpp"
 #include "driver/output/checkpoint.hpp"
 #include "driver/scene/setup.hpp"
 #include "driver/sweep/sweep.hpp"
@@ -472,9 +474,11 @@ void ck_options(const TempDir& d, SweepOptions& whole, SweepOptions& part) {
 std::size_t halt_one_task(const SweepSpec& sp, SweepOptions& whole, SweepOptions& part) {
   run_sweep(sp, whole);
   EXPECT_FALSE(std::filesystem::exists(task_checkpoint_dir(whole.out)));
-  part.halt_after_checkpoints = 3;
-  const SweepResult cut = run_sweep(sp, part);
-  part.halt_after_checkpoints = 0;
+  SweepResult cut;
+  {
+    test::StopAfterCheckpoints stop(3);
+    cut = run_sweep(sp, part);
+  }
   EXPECT_EQ(cut.done(), 0u);  // the halted task is lost, the sweep stopped with it
   EXPECT_EQ(read_sweep_h5(part.out).done(), 0u);
   return checkpointed_task(part.out, sp.tasks());
@@ -726,9 +730,10 @@ TEST(SweepMpi, OneAndTwoRanksGiveTheThreadPoolsDatasets) {
 #endif
 }
 
-// Under MPI a task halted on rank 1 leaves its checkpoint in rank 0's folder, and the
-// resumed sweep continues it there (docs/sweep.md, MPI).
-TEST(SweepMpi, ATaskHaltedOnARankResumesFromItsCheckpoint) {
+// Under MPI a task killed on rank 1 (SIGKILL of the whole job once the task has written two
+// checkpoints) leaves its checkpoint in rank 0's folder, and the resumed sweep continues it
+// there (docs/sweep.md, MPI).
+TEST(SweepMpi, ATaskKilledOnARankResumesFromItsCheckpoint) {
 #ifndef JAMDEM_HAVE_MPI
   GTEST_SKIP() << "built without MPI (Debian libopenmpi-dev and openmpi-bin, then reconfigure)";
 #else
@@ -738,8 +743,36 @@ TEST(SweepMpi, ATaskHaltedOnARankResumesFromItsCheckpoint) {
   ASSERT_EQ(r.rc, 0) << r.err;
   // --workers 0: rank 0 only hands out tasks, rank 1 runs them
   const std::string args = "c.toml --out m.h5 --workers 0 --checkpoint-every-steps " + std::to_string(kCkSteps);
-  EXPECT_EQ(mpi_sweep(d, 2, args + " --halt-after-checkpoints 3"), 4) << test::slurp(d.path() / "mpi.txt");
   const std::string out = (d.path() / "m.h5").string();
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {  // its own process group, so that one kill reaches mpiexec and every rank
+    setpgid(0, 0);
+    if (chdir(d.path().c_str()) != 0) _exit(127);
+    std::vector<std::string> words{JAMDEM_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "-np", "2", JAMDEM_BIN,
+                                   "sweep"};
+    for (auto& w : test::shell_words(args)) words.push_back(w);
+    std::vector<char*> argv;
+    for (auto& w : words) argv.push_back(w.data());
+    argv.push_back(nullptr);
+    const int log = open("mpi.txt", O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(log, 1);
+    dup2(log, 2);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  TaskCheckpoints ck;
+  ck.dir = task_checkpoint_dir(out);
+  auto two_checkpoints = [&] {
+    return std::filesystem::exists(ck.path(0) + ".prev") || std::filesystem::exists(ck.path(1) + ".prev");
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!two_checkpoints() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  kill(-pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the sweep ended before the kill: " << test::slurp(d.path() / "mpi.txt");
   const std::size_t halted = checkpointed_task(out, 2);
   ASSERT_LT(halted, 2u);
   const int rc = mpi_sweep(d, 2, args);

@@ -1,5 +1,5 @@
 #pragma once
-// Command-line wiring of issue 6 (accuracy and stability), kept out of main.cpp:
+// Command-line wiring of accuracy and stability, kept out of main.cpp:
 // the run options --force and the guard limits, and the subcommands `check` and
 // `accuracy`. Each subcommand runs from its CLI11 callback and ends the parse with its
 // exit status.

@@ -168,54 +168,148 @@ int report_interrupted(const Interrupted& e, const std::string& out, const std::
 
 }  // namespace
 
+namespace {
+
+// What a run starts from: the scene, the system and its time series, built or read from a
+// checkpoint, and the backend.
+struct Start {
+  Scene scene;
+  System sys;
+  TimeSeries ts;
+  Bag resumed;  // the checkpoint's contents (a protocol resumes from them)
+  CheckpointHeader header;
+  bool resuming = false;
+  std::unique_ptr<Backend> backend;
+};
+
+// --resume: the scene, the state and the time series come from the checkpoint (its .prev
+// when it is refused); a scene given beside --resume may differ only in the safe keys.
+void resume_start(const RunOptions& opt, const std::vector<std::string>& overrides, Start& st) {
+  std::string used;
+  st.resumed = read_checkpoint(opt.resume, &used);
+  st.header = checkpoint_header(st.resumed);
+  const CheckpointHeader& h = st.header;
+  Scene& scene = st.scene;
+  scene = parse_scene(h.scene_toml, "the scene of checkpoint " + used, {});
+  if (const std::string o = origin_of(h.scene_toml); !o.empty()) scene.origin = o;
+  scene.out_hdf5 = h.out;  // [output] is not part of the resolved scene
+  scene.out_png = h.png;
+  Archive a(st.resumed, true);
+  io_run_state(a, st.sys, st.ts);
+  if (!opt.scene_path.empty() || !overrides.empty()) {
+    // --set without a scene applies to the checkpoint's scene
+    const Scene given = opt.scene_path.empty() ? parse_scene(h.scene_toml, "the scene of checkpoint " + used, overrides)
+                                               : load_scene_file(opt.scene_path, overrides);
+    check_resume_scene(scene, given, st.sys.step);
+    scene.steps = given.steps;
+  }
+  if (h.engine != "jamdem " JAMDEM_VERSION)
+    std::fprintf(stderr,
+                 "jamdem: warning: %s was written by %s, this is jamdem " JAMDEM_VERSION
+                 "; the continuation has the uninterrupted run's bits only if the kernels are the same\n",
+                 used.c_str(), h.engine.c_str());
+  if (!opt.quiet)
+    std::fprintf(stderr, "jamdem: resuming %s at step %llu (%s, written by %s with backend %s)\n", used.c_str(),
+                 static_cast<unsigned long long>(st.sys.step), h.kind.c_str(), h.engine.c_str(), h.backend.c_str());
+}
+
+// The scene (from the file, the default or the checkpoint), the backend and the system.
+// Throws what bad input throws (CheckpointError, InputError, std::invalid_argument).
+void prepare(const RunOptions& opt, Start& st) {
+  std::vector<std::string> overrides = opt.overrides;
+  if (!opt.kernel.empty()) overrides.push_back("run.kernel=\"" + opt.kernel + "\"");
+  st.resuming = !opt.resume.empty();
+  if (st.resuming)
+    resume_start(opt, overrides, st);
+  else
+    st.scene = load_scene_or_default(opt.scene_path, overrides);
+  st.backend = make_backend(opt.backend, opt.threads);
+  if (!st.resuming) build_system(st.scene, st.sys);
+}
+
+// The checkpoints of the run: a resumed run goes on to the same file at the same pace
+// unless told otherwise. A folder that cannot take the file is refused before the run
+// (false, with the message), not at its first checkpoint.
+bool checkpoint_options(const RunOptions& opt, const Start& st, CheckpointOptions& cpo) {
+  cpo = opt.checkpoint;
+  if (st.resuming) {
+    if (cpo.path.empty()) cpo.path = opt.resume;
+    if (cpo.every_steps == 0 && !(cpo.every_seconds > 0)) {
+      cpo.every_steps = st.header.every_steps;
+      cpo.every_seconds = st.header.every_seconds;
+    }
+  }
+  if (cpo.path.empty()) return true;
+  const auto dir = std::filesystem::absolute(cpo.path).parent_path();
+  if (std::filesystem::is_directory(dir) && ::access(dir.c_str(), W_OK) == 0) return true;
+  std::cerr << "jamdem: error: --checkpoint " << cpo.path << ": the directory " << dir.string()
+            << " does not exist or is not writable\n";
+  return false;
+}
+
+// A plain run (protocol.kind = "run"): run.steps steps through the step loop, with
+// samples, guards, checkpoints (the end of the run too, so that it can be continued with
+// more steps), progress and stop requests.
+void plain_run(Start& st, RunGuard& guard, Checkpointer& cp, const Observables& first, bool progress) {
+  Scene& scene = st.scene;
+  System& sys = st.sys;
+  if (!st.resuming) {
+    st.ts.add(sys.step, sys.time(), first);
+    st.backend->rebuild(sys);  // the guards see the initial state with its list (same bits)
+    if (auto f = guard.check(sys)) throw GuardStop(*f);
+  }
+  guard.keep(sys);
+  StepHooks hooks;
+  hooks.guard = &guard;
+  hooks.checkpoints = &cp;
+  hooks.save = [&](Archive& a) { io_run_state(a, sys, st.ts); };
+  hooks.series = &st.ts;
+  hooks.sample_every = scene.sample_interval();
+  hooks.last_step = scene.steps;
+  hooks.dt = scene.dt;
+  hooks.progress = progress;
+  StepLoop loop(*st.backend, std::move(hooks), st.resuming ? st.header.counter : sys.step);
+  loop.set_reporter(run_progress(loop, sys.step, scene.steps));
+  loop.run_until(sys, scene.steps);
+  loop.checkpoint_now();
+}
+
+// A run that stopped before its end: the exception's words, the output the case calls for
+// and the exit status.
+int stopped_run(std::exception_ptr error, Start& st, const RunGuard& guard, const std::string& out,
+                const CheckpointOptions& cpo, bool checkpoints) {
+  const Scene& scene = st.scene;
+  const System& sys = st.sys;
+  try {
+    std::rethrow_exception(error);
+  } catch (const GuardStop& g) {
+    return guard.abort(g.failure.kind, g.what(), sys.step, out, scene, st.ts);
+  } catch (const Interrupted& e) {
+    return report_interrupted(e, out, checkpoints ? cpo.path : std::string(), scene, sys, st.ts);
+  } catch (const CheckpointError& e) {
+    std::cerr << "jamdem: error: run stopped at step " << sys.step << ": " << e.what()
+              << "; free space and continue with `jamdem run --resume " << cpo.path << "`\n";
+    return 3;
+  } catch (const std::exception& e) {
+    if (scene.protocol.kind == Scene::Kind::Run) return guard.abort("exception", e.what(), sys.step, out, scene, st.ts);
+    std::cerr << "jamdem: error: run aborted at step " << sys.step << ": " << e.what();
+    if (!out.empty())
+      std::cerr << "; no output file was written to " << out
+                << (std::filesystem::exists(out) ? " (the file there is from an earlier run)" : "");
+    std::cerr << "\n";
+    return 3;
+  }
+}
+
+}  // namespace
+
 int run_command(const RunOptions& opt) { return run_scene(opt).status; }
 
 RunOutcome run_scene(const RunOptions& opt) {
   RunOutcome outcome;
-  Scene scene;
-  System sys;
-  TimeSeries ts;
-  Bag resumed;
-  CheckpointHeader header;
-  const bool resuming = !opt.resume.empty();
-  std::unique_ptr<Backend> backend;
+  Start st;
   try {
-    std::vector<std::string> overrides = opt.overrides;
-    if (!opt.kernel.empty()) overrides.push_back("run.kernel=\"" + opt.kernel + "\"");
-    if (resuming) {
-      // The scene, the state and the time series come from the checkpoint (its .prev when
-      // it is refused); a scene given beside --resume may differ only in the safe keys.
-      std::string used;
-      resumed = read_checkpoint(opt.resume, &used);
-      header = checkpoint_header(resumed);
-      const CheckpointHeader& h = header;
-      scene = parse_scene(h.scene_toml, "the scene of checkpoint " + used, {});
-      if (const std::string o = origin_of(h.scene_toml); !o.empty()) scene.origin = o;
-      scene.out_hdf5 = h.out;  // [output] is not part of the resolved scene
-      scene.out_png = h.png;
-      Archive a(resumed, true);
-      io_run_state(a, sys, ts);
-      if (!opt.scene_path.empty() || !overrides.empty()) {
-        // --set without a scene applies to the checkpoint's scene
-        const Scene given = opt.scene_path.empty()
-                                ? parse_scene(h.scene_toml, "the scene of checkpoint " + used, overrides)
-                                : load_scene_file(opt.scene_path, overrides);
-        check_resume_scene(scene, given, sys.step);
-        scene.steps = given.steps;
-      }
-      if (h.engine != "jamdem " JAMDEM_VERSION)
-        std::fprintf(stderr,
-                     "jamdem: warning: %s was written by %s, this is jamdem " JAMDEM_VERSION
-                     "; the continuation has the uninterrupted run's bits only if the kernels are the same\n",
-                     used.c_str(), h.engine.c_str());
-      if (!opt.quiet)
-        std::fprintf(stderr, "jamdem: resuming %s at step %llu (%s, written by %s with backend %s)\n", used.c_str(),
-                     static_cast<unsigned long long>(sys.step), h.kind.c_str(), h.engine.c_str(), h.backend.c_str());
-    } else {
-      scene = load_scene_or_default(opt.scene_path, overrides);
-    }
-    backend = make_backend(opt.backend, opt.threads);
-    if (!resuming) build_system(scene, sys);
+    prepare(opt, st);
   } catch (const CheckpointError& e) {
     return bad_input(e, outcome);
   } catch (const InputError& e) {
@@ -223,6 +317,10 @@ RunOutcome run_scene(const RunOptions& opt) {
   } catch (const std::invalid_argument& e) {
     return bad_input(e, outcome);
   }
+  Scene& scene = st.scene;
+  System& sys = st.sys;
+  TimeSeries& ts = st.ts;
+  const std::unique_ptr<Backend>& backend = st.backend;
   auto finish = [&](int status) {
     outcome.status = status;
     return outcome;
@@ -237,111 +335,35 @@ RunOutcome run_scene(const RunOptions& opt) {
   const bool is_run = scene.protocol.kind == Scene::Kind::Run;
   // refuse a dt above the stability limit unless --force (driver/run/run_guard.hpp); a resumed
   // run was accepted when it started
-  if (!resuming)
+  if (!st.resuming)
     if (const int rc = refuse_unstable_dt(scene, sys, opt.force)) return finish(rc);
-  // Resumed: checkpoints go on to the same file at the same pace unless told otherwise.
-  CheckpointOptions cpo = opt.checkpoint;
-  if (resuming) {
-    if (cpo.path.empty()) cpo.path = opt.resume;
-    if (cpo.every_steps == 0 && !(cpo.every_seconds > 0)) {
-      cpo.every_steps = header.every_steps;
-      cpo.every_seconds = header.every_seconds;
-    }
-  }
-  if (!cpo.path.empty()) {  // refuse before the run what would fail at its first checkpoint
-    const auto dir = std::filesystem::absolute(cpo.path).parent_path();
-    if (!std::filesystem::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0) {
-      std::cerr << "jamdem: error: --checkpoint " << cpo.path << ": the directory " << dir.string()
-                << " does not exist or is not writable\n";
-      return finish(2);
-    }
-  }
+  CheckpointOptions cpo;
+  if (!checkpoint_options(opt, st, cpo)) return finish(2);
   Checkpointer cp(cpo, scene.resolved_toml(), backend->name());
   cp.set_outputs(out, png);
   if (cp.enabled()) std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: an error, not a kill
-  if (resuming) cp.resumed_at(header.counter);
+  if (st.resuming) cp.resumed_at(st.header.counter);
 
-  const std::uint64_t every = scene.sample_interval();
   Observables obs = backend->observe(sys);
   const double ke0 = obs.kinetic_energy;
-  const bool show_progress = !opt.quiet;
   const auto t0 = Clock::now();
-  auto last_report = t0;
   double wall_seconds = 0.0;
   ProtocolResult pres;
-  // runtime guards on the initial state (list built: same bits) and every --guard-every
-  // steps; the last good sample is kept for the aborted output (run_guard.hpp). A protocol
-  // run checks them with the same guard in its own step loop (driver/protocol/protocol.cpp).
-  RunGuard guard(opt.guards, every, scene.steps);
+  RunGuard guard(opt.guards, scene.sample_interval(), scene.steps);
   try {
     if (is_run) {
-      if (!resuming) {
-        ts.add(sys.step, sys.time(), obs);
-        backend->rebuild(sys);
-        if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, guard_message(*f), sys.step, out, scene, ts));
-      }
-      guard.keep(sys);
-      const std::uint64_t first = sys.step;
-      auto save = [&] { cp.save(sys.step, [&](Archive& a) { io_run_state(a, sys, ts); }); };
-      while (sys.step < scene.steps) {
-        if (stop_requested()) {  // SIGINT, SIGTERM: stop before the next step
-          if (cp.enabled()) save();
-          throw Interrupted(stop_signal());
-        }
-        backend->step(sys);
-        if (auto f = guard.check(sys)) return finish(guard.abort(f->kind, guard_message(*f), sys.step, out, scene, ts));
-        if (sys.step % every == 0 || sys.step == scene.steps) {
-          obs = backend->observe(sys);
-          if (!std::isfinite(obs.kinetic_energy) || !std::isfinite(obs.pressure_wall))
-            throw RunFailure("the state became non-finite (NaN or Inf) by step " + std::to_string(sys.step) +
-                             "; dt = " + json_num(scene.dt) + " may be too large for this scene");
-          ts.add(sys.step, sys.time(), obs);
-          guard.keep(sys);
-          const auto now = Clock::now();
-          if (show_progress && now - last_report > std::chrono::seconds(5)) {
-            const double el = std::chrono::duration<double>(now - t0).count();
-            const double done = static_cast<double>(sys.step - first);
-            const double rate = done / el;
-            std::fprintf(stderr, "jamdem: step %llu/%llu (%.0f%%), %.2f M particle-steps/s, ETA %s\n",
-                         static_cast<unsigned long long>(sys.step), static_cast<unsigned long long>(scene.steps),
-                         100.0 * static_cast<double>(sys.step) / static_cast<double>(scene.steps),
-                         rate * static_cast<double>(sys.p.n) / 1e6,
-                         fmt_seconds(static_cast<double>(scene.steps - sys.step) / rate).c_str());
-            last_report = now;
-          }
-        }
-        if (cp.due(sys.step)) save();
-      }
-      // The end of a run is checkpointed too, so it can be continued with more steps.
-      if (cp.enabled() && !cp.saved_at(sys.step)) save();
+      plain_run(st, guard, cp, obs, !opt.quiet);
+      obs = backend->observe(sys);
     } else {
-      try {
-        pres = run_protocol(scene, sys, *backend, ts, every, show_progress, &guard, cp.enabled() ? &cp : nullptr,
-                            resuming ? &resumed : nullptr);
-      } catch (const GuardStop& g) {
-        return finish(guard.abort(g.failure.kind, g.what(), sys.step, out, scene, ts));
-      }
+      pres = run_protocol(scene, sys, *backend, ts, scene.sample_interval(), !opt.quiet, &guard,
+                          cp.enabled() ? &cp : nullptr, st.resuming ? &st.resumed : nullptr);
       if (auto f = check_guards(sys, opt.guards)) throw RunFailure(guard_message(*f));
       obs = backend->observe(sys);
       ts.add(sys.step, sys.time(), obs);
     }
     wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  } catch (const CheckpointHalt&) {
-    return finish(4);
-  } catch (const Interrupted& e) {
-    return finish(report_interrupted(e, out, cp.enabled() ? cpo.path : std::string(), scene, sys, ts));
-  } catch (const CheckpointError& e) {
-    std::cerr << "jamdem: error: run stopped at step " << sys.step << ": " << e.what()
-              << "; free space and continue with `jamdem run --resume " << cpo.path << "`\n";
-    return finish(3);
-  } catch (const std::exception& e) {
-    if (is_run) return finish(guard.abort("exception", e.what(), sys.step, out, scene, ts));
-    std::cerr << "jamdem: error: run aborted at step " << sys.step << ": " << e.what();
-    if (!out.empty())
-      std::cerr << "; no output file was written to " << out
-                << (std::filesystem::exists(out) ? " (the file there is from an earlier run)" : "");
-    std::cerr << "\n";
-    return finish(3);
+  } catch (...) {
+    return finish(stopped_run(std::current_exception(), st, guard, out, cpo, cp.enabled()));
   }
 
   // Main-path steps (a protocol's state step count) and every step run (forks included).

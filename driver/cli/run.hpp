@@ -31,7 +31,6 @@ struct RunOutcome {
 
 // The run of `jamdem run` as a library call: with opt.checkpoint.path the state is
 // checkpointed there, with opt.resume a checkpoint is continued (docs/checkpoint.md).
-// Status 4: stopped by checkpoint.halt_after (tests).
 RunOutcome run_scene(const RunOptions& opt);
 
 // `jamdem run`: returns the process exit status (0 ok, 2 bad input or dt above the

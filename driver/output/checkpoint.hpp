@@ -28,7 +28,7 @@ namespace jamdem {
 struct TimeSeries;  // driver/output/hdf5_out.hpp
 struct Scene;       // driver/scene/scene.hpp
 
-inline constexpr int kCheckpointSchema = 2;  // layout version of checkpoint files
+inline constexpr int kCheckpointSchema = 3;  // layout version of checkpoint files
 inline constexpr const char* kCheckpointFormat = "jamdem checkpoint";
 
 // A checkpoint that cannot be read or used: the message says which file and why.
@@ -169,14 +169,14 @@ struct CheckpointOptions {
   std::string path;               // empty: no checkpoints
   std::uint64_t every_steps = 0;  // checkpoint when the step counter is a multiple of this
   double every_seconds = 0;       // or when this much wall time has passed since the last
-  // Tests only: after this many checkpoints the run stops (CheckpointHalt), as if killed.
-  int halt_after = 0;
 };
 
-// Thrown by Checkpointer::save when halt_after checkpoints have been written.
-struct CheckpointHalt : std::runtime_error {
-  CheckpointHalt() : std::runtime_error("halted after the requested number of checkpoints") {}
-};
+// Sees every checkpoint this process writes, once it is on disk (its path and counter).
+// Runs set none; the tests stop a run there with a stop request (driver/run/stop.hpp), as
+// if it had been killed right after that checkpoint, and resume it. Set it while no run
+// is going on (it is called from the thread that wrote the checkpoint).
+using CheckpointListener = std::function<void(const std::string& path, std::uint64_t counter)>;
+void set_checkpoint_listener(CheckpointListener listener);
 
 // Paces and writes the checkpoints of one run. The counter is the run's step count (a
 // protocol: every step run, forks included), identical in an interrupted and a resumed run.

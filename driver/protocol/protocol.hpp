@@ -4,28 +4,19 @@
 // on stored states, p(phi) curves from forked copies, and the quasi-static biaxial test.
 // Everything here acts on a System through the Backend interface (step, observe) and the
 // deterministic measurements of kernels/measure.hpp, so every backend gives the same bits.
-#include "driver/base/errors.hpp"
-#include "driver/run/guard_words.hpp"
 #include <cstdint>
-#include <stdexcept>
-#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "backends/backend.hpp"
 #include "driver/output/hdf5_out.hpp"
+#include "driver/protocol/fits.hpp"
+#include "driver/run/step_loop.hpp"
 #include "driver/scene/scene.hpp"
-#include "kernels/guards.hpp"
 #include "kernels/measure.hpp"
 
 namespace jamdem {
-
-// The run began and cannot go on (non-finite state, phi_max passed): exit status 3.
-class RunFailure : public Error {
- public:
-  explicit RunFailure(const std::string& what) : Error(what, Exit::Failed) {}
-};
 
 // Moves the walls about the box centre by the factors (sx, sy) and gives every disk centre
 // the same affine map; velocities, spins and u^t are left as they are (docs/model.md,
@@ -84,33 +75,12 @@ struct CurvePoint {  // pressure_curve
   Relaxed r;
 };
 
-struct PhiC {
-  double fit = std::numeric_limits<double>::quiet_NaN();  // linear low-pressure branch at p = 0
-  double fit_error = std::numeric_limits<double>::quiet_NaN();
-  std::size_t fit_points = 0;
-  double slope = std::numeric_limits<double>::quiet_NaN();
-  double threshold = std::numeric_limits<double>::quiet_NaN();  // first crossing of phi_c_threshold
-  double threshold_error = std::numeric_limits<double>::quiet_NaN();
-};
-
 struct BiaxialPoint {
   double eps_yy;                            // imposed: 1 - H / H0 (compression positive)
   double sigma_xx, sigma_yy;                // stress of the chosen kind, compression positive
   double eps_xx_interior, eps_yy_interior;  // fitted to the disks of the interior window
   Relaxed r;
 };
-
-// Isotropic 2D moduli from stress increments against strain increments (both from the
-// start of the test): least squares, through the origin, of
-//   d_sigma_xx = C11 e_xx + C12 e_yy,  d_sigma_yy = C12 e_xx + C11 e_yy
-// over all increments; nu = C12 / C11 and E = (1 - nu^2) C11. With e_xx = 0 (the box
-// strain, the side walls held) this is nu = d_sigma_xx / d_sigma_yy and
-// E = (1 - nu^2) d_sigma_yy / d_eps_yy of the paper.
-struct Moduli {
-  double c11, c12, E, nu;
-};
-Moduli isotropic_moduli(const std::vector<double>& exx, const std::vector<double>& eyy, const std::vector<double>& dsxx,
-                        const std::vector<double>& dsyy);
 
 struct ProtocolResult {
   bool has_final = false;  // final holds the measurement of the relaxed packing
@@ -151,43 +121,17 @@ void io(Archive& a, Relaxed& r);
 void io(Archive& a, PhiC& c);
 void io(Archive& a, ProtocolResult& r);
 
-// Thrown when a guard stops a protocol run.
-struct GuardStop : Error {
-  GuardFailure failure;
-  explicit GuardStop(const GuardFailure& f) : Error(guard_message(f), Exit::Failed), failure(f) {}
-};
-
 // Runs the protocol of the scene on sys (which ends as the last state of the run: the
-// relaxed packing, or the last biaxial increment). Main-path steps are sampled into ts
-// every `every` steps. Throws RunFailure (non-finite state, phi_max passed). With a guard
-// (the run loop's, driver/run/run_guard.hpp), every step on the main path and in forks is
-// checked as the run loop checks its steps, a failure throws GuardStop, and each main-path
-// sample that passed is kept as the last good state. With checkpoints, the whole state
-// (main system, forks, stored states, counters, results so far) is checkpointed when due;
-// with resume (a checkpoint read into a bag, whose system and time series are already in
-// sys and ts), the protocol continues where that checkpoint was taken (docs/checkpoint.md).
+// relaxed packing, or the last biaxial increment). Every step, on the main path and in
+// forks, goes through the one step loop (driver/run/step_loop.hpp) with these hooks:
+// main-path samples into ts every `every` steps; the guard (a failure throws GuardStop; each
+// main-path sample that passed is kept as the last good state); checkpoints of the whole
+// state (main system, forks, stored states, the phases' state of protocol_state.hpp,
+// results so far) when due; stop requests (Interrupted). Throws RunFailure (non-finite
+// state, phi_max passed). With resume (a checkpoint read into a bag, whose system and time
+// series are already in sys and ts), the protocol continues where that checkpoint was taken.
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts, std::uint64_t every,
                             bool progress, RunGuard* guard = nullptr, Checkpointer* checkpoints = nullptr,
                             Bag* resume = nullptr);
-
-// phi_c from a p(phi) curve (docs/model.md, choice 8).
-PhiC estimate_phi_c(const std::vector<double>& phi, const std::vector<double>& p, double threshold, double fit_max);
-
-// "12 s", "3.5 min", "2.1 h"; "unknown" for a negative or non-finite time.
-std::string fmt_seconds(double s);
-
-// Several samples: each estimate is the mean over samples of the finite ones, its error
-// their sample standard deviation (NaN with fewer than two); fit_points is the total.
-PhiC pool_phi_c(const std::vector<PhiC>& per);
-
-// Least-squares line y = slope x + intercept (NaN slope with fewer than two distinct x).
-struct LineFit {
-  std::size_t n = 0;
-  double slope = std::numeric_limits<double>::quiet_NaN();
-  double intercept = std::numeric_limits<double>::quiet_NaN();
-  double mean_x = 0, mean_y = 0, sxx = 0, ssr = 0;  // ssr: sum of squared residuals
-};
-LineFit line_fit(const std::vector<double>& x, const std::vector<double>& y);
-double ls_slope(const std::vector<double>& x, const std::vector<double>& y);
 
 }  // namespace jamdem

@@ -1,5 +1,5 @@
 #pragma once
-// The run loop's hooks for issue 6 (docs/stability.md): the dt refusal before a run and
+// The run loop's guards (docs/stability.md): the dt refusal before a run and
 // the runtime guards during it. A failed guard stops the run; with --out, the last state
 // that passed every guard (the last time-series sample) is written with the root
 // attribute status = "aborted" and the reason.

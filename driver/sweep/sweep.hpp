@@ -139,7 +139,6 @@ struct TaskCheckpoints {
   std::string identity;           // of the sweep: stored in each checkpoint, checked on resume
   std::uint64_t every_steps = 0;  // checkpoint when the step counter is a multiple of this
   double every_seconds = 0;       // or when this much wall time has passed since the last
-  int halt_after = 0;             // tests: a task stops after this many checkpoints (a pending result)
   bool quiet = false;             // no message on resume (refusals are always reported)
   bool writes() const { return !dir.empty() && (every_steps > 0 || every_seconds > 0); }
   std::string path(std::size_t task) const;
@@ -155,17 +154,15 @@ struct SweepOptions {
   bool quiet = false;  // no progress on stderr
   bool force = false;  // run even with dt above a grid point's stability limit
   GuardLimits guards;
-  // Test hook: stop after this many tasks were recorded in this run, as an interruption
-  // would (tasks in flight are dropped, nothing more is handed out). 0: off.
+  // Stop after this many tasks were recorded in this run (a batch of a longer sweep, e.g.
+  // under a scheduler's time limit): nothing more is handed out, tasks in flight are dropped
+  // (their checkpoints kept), exit status 4. 0: off.
   std::size_t stop_after = 0;
   int mpi_local_workers = 1;  // MPI: tasks rank 0 runs itself (--workers under mpirun)
   // Checkpoints of running tasks, in task_checkpoint_dir(out) (none without out); both
   // 0: none written (those there are still resumed from).
   double checkpoint_every_seconds = 60;
   std::uint64_t checkpoint_every_steps = 0;
-  // Test hook: a task stops after this many checkpoints, and the sweep with it, as an
-  // interruption would (its checkpoints are kept). 0: off.
-  int halt_after_checkpoints = 0;
 };
 
 // Runs the tasks still pending (all, or those opt.out lacks when it holds this sweep) and
@@ -180,7 +177,8 @@ std::vector<std::size_t> pending_tasks(const SweepPlan& plan, const std::string&
 // One task on the calling thread (threads: of its backend); with ck.dir it continues from
 // its checkpoint there (else starts over) and, with a pace, writes checkpoints. A
 // checkpoint that cannot be written does not fail the task: it goes on without (from its
-// last checkpoint). Stopped by ck.halt_after: a result with status Pending.
+// last checkpoint). Stopped by a stop request (driver/run/stop.hpp): a result with status
+// Pending, its checkpoints kept.
 TaskResult run_task(const TaskInfo& task, const std::string& backend, int threads, const GuardLimits& guards,
                     const TaskCheckpoints& ck = {});
 
@@ -198,7 +196,7 @@ std::string serialize_task(std::size_t index, const TaskResult& r);
 std::size_t deserialize_task(const std::string& bytes, TaskResult& r);
 
 // `jamdem sweep`: exit status 0 all tasks ok, 2 bad input or a refused resume, 3 some task
-// failed (the file is complete), 4 stopped by stop_after or halt_after_checkpoints.
+// failed (the file is complete), 4 stopped by stop_after or a stop request.
 int sweep_command(const std::string& path, const SweepOptions& opt);
 
 }  // namespace jamdem

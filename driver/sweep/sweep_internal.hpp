@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "driver/protocol/protocol.hpp"
 #include "driver/sweep/sweep.hpp"
 
 namespace jamdem::sweep_detail {
@@ -108,7 +109,7 @@ class Coordinator {
   // The next task to run, or none (all handed out, or stopped).
   std::optional<std::size_t> next();
   // Records a finished task (ignored once stopped: an interruption loses tasks in flight;
-  // a Pending result, a task halted by its checkpoint hook, stops the sweep).
+  // a Pending result, a task that a stop request interrupted, stops the sweep).
   void complete(std::size_t task, TaskResult r);
   bool stopped() const;
   // Writes the file when nothing has been written yet (a sweep with nothing left to do)
@@ -190,5 +191,12 @@ int sweep_exit_status(const SweepResult& res, const SweepOptions& opt);
 // `jamdem sweep` under mpirun (driver/sweep/sweep_mpi.cpp): the same exit statuses.
 int sweep_mpi_command(const SweepSpec& spec, const SweepOptions& opt);
 #endif
+
+// Shared by the files of the sweep: the resolved scene without its comment lines (what
+// identifies a task's scene), the calling thread's CPU time, and a finished protocol's
+// measurements into a task result.
+std::string without_comment_lines(const std::string& toml);
+double thread_cpu_seconds();
+void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r);
 
 }  // namespace jamdem::sweep_detail
