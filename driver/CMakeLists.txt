@@ -10,17 +10,22 @@ add_library(jamdem_driver
   scene/setup.cpp
   output/checkpoint.cpp
   output/hdf5_out.cpp
+  output/quantities.cpp
   run/guard_words.cpp
   run/run_guard.cpp
   run/stop.cpp
   protocol/protocol.cpp
   protocol/protocol_h5.cpp
+  protocol/relaxed_quantities.cpp
+  protocol/result_io.cpp
   sweep/sweep.cpp
   sweep/sweep_h5.cpp
+  sweep/sweep_results.cpp
   studies/accuracy.cpp
   studies/divergence.cpp
   studies/figures.cpp
-  cli/run.cpp)
+  cli/run.cpp
+  cli/run_report.cpp)
 target_link_libraries(jamdem_driver PUBLIC jamdem_backends toml11::toml11 hdf5::hdf5 Threads::Threads)
 
 # `mpirun -np K jamdem sweep` (docs/sweep.md) when Open MPI is there at build time

@@ -220,20 +220,22 @@ TEST(SweepRun, RecordsTheProtocolResults) {
     EXPECT_EQ(t.n_particles, 60);
     ASSERT_EQ(t.curve.size(), 3u);
     EXPECT_EQ(t.curve[2].phi_target, 0.82);
-    EXPECT_GT(t.curve[2].phi, t.curve[0].phi);  // relaxed: near the target, not above it
-    EXPECT_GT(t.curve[2].pressure, t.curve[0].pressure);
-    EXPECT_EQ(t.phi, t.curve[2].phi);  // the last point is the packing
+    EXPECT_GT(t.curve[2].m.real("phi"), t.curve[0].m.real("phi"));  // relaxed: near the target, not above it
+    EXPECT_GT(t.curve[2].m.real("pressure"), t.curve[0].m.real("pressure"));
+    EXPECT_EQ(t.m.real("phi"), t.curve[2].m.real("phi"));  // the last point is the packing
     EXPECT_TRUE(std::isnan(t.E));
     EXPECT_GT(t.steps_total, t.steps);  // forks counted
     EXPECT_EQ(t.relaxations, 3);
-    EXPECT_EQ(t.relax_guard_hits + (t.curve[0].is_static + t.curve[1].is_static + t.curve[2].is_static), 3);
+    EXPECT_EQ(t.relax_guard_hits +
+                  (t.curve[0].m.integer("static") + t.curve[1].m.integer("static") + t.curve[2].m.integer("static")),
+              3);
   }
   const SweepResult p = run_sweep(parse_sweep(pressure_sweep(), "p.toml"), opt);
   for (const auto& t : p.tasks) {
     ASSERT_EQ(t.status, TaskStatus::Ok) << t.message;
     EXPECT_TRUE(std::isfinite(t.E));
     EXPECT_TRUE(std::isfinite(t.nu));
-    EXPECT_GE(t.pressure, 0.002);
+    EXPECT_GE(t.m.real("pressure"), 0.002);
     EXPECT_EQ(t.biaxial.size(), 3u);
     EXPECT_EQ(t.pressure_bracketed, 1);
     EXPECT_TRUE(t.curve.empty());
@@ -421,7 +423,7 @@ TEST(SweepRun, Python3H5pyReadsTheFile) {
   EXPECT_NE(out.find("mu04 4"), std::string::npos) << out;
   EXPECT_NE(out.find("hash7 " + r.tasks[7].state_hash), std::string::npos) << out;
   char phi[64];
-  std::snprintf(phi, sizeof phi, "phi3 %.17g", r.tasks[3].curve[2].phi);
+  std::snprintf(phi, sizeof phi, "phi3 %.17g", r.tasks[3].curve[2].m.real("phi"));
   EXPECT_NE(out.find(phi), std::string::npos) << out;
   EXPECT_NE(out.find("cpu True"), std::string::npos) << out;
 }

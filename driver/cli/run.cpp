@@ -15,6 +15,8 @@
 #include "driver/run/guard_words.hpp"
 #include "driver/output/hdf5_out.hpp"
 #include "driver/base/spawn.hpp"
+#include "driver/cli/run_report.hpp"
+#include "driver/output/quantities.hpp"
 #include "driver/protocol/protocol.hpp"
 #include "driver/protocol/protocol_h5.hpp"
 #include "driver/run/run_guard.hpp"
@@ -28,69 +30,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::string json_num(double x) {
-  if (!std::isfinite(x)) return "null";
-  char b[40];
-  std::snprintf(b, sizeof b, "%.10g", x);
-  return b;
-}
-
-void print_relaxed(const char* label, const Relaxed& r) {
-  const Measurement& m = r.m;
-  std::printf("  %-16s phi %.4f, p %.4e (wall %.4e, virial %.4e), Z %.3f (%.3f without %.1f%% rattlers), psi_6 %.4f\n",
-              label, m.phi, r.pressure, m.pressure_wall, m.pressure_virial, m.z, m.z_no_rattlers,
-              100.0 * m.rattler_fraction, m.psi6);
-  const RelaxResult& x = r.relax;
-  std::printf(
-      "  %-16s %s after %llu relaxation steps: network force imbalance %.1e, torque %.1e, KE %.1e;"
-      " pressure drift %.1e\n",
-      "",
-      x.reached    ? "static"
-      : x.unjammed ? "unjammed (no load-bearing network: static pressure 0)"
-                   : "NOT static (the max_relax_steps guard stopped it)",
-      static_cast<unsigned long long>(x.steps), x.force_imbalance, x.torque_imbalance, x.ke_network, x.pressure_drift);
-  std::printf("  %-16s rattlers' KE %.1e; total KE %.3e: %s by the paper's criterion (KE < ke_threshold)%s\n", "",
-              x.ke_rattlers, x.kinetic_energy, x.literal_static ? "static" : "NOT static", "");
-  std::printf("  %-16s dt is %.2f of the stability limit %.4g of this packing%s\n", "", r.dt_over_limit, r.dt_crit,
-              r.dt_over_limit > 1 ? ": UNSTABLE on it (docs/stability.md)" : "");
-}
-
-void print_protocol(const Scene& sc, const ProtocolResult& r) {
-  const Scene::Protocol& pr = sc.protocol;
-  std::printf("  protocol         %s", kind_name(pr.kind).c_str());
-  if (pr.kind == Scene::Kind::Compact || pr.kind == Scene::Kind::PressureCurve)
-    std::printf(", strain rate %.4g (delta_w %g every delta_tau %.4g), %zu jumps", pr.strain_rate, pr.delta_w,
-                pr.delta_tau, r.compaction.size());
-  if (pr.kind == Scene::Kind::Compact && pr.pressure_target > 0)
-    std::printf(", stop at static %s pressure %g: %zu relaxed probes%s", pr.pressure_virial ? "virial" : "wall",
-                pr.pressure_target, r.probes.size(),
-                r.pressure_bracketed ? "" : " (no probe below the target was kept: open bracket)");
-  if (pr.kind == Scene::Kind::Compact && pr.phi_target > 0) std::printf(", stop at phi %g", pr.phi_target);
-  std::printf("\n");
-  if (r.has_final) print_relaxed(pr.kind == Scene::Kind::PressureCurve ? "last point" : "packing", r.final);
-  if (!r.curve.empty()) {
-    const std::size_t ns = r.phi_c_samples.size();
-    std::printf("  p(phi)           %zu points in %zu sample%s", r.curve.size(), ns, ns == 1 ? "" : "s");
-    std::printf("; phi_c %.4f +- %.4f (fit of %zu points %g < p <= %g), %.4f +- %.4f (threshold p = %g)%s\n",
-                r.phi_c.fit, r.phi_c.fit_error, r.phi_c.fit_points, pr.phi_c_threshold, pr.phi_c_fit_max_pressure,
-                r.phi_c.threshold, r.phi_c.threshold_error, pr.phi_c_threshold,
-                ns == 1 ? "; errors: fit residuals, half the phi interval" : "; errors: sample-to-sample SD");
-  }
-  if (!r.biaxial.empty())
-    std::printf("  biaxial          eps_yy %g in %d increments (%s stress): E %.4f, nu %.4f\n", sc.biaxial.strain,
-                sc.biaxial.increments, sc.biaxial.virial_stress ? "virial" : "wall", r.E, r.nu);
-  const StepStats st = step_stats(r.relax_steps);
-  std::printf(
-      "  relaxations      %llu, %llu steps in all (min %llu, median %llu, max %llu), %llu stopped by the guard,"
-      " %llu unjammed; %llu static by the paper's KE criterion too\n",
-      static_cast<unsigned long long>(r.relaxations), static_cast<unsigned long long>(r.relax_steps_total),
-      static_cast<unsigned long long>(st.min), static_cast<unsigned long long>(st.median),
-      static_cast<unsigned long long>(st.max), static_cast<unsigned long long>(r.relax_guard_hits),
-      static_cast<unsigned long long>(r.unjammed), static_cast<unsigned long long>(r.literal_static));
-  std::printf("  stability        dt/dt_crit at most %.2f over the %llu measured packings%s\n", r.dt_over_limit,
-              static_cast<unsigned long long>(r.relaxations),
-              r.dt_over_limit > 1 ? ": a packing was past the limit of its integrator (docs/stability.md)" : "");
-}
+std::string json_num(double x) { return json_number(x); }
 
 // Draws the packing and its contact forces with the plot script next to the binary
 // (bin/jamdem_plot.py, /usr/bin/python3 with matplotlib and h5py). Returns "" or a note.
@@ -350,52 +290,13 @@ RunOutcome run_scene(const RunOptions& opt) {
   const double psps =
       wall_seconds > 0 ? static_cast<double>(steps_all) * static_cast<double>(sys.p.n) / wall_seconds : 0.0;
   const std::string hash = hash_hex(state_hash(sys));
-  const Measurement& fm = pres.final.m;
-  std::ostringstream js;
-  js << "{\"steps\":" << steps_run << ",\"n_particles\":" << sys.p.n << ",\"wall_seconds\":" << json_num(wall_seconds)
-     << ",\"particle_steps_per_second\":" << json_num(psps) << ",\"kinetic_energy\":" << json_num(obs.kinetic_energy)
-     << ",\"potential_energy\":" << json_num(obs.potential_energy) << ",\"n_contacts\":" << obs.n_contacts()
-     << ",\"n_wall_contacts\":" << obs.n_wall_contacts << ",\"pressure_wall\":" << json_num(obs.pressure_wall)
-     << ",\"time\":" << json_num(sys.time()) << ",\"list_builds\":" << sys.nl.builds << ",\"backend\":\""
-     << backend->name() << "\",\"threads\":" << backend->threads() << ",\"kernel\":\"" << sys.variant.name() << "\"";
-  if (!is_run) {
-    js << ",\"protocol\":\"" << kind_name(scene.protocol.kind) << "\",\"steps_total\":" << steps_all;
-    if (pres.has_final)
-      js << ",\"phi\":" << json_num(fm.phi) << ",\"pressure\":" << json_num(pres.final.pressure)
-         << ",\"pressure_wall_static\":" << json_num(fm.pressure_wall)
-         << ",\"pressure_virial\":" << json_num(fm.pressure_virial) << ",\"z\":" << json_num(fm.z)
-         << ",\"z_no_rattlers\":" << json_num(fm.z_no_rattlers)
-         << ",\"rattler_fraction\":" << json_num(fm.rattler_fraction) << ",\"psi6\":" << json_num(fm.psi6)
-         << ",\"static\":" << (pres.final.relax.reached ? "true" : "false")
-         << ",\"relax_steps\":" << pres.final.relax.steps
-         << ",\"pressure_drift\":" << json_num(pres.final.relax.pressure_drift)
-         << ",\"static_literal\":" << (pres.final.relax.literal_static ? "true" : "false")
-         << ",\"force_imbalance\":" << json_num(pres.final.relax.force_imbalance)
-         << ",\"torque_imbalance\":" << json_num(pres.final.relax.torque_imbalance)
-         << ",\"kinetic_energy_network\":" << json_num(pres.final.relax.ke_network)
-         << ",\"kinetic_energy_rattlers\":" << json_num(pres.final.relax.ke_rattlers);
-    if (scene.protocol.kind == Scene::Kind::Compact && scene.protocol.pressure_target > 0)
-      js << ",\"pressure_target\":" << json_num(scene.protocol.pressure_target)
-         << ",\"pressure_bracketed\":" << (pres.pressure_bracketed ? "true" : "false");
-    if (!pres.biaxial.empty()) js << ",\"E\":" << json_num(pres.E) << ",\"nu\":" << json_num(pres.nu);
-    if (!pres.curve.empty())
-      js << ",\"samples\":" << pres.phi_c_samples.size() << ",\"phi_c\":" << json_num(pres.phi_c.fit)
-         << ",\"phi_c_error\":" << json_num(pres.phi_c.fit_error)
-         << ",\"phi_c_threshold\":" << json_num(pres.phi_c.threshold)
-         << ",\"phi_c_threshold_error\":" << json_num(pres.phi_c.threshold_error);
-    js << ",\"relaxations\":" << pres.relaxations << ",\"relax_guard_hits\":" << pres.relax_guard_hits
-       << ",\"relax_steps_total\":" << pres.relax_steps_total;
-    const StepStats st = step_stats(pres.relax_steps);
-    js << ",\"relax_steps_min\":" << st.min << ",\"relax_steps_median\":" << st.median
-       << ",\"relax_steps_max\":" << st.max << ",\"relax_static_literal\":" << pres.literal_static
-       << ",\"relax_unjammed\":" << pres.unjammed << ",\"dt_over_limit\":" << json_num(pres.dt_over_limit);
-  }
-  js << ",\"state_hash\":\"" << hash << "\"}";
+  const RunReport report{scene, sys, *backend, obs, pres, is_run, steps_run, steps_all, ke0, wall_seconds, psps, hash};
+  const std::string json = run_summary_json(report);
 
   if (!out.empty()) {
     try {
       write_run_h5(
-          out, scene, sys, ts, js.str(), is_run ? ExtraGroups{} : [&](hid_t f) { write_protocol_h5(f, scene, pres); });
+          out, scene, sys, ts, json, is_run ? ExtraGroups{} : [&](hid_t f) { write_protocol_h5(f, scene, pres); });
     } catch (const std::exception& e) {
       std::cerr << "jamdem: error: " << e.what() << "\n";
       return finish(3);
@@ -404,36 +305,9 @@ RunOutcome run_scene(const RunOptions& opt) {
   std::string png_note;
   if (!png.empty()) png_note = draw_packing(out, png);
 
-  if (!opt.quiet) {
-    std::printf("jamdem run: %s\n", scene.origin.c_str());
-    std::printf("  particles        %zu in a %.6g x %.6g box (initial phi %.4f)\n", sys.p.n, scene.width, scene.height,
-                scene.phi);
-    std::printf("  contact law      kn %g kt %g eta_n %g eta_t %g mu %g, slip %s%s\n", scene.law.kn, scene.law.kt,
-                scene.law.eta_n, scene.law.eta_t, scene.law.mu,
-                scene.law.slip == SlipRule::Literal ? "literal" : "truncate",
-                scene.law.normal_clamp ? ", normal force clamped" : "");
-    if (scene.integrator == IntegratorKind::Adams)
-      std::printf("  integrator       Adams-Bashforth-Moulton, %d-step (order %d), dt %g\n", scene.adams_order,
-                  scene.adams_order + 1, scene.dt);
-    else
-      std::printf("  integrator       velocity Verlet, dt %g\n", scene.dt);
-    if (!is_run) print_protocol(scene, pres);
-    std::printf("  steps            %llu (time %.6g), %llu neighbour-list builds",
-                static_cast<unsigned long long>(steps_run), sys.time(), static_cast<unsigned long long>(sys.nl.builds));
-    if (!is_run) std::printf("; %llu steps with the forks", static_cast<unsigned long long>(steps_all));
-    std::printf("\n");
-    std::printf("  kinetic energy   %.6e -> %.6e\n", ke0, obs.kinetic_energy);
-    std::printf("  contacts         %zu (%zu with walls)\n", obs.n_contacts(), obs.n_wall_contacts);
-    std::printf("  wall pressure    %.6e%s\n", obs.pressure_wall, is_run ? "" : " (final state)");
-    std::printf("  wall time        %.3f s, %.3g particle-steps/s (backend %s, %d thread%s, kernel %s)\n", wall_seconds,
-                psps, backend->name().c_str(), backend->threads(), backend->threads() == 1 ? "" : "s",
-                sys.variant.name().c_str());
-    std::printf("  state hash       %s\n", hash.c_str());
-    if (!out.empty()) std::printf("  output           %s\n", out.c_str());
-    if (!png.empty()) std::printf("  picture          %s\n", png_note.empty() ? png.c_str() : png_note.c_str());
-  }
-  if (opt.json) std::printf("%s\n", js.str().c_str());
-  outcome.summary_json = js.str();
+  if (!opt.quiet) print_run_summary(report, out, png, png_note);
+  if (opt.json) std::printf("%s\n", json.c_str());
+  outcome.summary_json = json;
   outcome.state_hash = hash;
   return finish(0);
 }

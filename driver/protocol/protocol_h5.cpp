@@ -4,71 +4,17 @@
 #include <vector>
 
 #include "driver/base/h5.hpp"
+#include "driver/protocol/relaxed_quantities.hpp"
 
 namespace jamdem {
 
 namespace {
 
-using h5::check;
-
-// rows x cols, row-major.
-void write_mat(hid_t loc, const char* name, std::size_t rows, std::size_t cols, const std::vector<double>& v) {
-  const hsize_t dims[2] = {rows, cols};
-  const hid_t space = check(H5Screate_simple(2, dims, nullptr), "create a dataspace");
-  const hid_t ds =
-      check(H5Dcreate2(loc, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create a dataset");
-  if (!v.empty() && H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
-    throw h5::Error(std::string("HDF5: cannot write ") + name);
-  H5Dclose(ds);
-  H5Sclose(space);
-}
-
-// One entry per relaxed, measured state: the arrays of docs/hdf5.md ("measurement arrays").
+// One entry per relaxed, measured state: the measurement arrays of docs/hdf5.md, made from
+// the declared quantities (driver/protocol/relaxed_quantities.hpp), each with its unit and
+// description.
 void write_relaxed(hid_t g, const std::vector<const Relaxed*>& rs) {
-  const std::size_t n = rs.size();
-  auto col = [&](auto get) {
-    std::vector<double> v;
-    for (const Relaxed* r : rs) v.push_back(get(*r));
-    return v;
-  };
-  auto ucol = [&](auto get) {
-    std::vector<std::uint64_t> v;
-    for (const Relaxed* r : rs) v.push_back(get(*r));
-    return v;
-  };
-  h5::put(g, "phi", col([](const Relaxed& r) { return r.m.phi; }));
-  h5::put(g, "pressure", col([](const Relaxed& r) { return r.pressure; }));
-  h5::put(g, "pressure_wall", col([](const Relaxed& r) { return r.m.pressure_wall; }));
-  std::vector<double> wp, sig, win;
-  for (const Relaxed* r : rs) {
-    wp.insert(wp.end(), r->m.wall_pressure.begin(), r->m.wall_pressure.end());
-    sig.insert(sig.end(), {r->m.sigma_xx, r->m.sigma_xy, r->m.sigma_yx, r->m.sigma_yy});
-    win.insert(win.end(), {r->m.window.xlo, r->m.window.xhi, r->m.window.ylo, r->m.window.yhi});
-  }
-  write_mat(g, "wall_pressure", n, kNumWalls, wp);
-  write_mat(g, "stress_virial", n, 4, sig);
-  write_mat(g, "window", n, 4, win);
-  h5::put(g, "pressure_virial", col([](const Relaxed& r) { return r.m.pressure_virial; }));
-  h5::put(g, "z", col([](const Relaxed& r) { return r.m.z; }));
-  h5::put(g, "z_no_rattlers", col([](const Relaxed& r) { return r.m.z_no_rattlers; }));
-  h5::put(g, "rattler_fraction", col([](const Relaxed& r) { return r.m.rattler_fraction; }));
-  h5::put(g, "psi6", col([](const Relaxed& r) { return r.m.psi6; }));
-  h5::put(g, "n_contacts", ucol([](const Relaxed& r) { return r.m.n_contacts; }));
-  h5::put(g, "n_wall_contacts", ucol([](const Relaxed& r) { return r.m.n_wall_contacts; }));
-  h5::put(g, "kinetic_energy", col([](const Relaxed& r) { return r.m.kinetic_energy; }));
-  h5::put(g, "time", col([](const Relaxed& r) { return r.m.time; }));
-  h5::put(g, "step", ucol([](const Relaxed& r) { return r.m.step; }));
-  h5::put(g, "relax_steps", ucol([](const Relaxed& r) { return r.relax.steps; }));
-  h5::put(g, "static", ucol([](const Relaxed& r) -> std::uint64_t { return r.relax.reached ? 1 : 0; }));
-  h5::put(g, "pressure_drift", col([](const Relaxed& r) { return r.relax.pressure_drift; }));
-  h5::put(g, "static_literal", ucol([](const Relaxed& r) -> std::uint64_t { return r.relax.literal_static ? 1 : 0; }));
-  h5::put(g, "force_imbalance", col([](const Relaxed& r) { return r.relax.force_imbalance; }));
-  h5::put(g, "torque_imbalance", col([](const Relaxed& r) { return r.relax.torque_imbalance; }));
-  h5::put(g, "kinetic_energy_network", col([](const Relaxed& r) { return r.relax.ke_network; }));
-  h5::put(g, "kinetic_energy_rattlers", col([](const Relaxed& r) { return r.relax.ke_rattlers; }));
-  h5::put(g, "unjammed", ucol([](const Relaxed& r) -> std::uint64_t { return r.relax.unjammed ? 1 : 0; }));
-  h5::put(g, "dt_crit", col([](const Relaxed& r) { return r.dt_crit; }));
-  h5::put(g, "dt_over_limit", col([](const Relaxed& r) { return r.dt_over_limit; }));
+  put_quantities(g, relaxed_quantities(), rs, kRunH5);
 }
 
 }  // namespace

@@ -62,11 +62,13 @@ class Sweep:
             self.failed = int((status == "failed").sum())
             self.pending = int((status == "pending").sum())
             self.col = {}
+            self.meta = {}  # name -> (description, unit): the attributes the writer put on each column
             for k in s.keys():
                 v = s[k][:]
                 if v.dtype.kind in "OSU":
                     v = v.astype(str)
                 self.col[k] = v[self.ok]
+                self.describe(k, s[k])
             # CPU time of each task's own thread: unlike wall time x threads it does not grow
             # when other work shares the cores (a task runs on one thread at N = 1000)
             key = "timing/thread_cpu_seconds" if "timing/thread_cpu_seconds" in f else "timing/cpu_seconds"
@@ -77,6 +79,23 @@ class Sweep:
                 g = f.get(f"tasks/{int(t):06d}/curve")
                 if g is not None:
                     self.curves[int(t)] = {k: g[k][:] for k in g.keys()}
+                    for k in g.keys():
+                        self.describe("curve/" + k, g[k])
+
+    def describe(self, key, ds):
+        text = lambda v: v.decode() if isinstance(v, bytes) else str(v)
+        if "description" in ds.attrs:
+            self.meta[key] = (text(ds.attrs["description"]), text(ds.attrs.get("unit", "1")))
+
+    def label(self, key):
+        """The axis label of a column, from its `description` and `unit` attributes (the
+        quantity's declaration in jamdem): the description up to its first ';', the unit in
+        brackets unless dimensionless. A column without them (a grid key) is named as it is."""
+        if key not in self.meta:
+            return key
+        desc, unit = self.meta[key]
+        desc = desc.split(";")[0].strip()
+        return desc if unit in ("", "1") else f"{desc} [{unit}]"
 
     def select(self, **eq):
         m = np.ones(len(self.col["task"]), bool)
@@ -236,8 +255,8 @@ def fig2(c0, c4, tab, d):
     if m:
         ax.errorbar(m[0], m[1], yerr=m[2], marker="s", ms=3, lw=1, capsize=2, color="crimson",
                     label=f"mu = 0, rate {slowest:.3g} (n = {m[3]})")
-    ax.set_xlabel("packing fraction phi (interior)")
-    ax.set_ylabel("static pressure p")
+    ax.set_xlabel(c4.label("curve/phi"))
+    ax.set_ylabel(c4.label("curve/pressure"))
     ax.set_ylim(bottom=-0.001)
     ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 0.08))
     ax.set_title("Fig. 2: p(phi) of relaxed packings (slip literal)", fontsize=9)
@@ -345,8 +364,8 @@ def fig3(c0, c4, tab, d):
         tab.add("Fig. 3", "log law intercept a (dphi_c = a + b ln rate)", f"slip {slip}", None, a, sa, len(rows), math.nan, note)
         tab.add("Fig. 3", "log law slope b", f"slip {slip}", None, b, sb, len(rows), math.nan, note)
     ax.set_xscale("log")
-    ax.set_xlabel("strain rate")
-    ax.set_ylabel("phi_c(mu = 0.4) - phi_c(mu = 0)")
+    ax.set_xlabel(c4.label(RATE))
+    ax.set_ylabel(f"mu = 0.4 minus mu = 0 of\n{c4.label('phi_c_fit')}", fontsize=8)
     ax.legend(fontsize=8, loc="lower left")
     ax.set_title("Fig. 3: the frictional jamming point against the strain rate", fontsize=9)
     ins = ax.inset_axes([0.6, 0.6, 0.37, 0.35])
@@ -406,9 +425,9 @@ def fig4(mo, tab, d):
                 tab.add("Fig. 4", "nu0 (nu = nu0 + alpha_nu ln rate)", f"slip {slip}", None, a, sa, len(rows), math.nan)
                 tab.add("Fig. 4", "alpha_nu", f"slip {slip}", None, b, sb, len(rows), math.nan)
     axE.set_xscale("log")
-    axE.set_ylabel("Young's modulus E (units of k_n)")
-    axN.set_ylabel("Poisson ratio nu")
-    axN.set_xlabel("strain rate")
+    axE.set_ylabel(mo.label("E"))
+    axN.set_ylabel(mo.label("nu"))
+    axN.set_xlabel(mo.label(RATE))
     axE.legend(fontsize=8)
     axE.set_title("Fig. 4: elastic constants at p = 0.025 (mu = 0.4)", fontsize=9)
     save(fig, d, "fig4_moduli")
@@ -425,8 +444,8 @@ def fig5(mo, tab, d):
         for r, m, se, n, cpu, _ in rows:
             tab.add("Fig. 5", "psi_6", f"slip {slip}", r, m, se, n, cpu)
     ax.set_xscale("log")
-    ax.set_xlabel("strain rate")
-    ax.set_ylabel("psi_6 (interbond, paper's definition)")
+    ax.set_xlabel(mo.label(RATE))
+    ax.set_ylabel(mo.label("psi6"), fontsize=8)
     ax.legend(fontsize=8)
     ax.set_title("Fig. 5: bond-angle order at p = 0.025 (mu = 0.4)", fontsize=9)
     save(fig, d, "fig5_psi6")

@@ -10,8 +10,10 @@
 #include <limits>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "driver/output/quantities.hpp"
 #include "driver/scene/scene.hpp"
 #include "kernels/guards.hpp"
 
@@ -60,18 +62,30 @@ const char* status_name(TaskStatus s);  // "pending", "ok", "failed"
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// The values a sweep keeps of one relaxed packing: those of its declared quantities
+// (driver/protocol/relaxed_quantities.hpp) that go to the table `place` (kSweepTask,
+// kSweepCurve or kSweepBiaxial), in declaration order, reals and integers (counts, 0/1
+// flags) apart; NaN and -1 until recorded. The columns of that table are made from the
+// same declarations, so a quantity declared for it needs no member here.
+struct Measured {
+  explicit Measured(unsigned place);
+  unsigned place;
+  std::vector<double> reals;
+  std::vector<std::int64_t> ints;
+  // The value of the quantity `name` (std::out_of_range when this table does not keep it).
+  double real(std::string_view name) const;
+  std::int64_t integer(std::string_view name) const;
+};
+
 struct CurveRow {  // one relaxed fork of a pressure_curve task
-  double phi_target = kNaN, phi = kNaN, pressure = kNaN, pressure_wall = kNaN, pressure_virial = kNaN;
-  double z = kNaN, z_no_rattlers = kNaN, psi6 = kNaN;
-  double force_imbalance = kNaN, dt_over_limit = kNaN;
-  std::int64_t jump = -1, is_static = -1, relax_steps = -1, unjammed = -1;
+  double phi_target = kNaN;
+  std::int64_t jump = -1;
+  Measured m{kSweepCurve};
 };
 
 struct BiaxialRow {  // one increment of the biaxial test (row 0: the start)
   double eps_yy = kNaN, sigma_xx = kNaN, sigma_yy = kNaN, eps_xx_interior = kNaN, eps_yy_interior = kNaN;
-  double phi = kNaN, pressure = kNaN, z = kNaN, psi6 = kNaN;
-  double force_imbalance = kNaN, dt_over_limit = kNaN;
-  std::int64_t is_static = -1, relax_steps = -1;
+  Measured m{kSweepBiaxial};
 };
 
 // What one task recorded (docs/sweep.md, /summary and /tasks/<t>). Pending: NaN and -1.
@@ -79,9 +93,8 @@ struct TaskResult {
   TaskStatus status = TaskStatus::Pending;
   std::string message;  // failed: why
   std::int64_t n_particles = -1;
-  double phi = kNaN, pressure = kNaN, pressure_wall = kNaN, pressure_virial = kNaN;
-  double z = kNaN, z_no_rattlers = kNaN, rattler_fraction = kNaN, psi6 = kNaN;
-  std::int64_t is_static = -1, pressure_bracketed = -1;
+  Measured m{kSweepTask};  // the task's final packing (compact, relax; pressure_curve: its last point)
+  std::int64_t pressure_bracketed = -1;
   double E = kNaN, nu = kNaN;
   double phi_c_fit = kNaN, phi_c_fit_error = kNaN, phi_c_threshold = kNaN, phi_c_threshold_error = kNaN;
   std::int64_t phi_c_fit_points = -1;

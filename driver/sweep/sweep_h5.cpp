@@ -11,6 +11,7 @@
 
 #include "driver/base/atomic_file.hpp"
 #include "driver/base/h5.hpp"
+#include "driver/output/quantities.hpp"
 #include "driver/sweep/sweep.hpp"
 #include "driver/sweep/sweep_internal.hpp"
 
@@ -107,24 +108,26 @@ std::int64_t get_attr_int(hid_t loc, const char* name) {
   return v;
 }
 
-// Rows of a struct as one dataset per column.
-template <class Row, std::size_t NR, std::size_t NI>
-void put_rows(hid_t g, const std::vector<Row>& rows, const RealField<Row> (&reals)[NR],
-              const IntField<Row> (&ints)[NI]) {
-  for (const auto& f : reals) {
-    std::vector<double> v;
-    for (const Row& r : rows) v.push_back(r.*f.p);
-    put_untracked(g, f.name, v);
-  }
-  for (const auto& f : ints) {
-    std::vector<std::int64_t> v;
-    for (const Row& r : rows) v.push_back(r.*f.p);
-    put_untracked(g, f.name, v);
+// Rows of a struct as one dataset per column (columns<Row>()), each with its unit and
+// description.
+template <class Row>
+void put_rows(hid_t g, const std::vector<Row>& rows) {
+  for (const auto& c : columns<Row>()) {
+    if (c.integral) {
+      std::vector<std::int64_t> v;
+      for (const Row& r : rows) v.push_back(c.integer(r));
+      put_untracked(g, c.name, v);
+    } else {
+      std::vector<double> v;
+      for (const Row& r : rows) v.push_back(c.real(r));
+      put_untracked(g, c.name, v);
+    }
+    describe_dataset(g, c.name, c.unit, c.meaning);
   }
 }
 
-template <class Row, std::size_t NR, std::size_t NI>
-std::vector<Row> get_rows(hid_t g, const RealField<Row> (&reals)[NR], const IntField<Row> (&ints)[NI]) {
+template <class Row>
+std::vector<Row> get_rows(hid_t g) {
   std::vector<Row> rows;
   bool sized = false;
   auto size = [&](std::size_t n, const char* name) {
@@ -134,15 +137,16 @@ std::vector<Row> get_rows(hid_t g, const RealField<Row> (&reals)[NR], const IntF
       throw H5Fail(std::string("column ") + name + " has another length than the others");
     sized = true;
   };
-  for (const auto& f : reals) {
-    const auto v = get<double>(g, f.name);
-    size(v.size(), f.name);
-    for (std::size_t k = 0; k < v.size(); ++k) rows[k].*f.p = v[k];
-  }
-  for (const auto& f : ints) {
-    const auto v = get<std::int64_t>(g, f.name);
-    size(v.size(), f.name);
-    for (std::size_t k = 0; k < v.size(); ++k) rows[k].*f.p = v[k];
+  for (const auto& c : columns<Row>()) {
+    if (c.integral) {
+      const auto v = get<std::int64_t>(g, c.name);
+      size(v.size(), c.name);
+      for (std::size_t k = 0; k < v.size(); ++k) c.integer(rows[k]) = v[k];
+    } else {
+      const auto v = get<double>(g, c.name);
+      size(v.size(), c.name);
+      for (std::size_t k = 0; k < v.size(); ++k) c.real(rows[k]) = v[k];
+    }
   }
   return rows;
 }
@@ -225,7 +229,7 @@ void write_contents(hid_t f, const SweepResult& r) {
   put_strings_untracked(s, "set", set);
   put_strings_untracked(s, "status", status);
   put_strings_untracked(s, "message", message);
-  put_rows(s, r.tasks, kTaskReals, kTaskInts);
+  put_rows(s, r.tasks);
   put_strings_untracked(s, "state_hash", hash);
 
   Handle tg(make_group(f, "tasks"), H5Gclose, "create group /tasks");
@@ -235,11 +239,11 @@ void write_contents(hid_t f, const SweepResult& r) {
     Handle g(make_group(tg, task_group(t)), H5Gclose, "create a task group");
     if (!tr.curve.empty()) {
       Handle c(make_group(g, "curve"), H5Gclose, "create a curve group");
-      put_rows(c, tr.curve, kCurveReals, kCurveInts);
+      put_rows(c, tr.curve);
     }
     if (!tr.biaxial.empty()) {
       Handle b(make_group(g, "biaxial"), H5Gclose, "create a biaxial group");
-      put_rows(b, tr.biaxial, kBiaxialReals, kBiaxialInts);
+      put_rows(b, tr.biaxial);
     }
   }
 
@@ -318,7 +322,7 @@ SweepResult read_sweep_h5(const std::string& path) {
     }
     if (r.spec.tasks() != n) throw InputError(path + ": tasks_total does not match /sweep/definition");
     Handle s(H5Gopen2(f, "summary", H5P_DEFAULT), H5Gclose, "open /summary");
-    r.tasks = get_rows(s, kTaskReals, kTaskInts);
+    r.tasks = get_rows<TaskResult>(s);
     if (r.tasks.size() != n) throw InputError(path + ": /summary does not have tasks_total rows");
     const auto status = get_strings(s, "status"), message = get_strings(s, "message"),
                hash = get_strings(s, "state_hash"), set = get_strings(s, "set");
@@ -352,11 +356,11 @@ SweepResult read_sweep_h5(const std::string& path) {
       Handle g(H5Gopen2(tg, task_group(t).c_str(), H5P_DEFAULT), H5Gclose, "open a task group");
       if (has(g, "curve")) {
         Handle c(H5Gopen2(g, "curve", H5P_DEFAULT), H5Gclose, "open a curve group");
-        tr.curve = get_rows(c, kCurveReals, kCurveInts);
+        tr.curve = get_rows<CurveRow>(c);
       }
       if (has(g, "biaxial")) {
         Handle b(H5Gopen2(g, "biaxial", H5P_DEFAULT), H5Gclose, "open a biaxial group");
-        tr.biaxial = get_rows(b, kBiaxialReals, kBiaxialInts);
+        tr.biaxial = get_rows<BiaxialRow>(b);
       }
     }
   } catch (const H5Fail& e) {
@@ -452,15 +456,23 @@ struct In {
   }
 };
 
-template <class Row, std::size_t NR, std::size_t NI>
-void out_row(Out& o, const Row& r, const RealField<Row> (&reals)[NR], const IntField<Row> (&ints)[NI]) {
-  for (const auto& f : reals) o.pod(r.*f.p);
-  for (const auto& f : ints) o.pod(r.*f.p);
+template <class Row>
+void out_row(Out& o, const Row& r) {
+  for (const auto& c : columns<Row>()) {
+    if (c.integral)
+      o.pod(c.integer(r));
+    else
+      o.pod(c.real(r));
+  }
 }
-template <class Row, std::size_t NR, std::size_t NI>
-void in_row(In& in, Row& r, const RealField<Row> (&reals)[NR], const IntField<Row> (&ints)[NI]) {
-  for (const auto& f : reals) r.*f.p = in.pod<double>();
-  for (const auto& f : ints) r.*f.p = in.pod<std::int64_t>();
+template <class Row>
+void in_row(In& in, Row& r) {
+  for (const auto& c : columns<Row>()) {
+    if (c.integral)
+      c.integer(r) = in.pod<std::int64_t>();
+    else
+      c.real(r) = in.pod<double>();
+  }
 }
 
 }  // namespace
@@ -479,11 +491,11 @@ std::string serialize_task(std::size_t index, const TaskResult& r) {
   o.pod(r.resumes);
   o.pod(r.resumed_from);
   o.pod(r.checkpoints);
-  out_row(o, r, kTaskReals, kTaskInts);
+  out_row(o, r);
   o.pod<std::uint64_t>(r.curve.size());
-  for (const auto& c : r.curve) out_row(o, c, kCurveReals, kCurveInts);
+  for (const auto& c : r.curve) out_row(o, c);
   o.pod<std::uint64_t>(r.biaxial.size());
-  for (const auto& b : r.biaxial) out_row(o, b, kBiaxialReals, kBiaxialInts);
+  for (const auto& b : r.biaxial) out_row(o, b);
   return o.b;
 }
 
@@ -502,11 +514,11 @@ std::size_t deserialize_task(const std::string& bytes, TaskResult& r) {
   r.resumes = in.pod<std::int64_t>();
   r.resumed_from = in.pod<std::int64_t>();
   r.checkpoints = in.pod<std::int64_t>();
-  in_row(in, r, kTaskReals, kTaskInts);
+  in_row(in, r);
   r.curve.resize(in.pod<std::uint64_t>());
-  for (auto& c : r.curve) in_row(in, c, kCurveReals, kCurveInts);
+  for (auto& c : r.curve) in_row(in, c);
   r.biaxial.resize(in.pod<std::uint64_t>());
-  for (auto& b : r.biaxial) in_row(in, b, kBiaxialReals, kBiaxialInts);
+  for (auto& b : r.biaxial) in_row(in, b);
   if (in.at != bytes.size()) throw std::runtime_error("a task result message has trailing bytes");
   return static_cast<std::size_t>(index);
 }

@@ -8,92 +8,138 @@
 #include <cstdint>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "driver/protocol/relaxed_quantities.hpp"
 #include "driver/sweep/sweep.hpp"
 
 namespace jamdem::sweep_detail {
 
+// A column a row type holds as its own member (the measured quantities of a relaxed
+// packing are declared in driver/protocol/relaxed_quantities.hpp and kept in Measured).
 template <class S>
 struct RealField {
   const char* name;
   double S::*p;
+  const char* unit;
+  const char* meaning;  // the dataset's `description`
 };
 template <class S>
 struct IntField {
   const char* name;
   std::int64_t S::*p;
+  const char* unit;
+  const char* meaning;
 };
 
-// /summary columns (docs/sweep.md), in file order.
+// /summary columns of the protocol's own results (docs/sweep.md); the packing's come from
+// TaskResult::m.
 inline constexpr RealField<TaskResult> kTaskReals[] = {
-    {"phi", &TaskResult::phi},
-    {"pressure", &TaskResult::pressure},
-    {"pressure_wall", &TaskResult::pressure_wall},
-    {"pressure_virial", &TaskResult::pressure_virial},
-    {"z", &TaskResult::z},
-    {"z_no_rattlers", &TaskResult::z_no_rattlers},
-    {"rattler_fraction", &TaskResult::rattler_fraction},
-    {"psi6", &TaskResult::psi6},
-    {"E", &TaskResult::E},
-    {"nu", &TaskResult::nu},
-    {"phi_c_fit", &TaskResult::phi_c_fit},
-    {"phi_c_fit_error", &TaskResult::phi_c_fit_error},
-    {"phi_c_threshold", &TaskResult::phi_c_threshold},
-    {"phi_c_threshold_error", &TaskResult::phi_c_threshold_error},
-    {"dt_over_limit", &TaskResult::dt_over_limit},
+    {"E", &TaskResult::E, "k_n", "Young's modulus of the biaxial test; NaN without it"},
+    {"nu", &TaskResult::nu, "1", "Poisson ratio of the biaxial test; NaN without it"},
+    {"phi_c_fit", &TaskResult::phi_c_fit, "1", "phi_c: the linear low-pressure branch of p(phi) at p = 0"},
+    {"phi_c_fit_error", &TaskResult::phi_c_fit_error, "1", "fit error of phi_c_fit"},
+    {"phi_c_threshold", &TaskResult::phi_c_threshold, "1", "phi_c: the first crossing of protocol.phi_c_threshold"},
+    {"phi_c_threshold_error", &TaskResult::phi_c_threshold_error, "1", "half the phi interval of the crossing"},
+    {"dt_over_limit", &TaskResult::dt_over_limit, "1", "largest run.dt / dt_crit over the task's measured packings"},
 };
 inline constexpr IntField<TaskResult> kTaskInts[] = {
-    {"n_particles", &TaskResult::n_particles},
-    {"static", &TaskResult::is_static},
-    {"pressure_bracketed", &TaskResult::pressure_bracketed},
-    {"phi_c_fit_points", &TaskResult::phi_c_fit_points},
-    {"relaxations", &TaskResult::relaxations},
-    {"relax_guard_hits", &TaskResult::relax_guard_hits},
-    {"relax_steps_total", &TaskResult::relax_steps_total},
-    {"relax_unjammed", &TaskResult::relax_unjammed},
-    {"relax_steps_median", &TaskResult::relax_steps_median},
-    {"relax_steps_max", &TaskResult::relax_steps_max},
-    {"steps", &TaskResult::steps},
-    {"steps_total", &TaskResult::steps_total},
+    {"n_particles", &TaskResult::n_particles, "1", "disks in the task's system"},
+    {"pressure_bracketed", &TaskResult::pressure_bracketed, "1",
+     "pressure_target: 1 when a probe below the target was kept (-1: no pressure_target)"},
+    {"phi_c_fit_points", &TaskResult::phi_c_fit_points, "1", "points of the fit of phi_c_fit"},
+    {"relaxations", &TaskResult::relaxations, "1", "relaxations run (main path and forks)"},
+    {"relax_guard_hits", &TaskResult::relax_guard_hits, "1", "relaxations stopped by protocol.max_relax_steps"},
+    {"relax_steps_total", &TaskResult::relax_steps_total, "1", "steps of every relaxation"},
+    {"relax_unjammed", &TaskResult::relax_unjammed, "1", "relaxations that ended unjammed"},
+    {"relax_steps_median", &TaskResult::relax_steps_median, "1", "median steps of a relaxation"},
+    {"relax_steps_max", &TaskResult::relax_steps_max, "1", "most steps of a relaxation"},
+    {"steps", &TaskResult::steps, "1", "main-path steps"},
+    {"steps_total", &TaskResult::steps_total, "1", "every step run, forks included"},
 };
 inline constexpr RealField<CurveRow> kCurveReals[] = {
-    {"phi_target", &CurveRow::phi_target},
-    {"phi", &CurveRow::phi},
-    {"pressure", &CurveRow::pressure},
-    {"pressure_wall", &CurveRow::pressure_wall},
-    {"pressure_virial", &CurveRow::pressure_virial},
-    {"z", &CurveRow::z},
-    {"z_no_rattlers", &CurveRow::z_no_rattlers},
-    {"psi6", &CurveRow::psi6},
-    {"force_imbalance", &CurveRow::force_imbalance},
-    {"dt_over_limit", &CurveRow::dt_over_limit},
+    {"phi_target", &CurveRow::phi_target, "1", "the target phi this fork was taken past"},
 };
 inline constexpr IntField<CurveRow> kCurveInts[] = {
-    {"jump", &CurveRow::jump},
-    {"static", &CurveRow::is_static},
-    {"relax_steps", &CurveRow::relax_steps},
-    {"unjammed", &CurveRow::unjammed},
+    {"jump", &CurveRow::jump, "1", "the compaction jump the fork was taken after"},
 };
 inline constexpr RealField<BiaxialRow> kBiaxialReals[] = {
-    {"eps_yy", &BiaxialRow::eps_yy},
-    {"sigma_xx", &BiaxialRow::sigma_xx},
-    {"sigma_yy", &BiaxialRow::sigma_yy},
-    {"eps_xx_interior", &BiaxialRow::eps_xx_interior},
-    {"eps_yy_interior", &BiaxialRow::eps_yy_interior},
-    {"phi", &BiaxialRow::phi},
-    {"pressure", &BiaxialRow::pressure},
-    {"z", &BiaxialRow::z},
-    {"psi6", &BiaxialRow::psi6},
-    {"force_imbalance", &BiaxialRow::force_imbalance},
-    {"dt_over_limit", &BiaxialRow::dt_over_limit},
+    {"eps_yy", &BiaxialRow::eps_yy, "1", "imposed strain 1 - H / H0 (compression positive)"},
+    {"sigma_xx", &BiaxialRow::sigma_xx, "k_n", "stress xx of the kind biaxial.stress, compression positive"},
+    {"sigma_yy", &BiaxialRow::sigma_yy, "k_n", "stress yy of the kind biaxial.stress, compression positive"},
+    {"eps_xx_interior", &BiaxialRow::eps_xx_interior, "1", "strain xx fitted to the disks of the interior window"},
+    {"eps_yy_interior", &BiaxialRow::eps_yy_interior, "1", "strain yy fitted to the disks of the interior window"},
 };
-inline constexpr IntField<BiaxialRow> kBiaxialInts[] = {
-    {"static", &BiaxialRow::is_static},
-    {"relax_steps", &BiaxialRow::relax_steps},
+
+// The own columns of each row type, for the writer, the reader and the byte form.
+template <class Row>
+struct OwnColumns;
+template <>
+struct OwnColumns<TaskResult> {
+  static constexpr std::span<const RealField<TaskResult>> reals = kTaskReals;
+  static constexpr std::span<const IntField<TaskResult>> ints = kTaskInts;
 };
+template <>
+struct OwnColumns<CurveRow> {
+  static constexpr std::span<const RealField<CurveRow>> reals = kCurveReals;
+  static constexpr std::span<const IntField<CurveRow>> ints = kCurveInts;
+};
+template <>
+struct OwnColumns<BiaxialRow> {
+  static constexpr std::span<const RealField<BiaxialRow>> reals = kBiaxialReals;
+  static constexpr std::span<const IntField<BiaxialRow>> ints = {};
+};
+
+// The declared quantities a Measured of `place` keeps, reals and integers apart, in
+// declaration order: Measured::reals[k] is the value of reals[k].
+struct MeasuredColumns {
+  std::vector<const QuantitySpec<Relaxed>*> reals, ints;
+};
+const MeasuredColumns& measured_columns(unsigned place);
+
+// The values of r that a Measured of m.place keeps, into m.
+void record(const Relaxed& r, Measured& m);
+
+// What a finished protocol run gives a task's result: its final packing, the protocol's
+// own results, and a row per curve point and biaxial increment.
+void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r);
+
+// One column of a row type: its own member, or the k-th real or integer of its Measured.
+template <class Row>
+struct Column {
+  const char* name;
+  const char* unit;
+  const char* meaning;
+  bool integral;
+  double Row::*own_real = nullptr;
+  std::int64_t Row::*own_int = nullptr;
+  std::size_t k = 0;
+  double& real(Row& r) const { return own_real ? r.*own_real : r.m.reals[k]; }
+  std::int64_t& integer(Row& r) const { return own_int ? r.*own_int : r.m.ints[k]; }
+  double real(const Row& r) const { return real(const_cast<Row&>(r)); }
+  std::int64_t integer(const Row& r) const { return integer(const_cast<Row&>(r)); }
+};
+
+// Every column of a row type, in the order of the file and of the byte form: its own
+// reals and integers, then its measured reals and integers.
+template <class Row>
+const std::vector<Column<Row>>& columns() {
+  static const std::vector<Column<Row>> cols = [] {
+    std::vector<Column<Row>> c;
+    for (const auto& f : OwnColumns<Row>::reals) c.push_back({f.name, f.unit, f.meaning, false, f.p});
+    for (const auto& f : OwnColumns<Row>::ints) c.push_back({f.name, f.unit, f.meaning, true, nullptr, f.p});
+    const MeasuredColumns& m = measured_columns(Row{}.m.place);
+    for (std::size_t k = 0; k < m.reals.size(); ++k)
+      c.push_back({m.reals[k]->name, m.reals[k]->unit, m.reals[k]->meaning, false, nullptr, nullptr, k});
+    for (std::size_t k = 0; k < m.ints.size(); ++k)
+      c.push_back({m.ints[k]->name, m.ints[k]->unit, m.ints[k]->meaning, true, nullptr, nullptr, k});
+    return c;
+  }();
+  return cols;
+}
 
 // Hands out the pending tasks (slowest first) and records finished ones: into the result,
 // into the file (atomically, after each), and into the progress line. Thread-safe.

@@ -1,0 +1,105 @@
+// The checkpoint contents of a protocol's results (docs/checkpoint.md). The fields of a
+// relaxed packing are its declared quantities (driver/protocol/relaxed_quantities.hpp),
+// each under its checkpoint name, so a quantity declared there is checkpointed with no
+// line here.
+#include <algorithm>
+#include <functional>
+
+#include "driver/output/checkpoint.hpp"
+#include "driver/protocol/protocol.hpp"
+#include "driver/protocol/relaxed_quantities.hpp"
+
+namespace jamdem {
+
+namespace {
+
+// Whether the field of q lies in the Measurement of r (not in its relaxation or its own
+// fields): the Measurement's share of the declarations.
+bool in_measurement(const QuantitySpec<Relaxed>& q, Relaxed& r) {
+  const auto* lo = reinterpret_cast<const unsigned char*>(&r.m);
+  const auto* p = std::visit([](auto* f) { return reinterpret_cast<const unsigned char*>(f); }, q.at(r));
+  return std::greater_equal<>{}(p, lo) && std::less<>{}(p, lo + sizeof r.m);
+}
+
+}  // namespace
+
+void io(Archive& a, Measurement& m) {
+  Relaxed r;
+  r.m = m;
+  for (const auto& q : relaxed_quantities())
+    if (in_measurement(q, r)) io_quantities<Relaxed>(a, {&q, 1}, r);
+  if (a.loading()) m = r.m;
+}
+
+void io(Archive& a, Relaxed& r) { io_quantities(a, relaxed_quantities(), r); }
+
+void io(Archive& a, PhiC& c) {
+  a.f64("fit", c.fit);
+  a.f64("fit_error", c.fit_error);
+  a.val("fit_points", c.fit_points);
+  a.f64("slope", c.slope);
+  a.f64("threshold", c.threshold);
+  a.f64("threshold_error", c.threshold_error);
+}
+
+void io(Archive& a, ProtocolResult& r) {
+  a.val("has_final", r.has_final);
+  a.push("final");
+  io(a, r.final);
+  a.pop();
+  a.records("compaction", r.compaction, [&](CompactionSample& c) {
+    a.u64("jump", c.jump);
+    a.u64("step", c.step);
+    a.f64("time", c.time);
+    a.f64("width", c.width);
+    a.f64("height", c.height);
+    a.f64("phi", c.phi);
+    a.f64("pressure_wall", c.pressure_wall);
+  });
+  a.records("probes", r.probes, [&](Probe& p) {
+    a.u64("jump", p.jump);
+    a.f64("phi_before_relax", p.phi_before_relax);
+    io(a, p.r);
+  });
+  a.val("pressure_bracketed", r.pressure_bracketed);
+  a.records("curve", r.curve, [&](CurvePoint& c) {
+    a.f64("phi_target", c.phi_target);
+    a.u64("jump", c.jump);
+    a.u64("sample", c.sample);
+    io(a, c.r);
+  });
+  a.records("phi_c_samples", r.phi_c_samples, [&](PhiC& c) { io(a, c); });
+  a.push("phi_c");
+  io(a, r.phi_c);
+  a.pop();
+  a.records("biaxial", r.biaxial, [&](BiaxialPoint& b) {
+    a.f64("eps_yy", b.eps_yy);
+    a.f64("sigma_xx", b.sigma_xx);
+    a.f64("sigma_yy", b.sigma_yy);
+    a.f64("eps_xx_interior", b.eps_xx_interior);
+    a.f64("eps_yy_interior", b.eps_yy_interior);
+    io(a, b.r);
+  });
+  a.f64("E", r.E);
+  a.f64("nu", r.nu);
+  a.u64("relax_guard_hits", r.relax_guard_hits);
+  a.u64("relaxations", r.relaxations);
+  a.u64("relax_steps_total", r.relax_steps_total);
+  a.u64("steps_total", r.steps_total);
+  a.arr("relax_steps", r.relax_steps);
+  a.u64("literal_static", r.literal_static);
+  a.u64("unjammed", r.unjammed);
+  a.f64("dt_over_limit", r.dt_over_limit);
+}
+
+StepStats step_stats(std::vector<std::uint64_t> steps) {
+  StepStats st;
+  if (steps.empty()) return st;
+  std::sort(steps.begin(), steps.end());
+  st.min = steps.front();
+  st.median = steps[(steps.size() - 1) / 2];
+  st.max = steps.back();
+  return st;
+}
+
+}  // namespace jamdem
