@@ -15,6 +15,7 @@ add_library(jamdem_driver
   run/run_guard.cpp
   run/stop.cpp
   protocol/protocol.cpp
+  protocol/path_quantities.cpp
   protocol/protocol_h5.cpp
   protocol/relaxed_quantities.cpp
   protocol/result_io.cpp

@@ -8,7 +8,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
-#include <sstream>
 
 #include "backends/backend.hpp"
 #include "driver/base/atomic_file.hpp"

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "driver/protocol/path_quantities.hpp"
 #include "driver/protocol/relaxed_quantities.hpp"
 
 namespace jamdem {
@@ -34,11 +35,10 @@ void json_protocol(std::ostream& js, const Scene& scene, const ProtocolResult& p
     js << ",\"pressure_target\":" << json_number(scene.protocol.pressure_target)
        << ",\"pressure_bracketed\":" << (pres.pressure_bracketed ? "true" : "false");
   if (!pres.biaxial.empty()) js << ",\"E\":" << json_number(pres.E) << ",\"nu\":" << json_number(pres.nu);
-  if (!pres.curve.empty())
-    js << ",\"samples\":" << pres.phi_c_samples.size() << ",\"phi_c\":" << json_number(pres.phi_c.fit)
-       << ",\"phi_c_error\":" << json_number(pres.phi_c.fit_error)
-       << ",\"phi_c_threshold\":" << json_number(pres.phi_c.threshold)
-       << ",\"phi_c_threshold_error\":" << json_number(pres.phi_c.threshold_error);
+  if (!pres.curve.empty()) {
+    js << ",\"samples\":" << pres.phi_c_samples.size();
+    json_quantities(js, phi_c_quantities(), pres.phi_c);
+  }
   js << ",\"relaxations\":" << pres.relaxations << ",\"relax_guard_hits\":" << pres.relax_guard_hits
      << ",\"relax_steps_total\":" << pres.relax_steps_total;
   const StepStats st = step_stats(pres.relax_steps);

@@ -25,13 +25,13 @@ namespace jamdem {
 // Where a quantity is written besides the checkpoint (which holds every declared field:
 // a resumed run must lose nothing of a record).
 enum Place : unsigned {
-  kRunH5 = 1u << 0,         // the measurement arrays of the run's HDF5 file (docs/hdf5.md)
+  kRunH5 = 1u << 0,         // a dataset of its group in the run's HDF5 file, a row per record (docs/hdf5.md)
   kJson = 1u << 1,          // the --json summary of a run (the run's final packing)
   kSweepTask = 1u << 2,     // a sweep's /summary row (the task's final packing)
   kSweepCurve = 1u << 3,    // a sweep task's curve/ rows (one per relaxed fork)
   kSweepBiaxial = 1u << 4,  // a sweep task's biaxial/ rows (one per increment)
+  kRunH5Attr = 1u << 5,     // an attribute of its group in the run's HDF5 file (one value per run)
 };
-inline constexpr unsigned kSweepRows = kSweepTask | kSweepCurve | kSweepBiaxial;
 
 // The field a quantity reads and (checkpoint loading) writes. Counts are uint64 (size_t is
 // the same type here: see the static_assert), yes/no flags bool.
@@ -128,7 +128,7 @@ void json_quantities(std::ostream& js, std::span<const QuantitySpec<Record>> qs,
           else
             js << *p;
         },
-        q.at(const_cast<Record&>(r)));
+        q.ref(r));
   }
 }
 
@@ -143,12 +143,12 @@ void describe_dataset(hid_t loc, const std::string& name, const char* unit, cons
 void put_matrix(hid_t loc, const std::string& name, std::size_t rows, std::size_t cols, const std::vector<double>& v,
                 hid_t dcpl = H5P_DEFAULT);
 
-// The quantities with place `p` as one dataset each, one row per record (float64 for real
-// quantities, uint64 for counts and flags), each described; the columns of an array as one
-// m x k dataset.
+// The quantities with place `p` as one dataset each (named name + suffix), one row per
+// record (float64 for real quantities, uint64 for counts and flags), each described; the
+// columns of an array as one m x k dataset.
 template <class Record>
-void put_quantities(hid_t g, std::span<const QuantitySpec<Record>> qs, const std::vector<const Record*>& rs,
-                    unsigned p) {
+void put_quantities(hid_t g, std::span<const QuantitySpec<Record>> qs, const std::vector<const Record*>& rs, unsigned p,
+                    const std::string& suffix = "") {
   for (std::size_t k = 0; k < qs.size(); ++k) {
     const auto& q = qs[k];
     if (!q.in(p)) continue;
@@ -159,21 +159,34 @@ void put_quantities(hid_t g, std::span<const QuantitySpec<Record>> qs, const std
       std::vector<double> v;
       for (const Record* r : rs)
         for (std::size_t c = k; c < e; ++c) v.push_back(qs[c].real(*r));
-      put_matrix(g, q.array, rs.size(), cols.size(), v);
-      describe_dataset(g, q.array, q.unit, q.meaning, cols);
+      put_matrix(g, q.array + suffix, rs.size(), cols.size(), v);
+      describe_dataset(g, q.array + suffix, q.unit, q.meaning, cols);
       k = e - 1;
       continue;
     }
     if (q.integral()) {
       std::vector<std::uint64_t> v;
       for (const Record* r : rs) v.push_back(q.count(*r));
-      h5::put(g, q.name, v);
+      h5::put(g, q.name + suffix, v);
     } else {
       std::vector<double> v;
       for (const Record* r : rs) v.push_back(q.real(*r));
-      h5::put(g, q.name, v);
+      h5::put(g, q.name + suffix, v);
     }
-    describe_dataset(g, q.name, q.unit, q.meaning);
+    describe_dataset(g, q.name + suffix, q.unit, q.meaning);
+  }
+}
+
+// The quantities with place `p` of one record as scalar attributes of g (float64; counts
+// and flags int64, as the run's other integer attributes).
+template <class Record>
+void put_quantity_attrs(hid_t g, std::span<const QuantitySpec<Record>> qs, const Record& r, unsigned p) {
+  for (const auto& q : qs) {
+    if (!q.in(p)) continue;
+    if (q.integral())
+      h5::put_attr<std::int64_t>(g, q.name, static_cast<std::int64_t>(q.count(r)));
+    else
+      h5::put_attr<double>(g, q.name, q.real(r));
   }
 }
 

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "driver/base/h5.hpp"
+#include "driver/protocol/path_quantities.hpp"
 #include "driver/protocol/relaxed_quantities.hpp"
 
 namespace jamdem {
@@ -15,6 +16,13 @@ namespace {
 // description.
 void write_relaxed(hid_t g, const std::vector<const Relaxed*>& rs) {
   put_quantities(g, relaxed_quantities(), rs, kRunH5);
+}
+
+template <class T>
+std::vector<const T*> pointers(const std::vector<T>& v) {
+  std::vector<const T*> p;
+  for (const T& x : v) p.push_back(&x);
+  return p;
 }
 
 }  // namespace
@@ -41,99 +49,40 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
   }
   if (!r.compaction.empty()) {
     const hid_t g = h5::create_group(f, "compaction");
-    std::vector<std::uint64_t> jump, step;
-    std::vector<double> time, width, height, phi, p;
-    for (const auto& c : r.compaction) {
-      jump.push_back(c.jump);
-      step.push_back(c.step);
-      time.push_back(c.time);
-      width.push_back(c.width);
-      height.push_back(c.height);
-      phi.push_back(c.phi);
-      p.push_back(c.pressure_wall);
-    }
-    h5::put(g, "jump", jump);
-    h5::put(g, "step", step);
-    h5::put(g, "time", time);
-    h5::put(g, "width", width);
-    h5::put(g, "height", height);
-    h5::put(g, "phi", phi);
-    h5::put(g, "pressure_wall_dynamic", p);
+    put_quantities(g, compaction_quantities(), pointers(r.compaction), kRunH5);
     h5::put_attr<double>(g, "strain_rate", scene.protocol.strain_rate);
     h5::put_attr<double>(g, "delta_tau", scene.protocol.delta_tau);
     h5::put_attr<double>(g, "delta_w", scene.protocol.delta_w);
     H5Gclose(g);
   }
-  // A group of relaxed states with the jump each was forked at: `jump` and the
-  // measurement arrays; returns the open group for the caller's own datasets.
-  auto forks = [&](const char* name, const auto& items) {
+  // A group of relaxed states: the declared fields of each item (the jump it was forked
+  // at, ...) and the measurement arrays of its packing; returns the open group for the
+  // caller's own datasets.
+  auto forks = [&](const char* name, const auto& items, auto declared) {
     const hid_t g = h5::create_group(f, name);
-    std::vector<std::uint64_t> jump;
+    put_quantities(g, declared, pointers(items), kRunH5);
     std::vector<const Relaxed*> rs;
-    for (const auto& it : items) {
-      jump.push_back(it.jump);
-      rs.push_back(&it.r);
-    }
-    h5::put(g, "jump", jump);
+    for (const auto& it : items) rs.push_back(&it.r);
     write_relaxed(g, rs);
     return g;
   };
   if (!r.probes.empty()) {
-    const hid_t g = forks("probes", r.probes);
+    const hid_t g = forks("probes", r.probes, probe_quantities());
     h5::put_attr<double>(g, "pressure_target", scene.protocol.pressure_target);
     h5::put_attr<std::int64_t>(g, "bracketed", r.pressure_bracketed ? 1 : 0);
     H5Gclose(g);
   }
   if (!r.curve.empty()) {
-    const hid_t g = forks("pressure_curve", r.curve);
-    std::vector<double> target;
-    std::vector<std::uint64_t> sample;
-    for (const auto& c : r.curve) {
-      target.push_back(c.phi_target);
-      sample.push_back(c.sample);
-    }
-    h5::put(g, "phi_target", target);
-    h5::put(g, "sample", sample);
-    std::vector<double> fit, fit_err, thr, thr_err;
-    for (const auto& q : r.phi_c_samples) {
-      fit.push_back(q.fit);
-      fit_err.push_back(q.fit_error);
-      thr.push_back(q.threshold);
-      thr_err.push_back(q.threshold_error);
-    }
-    h5::put(g, "phi_c_fit_per_sample", fit);
-    h5::put(g, "phi_c_fit_error_per_sample", fit_err);
-    h5::put(g, "phi_c_threshold_per_sample", thr);
-    h5::put(g, "phi_c_threshold_error_per_sample", thr_err);
+    const hid_t g = forks("pressure_curve", r.curve, curve_point_quantities());
+    put_quantities(g, phi_c_quantities(), pointers(r.phi_c_samples), kRunH5, "_per_sample");
     h5::put_attr<std::int64_t>(g, "samples", static_cast<std::int64_t>(r.phi_c_samples.size()));
-    h5::put_attr<double>(g, "phi_c_fit", r.phi_c.fit);
-    h5::put_attr<double>(g, "phi_c_fit_error", r.phi_c.fit_error);
-    h5::put_attr<std::int64_t>(g, "phi_c_fit_points", static_cast<std::int64_t>(r.phi_c.fit_points));
-    h5::put_attr<double>(g, "phi_c_fit_slope", r.phi_c.slope);
-    h5::put_attr<double>(g, "phi_c_threshold", r.phi_c.threshold);
-    h5::put_attr<double>(g, "phi_c_threshold_error", r.phi_c.threshold_error);
+    put_quantity_attrs(g, phi_c_quantities(), r.phi_c, kRunH5Attr);
     h5::put_attr<double>(g, "threshold_pressure", scene.protocol.phi_c_threshold);
     h5::put_attr<double>(g, "fit_max_pressure", scene.protocol.phi_c_fit_max_pressure);
     H5Gclose(g);
   }
   if (!r.biaxial.empty()) {
-    const hid_t g = h5::create_group(f, "biaxial");
-    std::vector<double> eps, sxx, syy, exx_in, eyy_in;
-    std::vector<const Relaxed*> rs;
-    for (const auto& b : r.biaxial) {
-      exx_in.push_back(b.eps_xx_interior);
-      eyy_in.push_back(b.eps_yy_interior);
-      eps.push_back(b.eps_yy);
-      sxx.push_back(b.sigma_xx);
-      syy.push_back(b.sigma_yy);
-      rs.push_back(&b.r);
-    }
-    h5::put(g, "eps_yy", eps);
-    h5::put(g, "sigma_xx", sxx);
-    h5::put(g, "sigma_yy", syy);
-    h5::put(g, "eps_xx_interior", exx_in);
-    h5::put(g, "eps_yy_interior", eyy_in);
-    write_relaxed(g, rs);
+    const hid_t g = forks("biaxial", r.biaxial, biaxial_point_quantities());
     h5::put_attr<double>(g, "E", r.E);
     h5::put_attr<double>(g, "nu", r.nu);
     h5::put_attr(g, "stress", scene.biaxial.virial_stress ? "virial" : "wall");

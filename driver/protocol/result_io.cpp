@@ -1,12 +1,13 @@
 // The checkpoint contents of a protocol's results (docs/checkpoint.md). The fields of a
-// relaxed packing are its declared quantities (driver/protocol/relaxed_quantities.hpp),
-// each under its checkpoint name, so a quantity declared there is checkpointed with no
-// line here.
+// relaxed packing and of the protocol's paths are their declared quantities
+// (driver/protocol/relaxed_quantities.hpp, path_quantities.hpp), each under its
+// checkpoint name, so a quantity declared there is checkpointed with no line here.
 #include <algorithm>
 #include <functional>
 
 #include "driver/output/checkpoint.hpp"
 #include "driver/protocol/protocol.hpp"
+#include "driver/protocol/path_quantities.hpp"
 #include "driver/protocol/relaxed_quantities.hpp"
 
 namespace jamdem {
@@ -33,39 +34,21 @@ void io(Archive& a, Measurement& m) {
 
 void io(Archive& a, Relaxed& r) { io_quantities(a, relaxed_quantities(), r); }
 
-void io(Archive& a, PhiC& c) {
-  a.f64("fit", c.fit);
-  a.f64("fit_error", c.fit_error);
-  a.val("fit_points", c.fit_points);
-  a.f64("slope", c.slope);
-  a.f64("threshold", c.threshold);
-  a.f64("threshold_error", c.threshold_error);
-}
+void io(Archive& a, PhiC& c) { io_quantities(a, phi_c_quantities(), c); }
 
 void io(Archive& a, ProtocolResult& r) {
   a.val("has_final", r.has_final);
   a.push("final");
   io(a, r.final);
   a.pop();
-  a.records("compaction", r.compaction, [&](CompactionSample& c) {
-    a.u64("jump", c.jump);
-    a.u64("step", c.step);
-    a.f64("time", c.time);
-    a.f64("width", c.width);
-    a.f64("height", c.height);
-    a.f64("phi", c.phi);
-    a.f64("pressure_wall", c.pressure_wall);
-  });
+  a.records("compaction", r.compaction, [&](CompactionSample& c) { io_quantities(a, compaction_quantities(), c); });
   a.records("probes", r.probes, [&](Probe& p) {
-    a.u64("jump", p.jump);
-    a.f64("phi_before_relax", p.phi_before_relax);
+    io_quantities(a, probe_quantities(), p);
     io(a, p.r);
   });
   a.val("pressure_bracketed", r.pressure_bracketed);
   a.records("curve", r.curve, [&](CurvePoint& c) {
-    a.f64("phi_target", c.phi_target);
-    a.u64("jump", c.jump);
-    a.u64("sample", c.sample);
+    io_quantities(a, curve_point_quantities(), c);
     io(a, c.r);
   });
   a.records("phi_c_samples", r.phi_c_samples, [&](PhiC& c) { io(a, c); });
@@ -73,11 +56,7 @@ void io(Archive& a, ProtocolResult& r) {
   io(a, r.phi_c);
   a.pop();
   a.records("biaxial", r.biaxial, [&](BiaxialPoint& b) {
-    a.f64("eps_yy", b.eps_yy);
-    a.f64("sigma_xx", b.sigma_xx);
-    a.f64("sigma_yy", b.sigma_yy);
-    a.f64("eps_xx_interior", b.eps_xx_interior);
-    a.f64("eps_yy_interior", b.eps_yy_interior);
+    io_quantities(a, biaxial_point_quantities(), b);
     io(a, b.r);
   });
   a.f64("E", r.E);

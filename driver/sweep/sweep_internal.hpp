@@ -8,11 +8,13 @@
 #include <cstdint>
 #include <mutex>
 #include <optional>
+#include <stdexcept>
 #include <span>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "driver/protocol/path_quantities.hpp"
 #include "driver/protocol/relaxed_quantities.hpp"
 #include "driver/sweep/sweep.hpp"
 
@@ -20,19 +22,21 @@ namespace jamdem::sweep_detail {
 
 // A column a row type holds as its own member (the measured quantities of a relaxed
 // packing are declared in driver/protocol/relaxed_quantities.hpp and kept in Measured).
+// A column that is a declared field (driver/protocol/path_quantities.hpp: of a curve
+// point, a biaxial increment, phi_c) takes its unit and meaning from there (null here).
 template <class S>
 struct RealField {
   const char* name;
   double S::*p;
-  const char* unit;
-  const char* meaning;  // the dataset's `description`
+  const char* unit = nullptr;
+  const char* meaning = nullptr;  // the dataset's `description`
 };
 template <class S>
 struct IntField {
   const char* name;
   std::int64_t S::*p;
-  const char* unit;
-  const char* meaning;
+  const char* unit = nullptr;
+  const char* meaning = nullptr;
 };
 
 // /summary columns of the protocol's own results (docs/sweep.md); the packing's come from
@@ -40,17 +44,17 @@ struct IntField {
 inline constexpr RealField<TaskResult> kTaskReals[] = {
     {"E", &TaskResult::E, "k_n", "Young's modulus of the biaxial test; NaN without it"},
     {"nu", &TaskResult::nu, "1", "Poisson ratio of the biaxial test; NaN without it"},
-    {"phi_c_fit", &TaskResult::phi_c_fit, "1", "phi_c: the linear low-pressure branch of p(phi) at p = 0"},
-    {"phi_c_fit_error", &TaskResult::phi_c_fit_error, "1", "fit error of phi_c_fit"},
-    {"phi_c_threshold", &TaskResult::phi_c_threshold, "1", "phi_c: the first crossing of protocol.phi_c_threshold"},
-    {"phi_c_threshold_error", &TaskResult::phi_c_threshold_error, "1", "half the phi interval of the crossing"},
+    {"phi_c_fit", &TaskResult::phi_c_fit},
+    {"phi_c_fit_error", &TaskResult::phi_c_fit_error},
+    {"phi_c_threshold", &TaskResult::phi_c_threshold},
+    {"phi_c_threshold_error", &TaskResult::phi_c_threshold_error},
     {"dt_over_limit", &TaskResult::dt_over_limit, "1", "largest run.dt / dt_crit over the task's measured packings"},
 };
 inline constexpr IntField<TaskResult> kTaskInts[] = {
     {"n_particles", &TaskResult::n_particles, "1", "disks in the task's system"},
     {"pressure_bracketed", &TaskResult::pressure_bracketed, "1",
      "pressure_target: 1 when a probe below the target was kept (-1: no pressure_target)"},
-    {"phi_c_fit_points", &TaskResult::phi_c_fit_points, "1", "points of the fit of phi_c_fit"},
+    {"phi_c_fit_points", &TaskResult::phi_c_fit_points},
     {"relaxations", &TaskResult::relaxations, "1", "relaxations run (main path and forks)"},
     {"relax_guard_hits", &TaskResult::relax_guard_hits, "1", "relaxations stopped by protocol.max_relax_steps"},
     {"relax_steps_total", &TaskResult::relax_steps_total, "1", "steps of every relaxation"},
@@ -60,18 +64,14 @@ inline constexpr IntField<TaskResult> kTaskInts[] = {
     {"steps", &TaskResult::steps, "1", "main-path steps"},
     {"steps_total", &TaskResult::steps_total, "1", "every step run, forks included"},
 };
-inline constexpr RealField<CurveRow> kCurveReals[] = {
-    {"phi_target", &CurveRow::phi_target, "1", "the target phi this fork was taken past"},
-};
-inline constexpr IntField<CurveRow> kCurveInts[] = {
-    {"jump", &CurveRow::jump, "1", "the compaction jump the fork was taken after"},
-};
+inline constexpr RealField<CurveRow> kCurveReals[] = {{"phi_target", &CurveRow::phi_target}};
+inline constexpr IntField<CurveRow> kCurveInts[] = {{"jump", &CurveRow::jump}};
 inline constexpr RealField<BiaxialRow> kBiaxialReals[] = {
-    {"eps_yy", &BiaxialRow::eps_yy, "1", "imposed strain 1 - H / H0 (compression positive)"},
-    {"sigma_xx", &BiaxialRow::sigma_xx, "k_n", "stress xx of the kind biaxial.stress, compression positive"},
-    {"sigma_yy", &BiaxialRow::sigma_yy, "k_n", "stress yy of the kind biaxial.stress, compression positive"},
-    {"eps_xx_interior", &BiaxialRow::eps_xx_interior, "1", "strain xx fitted to the disks of the interior window"},
-    {"eps_yy_interior", &BiaxialRow::eps_yy_interior, "1", "strain yy fitted to the disks of the interior window"},
+    {"eps_yy", &BiaxialRow::eps_yy},
+    {"sigma_xx", &BiaxialRow::sigma_xx},
+    {"sigma_yy", &BiaxialRow::sigma_yy},
+    {"eps_xx_interior", &BiaxialRow::eps_xx_interior},
+    {"eps_yy_interior", &BiaxialRow::eps_yy_interior},
 };
 
 // The own columns of each row type, for the writer, the reader and the byte form.
@@ -81,16 +81,19 @@ template <>
 struct OwnColumns<TaskResult> {
   static constexpr std::span<const RealField<TaskResult>> reals = kTaskReals;
   static constexpr std::span<const IntField<TaskResult>> ints = kTaskInts;
+  static std::span<const QuantitySpec<PhiC>> declared() { return phi_c_quantities(); }
 };
 template <>
 struct OwnColumns<CurveRow> {
   static constexpr std::span<const RealField<CurveRow>> reals = kCurveReals;
   static constexpr std::span<const IntField<CurveRow>> ints = kCurveInts;
+  static std::span<const QuantitySpec<CurvePoint>> declared() { return curve_point_quantities(); }
 };
 template <>
 struct OwnColumns<BiaxialRow> {
   static constexpr std::span<const RealField<BiaxialRow>> reals = kBiaxialReals;
   static constexpr std::span<const IntField<BiaxialRow>> ints = {};
+  static std::span<const QuantitySpec<BiaxialPoint>> declared() { return biaxial_point_quantities(); }
 };
 
 // The declared quantities a Measured of `place` keeps, reals and integers apart, in
@@ -131,6 +134,16 @@ const std::vector<Column<Row>>& columns() {
     std::vector<Column<Row>> c;
     for (const auto& f : OwnColumns<Row>::reals) c.push_back({f.name, f.unit, f.meaning, false, f.p});
     for (const auto& f : OwnColumns<Row>::ints) c.push_back({f.name, f.unit, f.meaning, true, nullptr, f.p});
+    if constexpr (requires { OwnColumns<Row>::declared(); })
+      for (auto& col : c)
+        for (const auto& q : OwnColumns<Row>::declared())
+          if (std::string_view(q.name) == col.name) {
+            col.unit = q.unit;
+            col.meaning = q.meaning;
+          }
+    for (const auto& col : c)
+      if (!col.unit || !col.meaning)
+        throw std::logic_error(std::string("sweep column without a declaration: ") + col.name);
     const MeasuredColumns& m = measured_columns(Row{}.m.place);
     for (std::size_t k = 0; k < m.reals.size(); ++k)
       c.push_back({m.reals[k]->name, m.reals[k]->unit, m.reals[k]->meaning, false, nullptr, nullptr, k});
@@ -139,6 +152,22 @@ const std::vector<Column<Row>>& columns() {
     return c;
   }();
   return cols;
+}
+
+// The own columns of a row from the declared fields of the same name of p (a curve point,
+// a biaxial increment, the task's phi_c).
+template <class Row, class Point>
+void copy_own(const Point& p, Row& row) {
+  for (const auto& c : columns<Row>()) {
+    if (!c.own_real && !c.own_int) continue;
+    for (const auto& q : OwnColumns<Row>::declared()) {
+      if (std::string_view(q.name) != c.name) continue;
+      if (c.integral)
+        c.integer(row) = static_cast<std::int64_t>(q.count(p));
+      else
+        c.real(row) = q.real(p);
+    }
+  }
 }
 
 // Hands out the pending tasks (slowest first) and records finished ones: into the result,

@@ -52,13 +52,7 @@ void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r) {
     r.E = pres.E;
     r.nu = pres.nu;
   }
-  if (!pres.curve.empty()) {
-    r.phi_c_fit = pres.phi_c.fit;
-    r.phi_c_fit_error = pres.phi_c.fit_error;
-    r.phi_c_fit_points = static_cast<std::int64_t>(pres.phi_c.fit_points);
-    r.phi_c_threshold = pres.phi_c.threshold;
-    r.phi_c_threshold_error = pres.phi_c.threshold_error;
-  }
+  if (!pres.curve.empty()) copy_own(pres.phi_c, r);
   r.relaxations = static_cast<std::int64_t>(pres.relaxations);
   r.relax_guard_hits = static_cast<std::int64_t>(pres.relax_guard_hits);
   r.relax_steps_total = static_cast<std::int64_t>(pres.relax_steps_total);
@@ -69,18 +63,13 @@ void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r) {
   r.dt_over_limit = pres.relaxations > 0 ? pres.dt_over_limit : kNaN;
   for (const CurvePoint& c : pres.curve) {
     CurveRow row;
-    row.phi_target = c.phi_target;
-    row.jump = static_cast<std::int64_t>(c.jump);
+    copy_own(c, row);
     record(c.r, row.m);
     r.curve.push_back(row);
   }
   for (const BiaxialPoint& b : pres.biaxial) {
     BiaxialRow row;
-    row.eps_yy = b.eps_yy;
-    row.sigma_xx = b.sigma_xx;
-    row.sigma_yy = b.sigma_yy;
-    row.eps_xx_interior = b.eps_xx_interior;
-    row.eps_yy_interior = b.eps_yy_interior;
+    copy_own(b, row);
     record(b.r, row.m);
     r.biaxial.push_back(row);
   }

@@ -1,0 +1,21 @@
+#pragma once
+// The quantities of the protocol's paths and of its phi_c estimate, declared once as those
+// of a relaxed packing are (driver/protocol/relaxed_quantities.hpp): a compaction jump, the
+// own fields of a probe, a p(phi) point and a biaxial increment (their packings are
+// Relaxed), and a PhiC. The run's HDF5 groups /compaction, /probes, /pressure_curve and
+// /biaxial, the checkpoint, the sweep's own columns of these and phi_c's JSON keys are made
+// from them.
+#include <span>
+
+#include "driver/output/quantities.hpp"
+#include "driver/protocol/protocol.hpp"
+
+namespace jamdem {
+
+std::span<const QuantitySpec<CompactionSample>> compaction_quantities();
+std::span<const QuantitySpec<Probe>> probe_quantities();
+std::span<const QuantitySpec<CurvePoint>> curve_point_quantities();
+std::span<const QuantitySpec<BiaxialPoint>> biaxial_point_quantities();
+std::span<const QuantitySpec<PhiC>> phi_c_quantities();
+
+}  // namespace jamdem
