@@ -12,6 +12,7 @@ add_library(jamdem_driver
   output/checkpoint_file.cpp
   output/checkpoint_state.cpp
   output/hdf5_out.cpp
+  output/quantities.cpp
   run/guard_words.cpp
   run/run_guard.cpp
   run/step_loop.cpp
@@ -24,16 +25,21 @@ add_library(jamdem_driver
   protocol/protocol.cpp
   protocol/protocol_state.cpp
   protocol/relax.cpp
+  protocol/path_quantities.cpp
   protocol/protocol_h5.cpp
+  protocol/relaxed_quantities.cpp
+  protocol/result_io.cpp
   sweep/sweep.cpp
   sweep/sweep_h5.cpp
   sweep/sweep_plan.cpp
   sweep/sweep_spec.cpp
   sweep/sweep_task.cpp
+  sweep/sweep_results.cpp
   studies/accuracy.cpp
   studies/divergence.cpp
   studies/figures.cpp
-  cli/run.cpp)
+  cli/run.cpp
+  cli/run_report.cpp)
 target_link_libraries(jamdem_driver PUBLIC jamdem_backends toml11::toml11 hdf5::hdf5 Threads::Threads)
 
 # `mpirun -np K jamdem sweep` (docs/sweep.md) when Open MPI is there at build time

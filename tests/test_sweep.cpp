@@ -13,6 +13,7 @@
 #include <fstream>
 #include <functional>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "bin_util.hpp"
@@ -222,20 +223,22 @@ TEST(SweepRun, RecordsTheProtocolResults) {
     EXPECT_EQ(t.n_particles, 60);
     ASSERT_EQ(t.curve.size(), 3u);
     EXPECT_EQ(t.curve[2].phi_target, 0.82);
-    EXPECT_GT(t.curve[2].phi, t.curve[0].phi);  // relaxed: near the target, not above it
-    EXPECT_GT(t.curve[2].pressure, t.curve[0].pressure);
-    EXPECT_EQ(t.phi, t.curve[2].phi);  // the last point is the packing
+    EXPECT_GT(t.curve[2].m.real("phi"), t.curve[0].m.real("phi"));  // relaxed: near the target, not above it
+    EXPECT_GT(t.curve[2].m.real("pressure"), t.curve[0].m.real("pressure"));
+    EXPECT_EQ(t.m.real("phi"), t.curve[2].m.real("phi"));  // the last point is the packing
     EXPECT_TRUE(std::isnan(t.E));
     EXPECT_GT(t.steps_total, t.steps);  // forks counted
     EXPECT_EQ(t.relaxations, 3);
-    EXPECT_EQ(t.relax_guard_hits + (t.curve[0].is_static + t.curve[1].is_static + t.curve[2].is_static), 3);
+    EXPECT_EQ(t.relax_guard_hits +
+                  (t.curve[0].m.integer("static") + t.curve[1].m.integer("static") + t.curve[2].m.integer("static")),
+              3);
   }
   const SweepResult p = run_sweep(parse_sweep(pressure_sweep(), "p.toml"), opt);
   for (const auto& t : p.tasks) {
     ASSERT_EQ(t.status, TaskStatus::Ok) << t.message;
     EXPECT_TRUE(std::isfinite(t.E));
     EXPECT_TRUE(std::isfinite(t.nu));
-    EXPECT_GE(t.pressure, 0.002);
+    EXPECT_GE(t.m.real("pressure"), 0.002);
     EXPECT_EQ(t.biaxial.size(), 3u);
     EXPECT_EQ(t.pressure_bracketed, 1);
     EXPECT_TRUE(t.curve.empty());
@@ -423,7 +426,7 @@ TEST(SweepRun, Python3H5pyReadsTheFile) {
   EXPECT_NE(out.find("mu04 4"), std::string::npos) << out;
   EXPECT_NE(out.find("hash7 " + r.tasks[7].state_hash), std::string::npos) << out;
   char phi[64];
-  std::snprintf(phi, sizeof phi, "phi3 %.17g", r.tasks[3].curve[2].phi);
+  std::snprintf(phi, sizeof phi, "phi3 %.17g", r.tasks[3].curve[2].m.real("phi"));
   EXPECT_NE(out.find(phi), std::string::npos) << out;
   EXPECT_NE(out.find("cpu True"), std::string::npos) << out;
 }
@@ -730,6 +733,36 @@ TEST(SweepMpi, OneAndTwoRanksGiveTheThreadPoolsDatasets) {
 #endif
 }
 
+// The processes below pid (children, their children, ...).
+void descendants(pid_t pid, std::vector<pid_t>& out) {
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream stat(e.path() / "stat");
+    std::string line;
+    std::getline(stat, line);
+    const auto close = line.rfind(')');
+    if (close == std::string::npos || close + 2 >= line.size()) continue;
+    std::istringstream rest(line.substr(close + 2));
+    char state;
+    pid_t ppid = 0;
+    rest >> state >> ppid;
+    if (ppid != pid) continue;
+    const auto child = static_cast<pid_t>(std::stol(name));
+    out.push_back(child);
+    descendants(child, out);
+  }
+}
+
+// SIGKILL to pid and every process below it, found before any is killed (mpiexec puts its
+// ranks in process groups of their own, so a kill of its group would leave them running).
+void kill_tree(pid_t pid) {
+  std::vector<pid_t> below;
+  descendants(pid, below);
+  kill(pid, SIGKILL);
+  for (const pid_t c : below) kill(c, SIGKILL);
+}
+
 // Under MPI a task killed on rank 1 (SIGKILL of the whole job once the task has written two
 // checkpoints) leaves its checkpoint in rank 0's folder, and the resumed sweep continues it
 // there (docs/sweep.md, MPI).
@@ -746,8 +779,7 @@ TEST(SweepMpi, ATaskKilledOnARankResumesFromItsCheckpoint) {
   const std::string out = (d.path() / "m.h5").string();
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
-  if (pid == 0) {  // its own process group, so that one kill reaches mpiexec and every rank
-    setpgid(0, 0);
+  if (pid == 0) {
     if (chdir(d.path().c_str()) != 0) _exit(127);
     std::vector<std::string> words{JAMDEM_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "-np", "2", JAMDEM_BIN,
                                    "sweep"};
@@ -769,7 +801,7 @@ TEST(SweepMpi, ATaskKilledOnARankResumesFromItsCheckpoint) {
   const auto t0 = std::chrono::steady_clock::now();
   while (!two_checkpoints() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  kill(-pid, SIGKILL);
+  kill_tree(pid);
   int status = 0;
   waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFSIGNALED(status)) << "the sweep ended before the kill: " << test::slurp(d.path() / "mpi.txt");
