@@ -2,6 +2,7 @@
 
 #include <vector>
 
+#include "kernels/observe.hpp"
 #include "kernels/reduction.hpp"
 
 namespace jamdem {
@@ -36,50 +37,37 @@ double chunked(std::size_t n, int threads, std::size_t* count, F&& term) {
 
 Observables compute_observables(const System& s, int threads) {
   const Particles& p = s.p;
-  const ContactParams& law = s.law;
   Observables o;
-  // With mu = 0 the tangential spring exerts no force (F^t is capped at 0), so its energy
-  // is not counted; the frictionless kernel variant keeps no u^t at all.
-  const bool tangential = !(law.mu == 0.0);
-  o.ke_translational = chunked(p.n, threads, nullptr, [&](std::size_t i, std::size_t&) {
-    return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]);
-  });
-  o.ke_rotational = chunked(p.n, threads, nullptr, [&](std::size_t i, std::size_t&) {
-    return 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]);
-  });
+  o.ke_translational =
+      chunked(p.n, threads, nullptr, [&](std::size_t i, std::size_t&) { return kernels::kinetic_translational(p, i); });
+  o.ke_rotational =
+      chunked(p.n, threads, nullptr, [&](std::size_t i, std::size_t&) { return kernels::kinetic_rotational(p, i); });
   o.kinetic_energy = o.ke_translational + o.ke_rotational;
 
-  const double pe_pairs = chunked(s.nl.size(), threads, &o.n_pair_contacts, [&](std::size_t k, std::size_t& c) {
-    const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
-    const auto g = pair_geometry(p.x[i] - p.x[j], p.y[i] - p.y[j], p.diameter[i], p.diameter[j]);
-    if (!g.touching) return 0.0;
-    ++c;
-    const double u = tangential ? s.nl.ut[k] : 0.0;
-    return 0.5 * law.kn * (g.delta * g.delta) + (tangential ? 0.5 * law.kt * (u * u) : 0.0);
-  });
-  double pe_walls = 0.0;
-  double mean = 0.0;
-  for (int w = 0; w < kNumWalls; ++w) {
-    pe_walls += chunked(p.n, threads, &o.n_wall_contacts, [&](std::size_t i, std::size_t& c) {
-      const double delta = 0.5 * p.diameter[i] - s.box.wall_distance(w, p.x[i], p.y[i]);
-      if (!(delta > 0.0)) return 0.0;
+  // The contact terms are the law's (kernels/observe.hpp), in the system's kernel variant.
+  double pe_pairs = 0.0, pe_walls = 0.0, mean = 0.0;
+  with_variant(s.variant, [&]<class F>() {
+    pe_pairs = chunked(s.nl.size(), threads, &o.n_pair_contacts, [&](std::size_t k, std::size_t& c) {
+      LawResult<double> r;
+      if (!kernels::observe_pair_energy<F>(s, k, r)) return 0.0;
       ++c;
-      const double u = tangential ? s.wall.ut[w][i] : 0.0;
-      return 0.5 * law.kn * (delta * delta) + (tangential ? 0.5 * law.kt * (u * u) : 0.0);
+      return r.energy;
     });
-    const double force = chunked(p.n, threads, nullptr, [&](std::size_t i, std::size_t&) {
-      const double di = p.diameter[i];
-      const double delta = 0.5 * di - s.box.wall_distance(w, p.x[i], p.y[i]);
-      if (!(delta > 0.0)) return 0.0;
-      // dt = 0: the force implied by the stored u^t
-      const auto r = contact_law(law, 0.0, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i], p.vy[i],
-                                 (di * p.omega[i]) * 0.5, 0.5 * di, 0.0, tangential ? s.wall.ut[w][i] : 0.0);
-      return -r.fn;
-    });
-    const double len = s.box.wall_length(w);
-    o.wall_pressure[w] = len > 0 ? force / len : 0.0;
-    mean += o.wall_pressure[w];
-  }
+    for (int w = 0; w < kNumWalls; ++w) {
+      pe_walls += chunked(p.n, threads, &o.n_wall_contacts, [&](std::size_t i, std::size_t& c) {
+        LawResult<double> r;
+        if (!kernels::observe_wall_energy<F>(s, i, w, r)) return 0.0;
+        ++c;
+        return r.energy;
+      });
+      const double force = chunked(p.n, threads, nullptr, [&](std::size_t i, std::size_t&) {
+        LawResult<double> r;
+        return kernels::observe_wall_energy<F>(s, i, w, r) ? -r.fn : 0.0;
+      });
+      o.wall_pressure[w] = kernels::wall_pressure(s.box, w, force);
+      mean += o.wall_pressure[w];
+    }
+  });
   o.potential_energy = pe_pairs + pe_walls;
   o.pressure_wall = 0.25 * mean;
   return o;

@@ -40,48 +40,76 @@ struct ContactParams {
   TorqueArm torque_arm = TorqueArm::HalfDiameter;
 };
 
+// What one evaluation of the law reads about its contact: unit normal (nx, ny) from j to
+// i, overlap delta > 0, relative velocity (dvx, dvy) = v_i - v_j, spin term
+// spin = (d_i w_i + d_j w_j)/2, half-diameters hi, hj (the printed torque arms) and the
+// stored u^t before this evaluation. A wall is a flat partner: hj = 0, its velocity and
+// spin 0 in dvx, dvy, spin.
+template <class T>
+struct ContactInput {
+  T nx, ny;
+  T delta;
+  T dvx, dvy;
+  T spin;
+  T hi, hj;
+  T u_old;
+};
+
 template <class T>
 struct LawResult {
   T fx, fy;  // force on i (the partner j receives the negative)
   T ti, tj;  // torque on i and on j
   T fn, ft;  // F^n and F^t as in equations (1)-(2)
   T u;       // u^t after this evaluation
+  // Elastic energy of the contact as given, k_n delta^2/2 + k_t (u^t)^2/2 with the stored
+  // u^t (the observers' potential energy); the tangential spring counts only with friction
+  // (mu = 0 caps F^t at 0: that spring acts on nothing). Filled with LawOutput::WithEnergy,
+  // else 0.
+  T energy = T(0.0);
 };
 
-// Core law for a contact with unit normal (nx, ny), overlap delta > 0, relative velocity
-// (dvx, dvy), spin term s = (d_i w_i + d_j w_j)/2, half-diameters hi, hj and previous u^t.
-// F picks the kernel variant (kernels/features.hpp, kernels/variant.hpp). Without friction
-// (mu = 0) F^t is +-0 in the general law, so it is left out, with u^t, the spin and the
-// torques; the forces come out with the same bits (x - (+-0) = x; signed zeros vanish when
-// added to the slot sums, which start at +0). Without damping as well (eta_n = 0) the
-// velocity term is left out: the arguments dvx, dvy are then not read.
-template <class T, class F = GeneralFeatures>
-inline LawResult<T> contact_law(const ContactParams& p, double dt, T nx, T ny, T delta, T dvx, T dvy, T spin, T hi,
-                                T hj, T u_old) {
+// What the law returns besides the forces: the step kernels ask for the forces only, the
+// observers (kernels/observe.hpp) for the energy too, which is then computed from the same
+// inputs; the forces come out with the same bits either way.
+enum class LawOutput : std::uint8_t { Forces, WithEnergy };
+
+// Core law for one contact (ContactInput above). F picks the kernel variant
+// (kernels/features.hpp, kernels/variant.hpp). Without friction (mu = 0) F^t is +-0 in the
+// general law, so it is left out, with u^t, the spin and the torques; the forces come out
+// with the same bits (x - (+-0) = x; signed zeros vanish when added to the slot sums, which
+// start at +0). Without damping as well (eta_n = 0) the velocity term is left out: dvx, dvy
+// are then not read.
+template <class T, class F = GeneralFeatures, LawOutput Out = LawOutput::Forces>
+inline LawResult<T> contact_law(const ContactParams& p, double dt, const ContactInput<T>& in) {
   using ops::abs;
   using ops::select;
+  LawResult<T> r;
+  if constexpr (Out == LawOutput::WithEnergy) {
+    const T normal = T(0.5 * p.kn) * (in.delta * in.delta);
+    const bool tangential = F::friction && !(p.mu == 0.0);
+    r.energy = normal + (tangential ? T(0.5 * p.kt) * (in.u_old * in.u_old) : T(0.0));
+  }
   if constexpr (!F::friction) {
-    T fn = -(T(p.kn) * delta);
-    if constexpr (F::damping) fn = fn + T(p.eta_n) * (dvx * nx + dvy * ny);
+    T fn = -(T(p.kn) * in.delta);
+    if constexpr (F::damping) fn = fn + T(p.eta_n) * (in.dvx * in.nx + in.dvy * in.ny);
     if (p.normal_clamp) fn = select(fn > T(0.0), T(0.0), fn);
-    LawResult<T> r;
-    r.fx = -(fn * nx);
-    r.fy = -(fn * ny);
+    r.fx = -(fn * in.nx);
+    r.fy = -(fn * in.ny);
     r.ti = T(0.0);
     r.tj = T(0.0);
     r.fn = fn;
     r.ft = T(0.0);
     r.u = T(0.0);
-    (void)dt, (void)dvx, (void)dvy, (void)spin, (void)hi, (void)hj, (void)u_old;
+    (void)dt;
     return r;
   }
-  const T vn = dvx * nx + dvy * ny;
-  const T tx = -ny;
-  const T ty = nx;
-  const T vt = (dvx * tx + dvy * ty) - spin;
-  T fn = -(T(p.kn) * delta) + T(p.eta_n) * vn;
+  const T vn = in.dvx * in.nx + in.dvy * in.ny;
+  const T tx = -in.ny;
+  const T ty = in.nx;
+  const T vt = (in.dvx * tx + in.dvy * ty) - in.spin;
+  T fn = -(T(p.kn) * in.delta) + T(p.eta_n) * vn;
   if (p.normal_clamp) fn = select(fn > T(0.0), T(0.0), fn);
-  T u = u_old + vt * T(dt);
+  T u = in.u_old + vt * T(dt);
   const T h = T(p.kt) * u + T(p.eta_t) * vt;
   const T cap = T(p.mu) * abs(fn);
   const auto slipping = abs(h) > cap;
@@ -89,15 +117,14 @@ inline LawResult<T> contact_law(const ContactParams& p, double dt, T nx, T ny, T
   if (p.slip == SlipRule::Truncate && p.kt > 0.0) {
     u = select(slipping, (ft - T(p.eta_t) * vt) / T(p.kt), u);
   }
-  T arm_i = hi, arm_j = hj;
+  T arm_i = in.hi, arm_j = in.hj;
   if (p.torque_arm == TorqueArm::ContactPoint) {
-    const T half_delta = T(0.5) * delta;
-    arm_i = hi - half_delta;
-    arm_j = hj - half_delta;
+    const T half_delta = T(0.5) * in.delta;
+    arm_i = in.hi - half_delta;
+    arm_j = in.hj - half_delta;
   }
-  LawResult<T> r;
-  r.fx = -(fn * nx) - ft * tx;
-  r.fy = -(fn * ny) - ft * ty;
+  r.fx = -(fn * in.nx) - ft * tx;
+  r.fy = -(fn * in.ny) - ft * ty;
   r.ti = arm_i * ft;
   r.tj = arm_j * ft;
   r.fn = fn;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "kernels/reduction.hpp"
+#include "kernels/observe.hpp"
 #include "kernels/step_kernels.hpp"
 
 namespace jamdem {
@@ -64,10 +65,8 @@ double interior_phi(const System& s, const Window& w) {
 
 double kinetic_energy(const System& s) {
   const Particles& p = s.p;
-  const double tr = fixed_order_sum(
-      p.n, [&](std::size_t i) { return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]); });
-  const double rot =
-      fixed_order_sum(p.n, [&](std::size_t i) { return 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]); });
+  const double tr = fixed_order_sum(p.n, [&](std::size_t i) { return kernels::kinetic_translational(p, i); });
+  const double rot = fixed_order_sum(p.n, [&](std::size_t i) { return kernels::kinetic_rotational(p, i); });
   return tr + rot;
 }
 
@@ -78,10 +77,9 @@ double kinetic_energy_without_free_spin(const System& s) {
     if (s.nl.active[k]) touching[s.nl.i[k]] = touching[s.nl.j[k]] = 1;
   for (int w = 0; w < kNumWalls; ++w)
     for (std::size_t i = 0; i < p.n; ++i) touching[i] |= s.wall.active[w][i];
-  const double tr = fixed_order_sum(
-      p.n, [&](std::size_t i) { return 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]); });
-  const double rot = fixed_order_sum(
-      p.n, [&](std::size_t i) { return touching[i] ? 0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]) : 0.0; });
+  const double tr = fixed_order_sum(p.n, [&](std::size_t i) { return kernels::kinetic_translational(p, i); });
+  const double rot =
+      fixed_order_sum(p.n, [&](std::size_t i) { return touching[i] ? kernels::kinetic_rotational(p, i) : 0.0; });
   return tr + rot;
 }
 
@@ -250,8 +248,7 @@ Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_ps
         }
       }
     });
-    const double len = s.box.wall_length(wl);
-    m.wall_pressure[wl] = len > 0 ? force / len : 0.0;
+    m.wall_pressure[wl] = kernels::wall_pressure(s.box, wl, force);
     mean += m.wall_pressure[wl];
   }
   m.pressure_wall = 0.25 * mean;
@@ -290,8 +287,7 @@ Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_ps
     nb->network_contacts = nf;
     double ke_net = 0, ke_rat = 0, fmax = 0, tmax = 0;
     for (std::size_t i = 0; i < p.n; ++i) {
-      const double ke = 0.5 * ((p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]) / p.inv_mass[i]) +
-                        0.5 * ((p.omega[i] * p.omega[i]) / p.inv_inertia[i]);
+      const double ke = kernels::kinetic_translational(p, i) + kernels::kinetic_rotational(p, i);
       if (rattler[i]) {
         ke_rat += ke;
         ++nb->rattlers;

@@ -33,7 +33,7 @@ inline double diameter_of(const System& s, std::uint32_t i) {
   return s.variant.diameter;
 }
 
-template <bool Advance, class F = GeneralFeatures>
+template <bool Advance, class F = GeneralFeatures, LawOutput Out = LawOutput::Forces>
 inline bool eval_pair(SystemRef<Advance> s, std::size_t k, double dt, LawResult<double>& out) {
   const Particles& p = s.p;
   const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
@@ -48,13 +48,13 @@ inline bool eval_pair(SystemRef<Advance> s, std::size_t k, double dt, LawResult<
   }
   if constexpr (F::friction) {
     const double spin = (di * p.omega[i] + dj * p.omega[j]) * 0.5;
-    out = contact_law<double, F>(s.law, dt, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], spin, 0.5 * di,
-                                 0.5 * dj, s.nl.ut[k]);
+    out = contact_law<double, F, Out>(
+        s.law, dt, {g.nx, g.ny, g.delta, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], spin, 0.5 * di, 0.5 * dj, s.nl.ut[k]});
   } else if constexpr (F::damping) {
-    out = contact_law<double, F>(s.law, 0.0, g.nx, g.ny, g.delta, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], 0.0, 0.0, 0.0,
-                                 0.0);
+    out = contact_law<double, F, Out>(s.law, 0.0,
+                                      {g.nx, g.ny, g.delta, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], 0.0, 0.0, 0.0, 0.0});
   } else {
-    out = contact_law<double, F>(s.law, 0.0, g.nx, g.ny, g.delta, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    out = contact_law<double, F, Out>(s.law, 0.0, {g.nx, g.ny, g.delta, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0});
   }
   if constexpr (Advance) {
     if constexpr (F::friction) s.nl.ut[k] = out.u;
@@ -81,7 +81,7 @@ inline void pair_forces_scatter(System& s, std::size_t k0, std::size_t k1) {
 }
 
 // Disk-wall contact of slot i with wall w.
-template <bool Advance, class F = GeneralFeatures>
+template <bool Advance, class F = GeneralFeatures, LawOutput Out = LawOutput::Forces>
 inline bool eval_wall(SystemRef<Advance> s, std::size_t i, int w, double dt, LawResult<double>& out) {
   const Particles& p = s.p;
   const double di = diameter_of<F>(s, static_cast<std::uint32_t>(i));
@@ -95,11 +95,12 @@ inline bool eval_wall(SystemRef<Advance> s, std::size_t i, int w, double dt, Law
   }
   if constexpr (F::friction) {
     const double spin = (di * p.omega[i]) * 0.5;
-    out = contact_law<double, F>(s.law, dt, kWallNormalX[w], kWallNormalY[w], delta, p.vx[i], p.vy[i], spin, 0.5 * di,
-                                 0.0, s.wall.ut[w][i]);
+    out = contact_law<double, F, Out>(
+        s.law, dt, {kWallNormalX[w], kWallNormalY[w], delta, p.vx[i], p.vy[i], spin, 0.5 * di, 0.0, s.wall.ut[w][i]});
   } else {
     const double vx = F::damping ? p.vx[i] : 0.0, vy = F::damping ? p.vy[i] : 0.0;
-    out = contact_law<double, F>(s.law, 0.0, kWallNormalX[w], kWallNormalY[w], delta, vx, vy, 0.0, 0.0, 0.0, 0.0);
+    out =
+        contact_law<double, F, Out>(s.law, 0.0, {kWallNormalX[w], kWallNormalY[w], delta, vx, vy, 0.0, 0.0, 0.0, 0.0});
   }
   if constexpr (Advance) {
     if constexpr (F::friction) s.wall.ut[w][i] = out.u;

@@ -31,10 +31,9 @@ TEST(Smoke, StartUpEvaluationUsesTheStoredTangentialDisplacement) {
   test::make_system(s, {{0, 5.0, 5.0, 0.0, 0.3, 0.2, 1.0}, {1, 5.9, 5.0, 0.0, -0.1, 0.0, 1.0}}, st);
   const auto g = pair_geometry(5.0 - 5.9, 0.0, 1.0, 1.0);
   ASSERT_TRUE(g.touching);
-  const auto want =
-      contact_law(st.law, 0.0, g.nx, g.ny, g.delta, 0.0, 0.3 - (-0.1), (1.0 * 0.2 + 1.0 * 0.0) * 0.5, 0.5, 0.5, 0.0);
-  const auto wrong =
-      contact_law(st.law, st.dt, g.nx, g.ny, g.delta, 0.0, 0.3 - (-0.1), (1.0 * 0.2 + 1.0 * 0.0) * 0.5, 0.5, 0.5, 0.0);
+  const ContactInput<double> in{g.nx, g.ny, g.delta, 0.0, 0.3 - (-0.1), (1.0 * 0.2 + 1.0 * 0.0) * 0.5, 0.5, 0.5, 0.0};
+  const auto want = contact_law(st.law, 0.0, in);
+  const auto wrong = contact_law(st.law, st.dt, in);
   ASSERT_NE(want.fy, wrong.fy);  // the test can tell the two apart
   for (const char* name : {"scalar", "simd", "omp"}) {
     System c = s;

@@ -216,8 +216,9 @@ struct Impl {
         const auto kk = L::load_index64(st.k + q);
         const Fetch fk = Fetch::make(kk, st.k[q], v.npairs);
         const T spin = (di * fi(v.omega, ii) + dj * fj(v.omega, jj)) * T(0.5);
-        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, g.nx, g.ny, g.delta, fi(v.vx, ii) - fj(v.vx, jj),
-                                         fi(v.vy, ii) - fj(v.vy, jj), spin, T(0.5) * di, T(0.5) * dj, fk(v.ut, kk));
+        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0,
+                                         {g.nx, g.ny, g.delta, fi(v.vx, ii) - fj(v.vx, jj), fi(v.vy, ii) - fj(v.vy, jj),
+                                          spin, T(0.5) * di, T(0.5) * dj, fk(v.ut, kk)});
         L::store(st.fx + q, r.fx);
         L::store(st.fy + q, r.fy);
         L::store(st.ti + q, r.ti);
@@ -230,7 +231,7 @@ struct Impl {
           dvx = fi(v.vx, ii) - fj(v.vx, jj);
           dvy = fi(v.vy, ii) - fj(v.vy, jj);
         }
-        const auto r = contact_law<T, F>(v.law, 0.0, g.nx, g.ny, g.delta, dvx, dvy, zero, zero, zero, zero);
+        const auto r = contact_law<T, F>(v.law, 0.0, {g.nx, g.ny, g.delta, dvx, dvy, zero, zero, zero, zero});
         L::store(st.fx + q, r.fx);
         L::store(st.fy + q, r.fy);
       }
@@ -420,9 +421,10 @@ struct Impl {
       for (std::size_t q = 0; q < ns; q += W) {
         const T u_old = F::friction ? L::load(st.u + q) : T(0.0);
         const T spin = F::friction ? L::load(st.spin + q) : T(0.0);
-        const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0, L::load(st.nx + q), L::load(st.ny + q),
-                                         L::load(st.delta + q), L::load(st.vx + q), L::load(st.vy + q), spin,
-                                         L::load(st.half_d + q), T(0.0), u_old);
+        const auto r =
+            contact_law<T, F>(v.law, advance ? v.dt : 0.0,
+                              {L::load(st.nx + q), L::load(st.ny + q), L::load(st.delta + q), L::load(st.vx + q),
+                               L::load(st.vy + q), spin, L::load(st.half_d + q), T(0.0), u_old});
         L::store(st.fx + q, r.fx);
         L::store(st.fy + q, r.fy);
         if constexpr (F::friction) {
