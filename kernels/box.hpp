@@ -7,17 +7,20 @@ struct Box {
   double xlo = 0.0, xhi = 0.0, ylo = 0.0, yhi = 0.0;
   double width() const { return xhi - xlo; }
   double height() const { return yhi - ylo; }
-  // Signed distance of (x, y) from wall w, positive inside (walls ordered as kWallNormal*).
-  double wall_distance(int w, double x, double y) const {
+  // Signed distance of (x, y) from wall w, positive inside (walls ordered as kWallNormal*),
+  // over a value type: the reference wall kernel (double) and the lane kernels (a SIMD
+  // batch) take the same difference.
+  template <class T>
+  T wall_distance(int w, T x, T y) const {
     switch (w) {
       case 0:
-        return x - xlo;
+        return x - T(xlo);
       case 1:
-        return xhi - x;
+        return T(xhi) - x;
       case 2:
-        return y - ylo;
+        return y - T(ylo);
       default:
-        return yhi - y;
+        return T(yhi) - y;
     }
   }
   // Length of wall w (the side it spans).

@@ -24,6 +24,9 @@ enum class IntegratorKind : std::uint8_t { Adams, Verlet };
 
 inline constexpr int kMaxAdamsOrder = 5;
 
+// Integrated quantities, in the order of IntegratorState arrays.
+enum Quantity { kX, kY, kTheta, kVx, kVy, kOmega, kNumQuantities };
+
 // AB coefficients b^m_j, m = 1..5 (row m-1), applied to f_n, f_{n-1}, ...
 inline constexpr double kAB[kMaxAdamsOrder][kMaxAdamsOrder] = {
     {1.0, 0, 0, 0, 0},

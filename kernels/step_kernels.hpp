@@ -8,6 +8,7 @@
 #include <type_traits>
 
 #include "kernels/contact_law.hpp"
+#include "kernels/element_loops.hpp"
 #include "kernels/integrators.hpp"
 #include "kernels/system.hpp"
 
@@ -131,144 +132,24 @@ inline bool observe_wall(const System& s, std::size_t i, int w, LawResult<double
   return with_variant(s.variant, [&]<class F>() { return eval_wall<false, F>(s, i, w, 0.0, out); });
 }
 
-// ---- velocity Verlet ----
+// ---- integrator loops ----
+// Written once over the value type in kernels/element_loops.hpp and shared with the lane
+// kernels; here over the full range of doubles, on a view of the system at the call.
+using ScalarLoops = ElementLoops<double>;
+
 inline void verlet_kick_drift(System& s, std::size_t i0, std::size_t i1) {
-  Particles& p = s.p;
-  const double dt = s.integ.dt, h = 0.5 * s.integ.dt;
-  const bool rot = s.variant.rotation;
-  for (std::size_t i = i0; i < i1; ++i) {
-    p.vx[i] = p.vx[i] + h * (p.fx[i] * p.inv_mass[i]);
-    p.vy[i] = p.vy[i] + h * (p.fy[i] * p.inv_mass[i]);
-    if (rot) p.omega[i] = p.omega[i] + h * (p.tq[i] * p.inv_inertia[i]);
-    p.x[i] = p.x[i] + dt * p.vx[i];
-    p.y[i] = p.y[i] + dt * p.vy[i];
-    if (rot) p.theta[i] = p.theta[i] + dt * p.omega[i];
-  }
+  ScalarLoops::verlet_kick_drift(make_view(s), i0, i1);
 }
-
-inline void verlet_kick(System& s, std::size_t i0, std::size_t i1) {
-  Particles& p = s.p;
-  const double h = 0.5 * s.integ.dt;
-  const bool rot = s.variant.rotation;
-  for (std::size_t i = i0; i < i1; ++i) {
-    p.vx[i] = p.vx[i] + h * (p.fx[i] * p.inv_mass[i]);
-    p.vy[i] = p.vy[i] + h * (p.fy[i] * p.inv_mass[i]);
-    if (rot) p.omega[i] = p.omega[i] + h * (p.tq[i] * p.inv_inertia[i]);
-  }
-}
-
-// ---- Adams-Bashforth-Moulton ----
-// The derivative f = (vx, vy, omega, ax, ay, alpha) of slot i at the current state.
-inline void derivative(const Particles& p, std::size_t i, double f[kNumQuantities]) {
-  f[kX] = p.vx[i];
-  f[kY] = p.vy[i];
-  f[kTheta] = p.omega[i];
-  f[kVx] = p.fx[i] * p.inv_mass[i];
-  f[kVy] = p.fy[i] * p.inv_mass[i];
-  f[kOmega] = p.tq[i] * p.inv_inertia[i];
-}
-
-inline double* state_array(Particles& p, int q) {
-  switch (q) {
-    case kX:
-      return p.x.data();
-    case kY:
-      return p.y.data();
-    case kTheta:
-      return p.theta.data();
-    case kVx:
-      return p.vx.data();
-    case kVy:
-      return p.vy.data();
-    default:
-      return p.omega.data();
-  }
-}
-
-// Without rotation (kernels/variant.hpp) theta and omega are left as they are.
-inline bool integrated(const System& s, int q) { return s.variant.rotation || (q != kTheta && q != kOmega); }
-
+inline void verlet_kick(System& s, std::size_t i0, std::size_t i1) { ScalarLoops::verlet_kick(make_view(s), i0, i1); }
 // Stores the derivative at the current state into ring slot `slot`.
 inline void adams_store(System& s, std::size_t i0, std::size_t i1, int slot) {
-  for (std::size_t i = i0; i < i1; ++i) {
-    double f[kNumQuantities];
-    derivative(s.p, i, f);
-    for (int q = 0; q < kNumQuantities; ++q)
-      if (integrated(s, q)) s.integ.hist[q][slot][i] = f[q];
-  }
+  ScalarLoops::adams_store(make_view(s), i0, i1, slot);
 }
-
-// Runs f.template operator()<M>() for the run-time order m (1..kMaxAdamsOrder), so the
-// loops over the history are unrolled (a run-time m made them 20x slower).
-template <class F>
-inline void with_order(int m, F&& f) {
-  switch (m) {
-    case 1:
-      f.template operator()<1>();
-      break;
-    case 2:
-      f.template operator()<2>();
-      break;
-    case 3:
-      f.template operator()<3>();
-      break;
-    case 4:
-      f.template operator()<4>();
-      break;
-    default:
-      f.template operator()<5>();
-      break;
-  }
-}
-
-// y0 <- y_n; y <- AB_m prediction.
 inline void adams_predict_range(System& s, std::size_t i0, std::size_t i1, int m) {
-  IntegratorState& in = s.integ;
-  with_order(m, [&]<int M>() {
-    for (int q = 0; q < kNumQuantities; ++q) {
-      if (!integrated(s, q)) continue;
-      double* y = state_array(s.p, q);
-      double* y0 = in.y0[q].data();
-      const double* h[M];
-      for (int j = 0; j < M; ++j) h[j] = in.hist[q][in.ring_slot(j)].data();
-      for (std::size_t i = i0; i < i1; ++i) {
-        double f[M];
-        for (int j = 0; j < M; ++j) f[j] = h[j][i];
-        y0[i] = y[i];
-        y[i] = adams_predict(M, in.dt, y[i], f);
-      }
-    }
-  });
+  ScalarLoops::adams_predict(make_view(s), i0, i1, m);
 }
-
-// y <- AM_{m+1} correction from y0, f_p (forces just evaluated at the predicted state) and
-// the m stored derivatives; then f_p is written into ring slot `new_slot`. Quantities run
-// in the order x, y, theta, vx, vy, omega, so the velocities that are the derivatives of
-// the positions are read before they are corrected.
 inline void adams_correct_range(System& s, std::size_t i0, std::size_t i1, int m, int new_slot) {
-  IntegratorState& in = s.integ;
-  Particles& p = s.p;
-  with_order(m, [&]<int M>() {
-    for (int q = 0; q < kNumQuantities; ++q) {
-      if (!integrated(s, q)) continue;
-      double* y = state_array(p, q);
-      const double* y0 = in.y0[q].data();
-      const double* h[M];
-      for (int j = 0; j < M; ++j) h[j] = in.hist[q][in.ring_slot(j)].data();
-      double* hn = in.hist[q][new_slot].data();
-      const double* vel = q == kX ? p.vx.data() : q == kY ? p.vy.data() : p.omega.data();
-      const double* force = q == kVx ? p.fx.data() : q == kVy ? p.fy.data() : p.tq.data();
-      const double* inv = q == kOmega ? p.inv_inertia.data() : p.inv_mass.data();
-      const bool is_position = q < kVx;
-      for (std::size_t i = i0; i < i1; ++i) {
-        const double fp = is_position ? vel[i] : force[i] * inv[i];
-        double f[M];
-        for (int j = 0; j < M; ++j) f[j] = h[j][i];
-        y[i] = adams_correct(M, in.dt, y0[i], fp, f);
-        hn[i] = fp;
-      }
-    }
-  });
+  ScalarLoops::adams_correct(make_view(s), i0, i1, m, new_slot);
 }
 
 }  // namespace jamdem::kernels

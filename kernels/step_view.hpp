@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "kernels/box.hpp"
 #include "kernels/contact_law.hpp"
 #include "kernels/integrators.hpp"
 
@@ -22,7 +23,7 @@ struct StepView {
   std::uint8_t* active;
   double* wall_ut[kNumWalls];
   std::uint8_t* wall_active[kNumWalls];
-  double xlo, xhi, ylo, yhi;
+  Box box;
   ContactParams law;
   // KernelVariant (kernels/variant.hpp): without friction the u^t pointers are null;
   // without rotation omega and theta are not integrated; without damping the contact kernels

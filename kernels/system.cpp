@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "kernels/element_loops.hpp"
 #include "kernels/step_view.hpp"
 
 namespace jamdem {
@@ -136,15 +137,10 @@ void restore_history(System& s) {
   ++s.nl.builds;
 }
 
+// NaN wins: it forces a rebuild, and the run's guard catches it.
 double max_displacement2(const System& s) {
-  double m = 0.0;
-  for (std::size_t i = 0; i < s.p.n; ++i) {
-    const double dx = s.p.x[i] - s.nl.x_ref[i], dy = s.p.y[i] - s.nl.y_ref[i];
-    const double d2 = dx * dx + dy * dy;
-    if (std::isnan(d2)) return d2;  // NaN wins: forces a rebuild, the run's guard catches it
-    if (d2 > m) m = d2;
-  }
-  return m;
+  return kernels::ElementLoops<double>::max_disp2(s.p.x.data(), s.p.y.data(), s.nl.x_ref.data(), s.nl.y_ref.data(), 0,
+                                                  s.p.n);
 }
 
 }  // namespace jamdem
@@ -176,10 +172,7 @@ StepView make_view(System& s) {
     v.wall_ut[w] = s.wall.ut[w].data();
     v.wall_active[w] = s.wall.active[w].data();
   }
-  v.xlo = s.box.xlo;
-  v.xhi = s.box.xhi;
-  v.ylo = s.box.ylo;
-  v.yhi = s.box.yhi;
+  v.box = s.box;
   v.law = s.law;
   v.friction = s.variant.friction;
   v.rotation = s.variant.rotation;

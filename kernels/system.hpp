@@ -16,9 +16,6 @@
 
 namespace jamdem {
 
-// Integrated quantities, in the order of IntegratorState arrays.
-enum Quantity { kX, kY, kTheta, kVx, kVy, kOmega, kNumQuantities };
-
 struct IntegratorState {
   IntegratorKind kind = IntegratorKind::Adams;
   int order = 3;  // Adams: number of stored derivatives m (1..5)

@@ -14,3 +14,22 @@ inline double sqrt(double a) { return std::sqrt(a); }
 inline double abs(double a) { return std::fabs(a); }
 
 }  // namespace jamdem::ops
+
+namespace jamdem {
+
+// Loads and stores of W consecutive values of a value type, for the loops written once over
+// it (kernels/element_loops.hpp); bits(m) is a mask as one bit per lane. For double, one
+// lane; the SIMD value types have theirs in backends/lanes/xsimd_traits.hpp.
+template <class T>
+struct Lanes;
+
+template <>
+struct Lanes<double> {
+  static constexpr int W = 1;
+  using Mask = bool;
+  static double load(const double* p) { return *p; }
+  static void store(double* p, double v) { *p = v; }
+  static unsigned bits(Mask m) { return m ? 1u : 0u; }
+};
+
+}  // namespace jamdem

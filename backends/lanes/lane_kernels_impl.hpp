@@ -6,6 +6,7 @@
 
 #include "backends/lanes/lane_kernels.hpp"
 #include "kernels/contact_law.hpp"
+#include "kernels/element_loops.hpp"
 #include "kernels/integrators.hpp"
 
 namespace jamdem::lanes {
@@ -15,18 +16,14 @@ namespace jamdem::lanes {
 template <class T>
 struct Traits;
 
+// Plain doubles: W, Mask, load, store and bits as in the kernels (kernels/value_ops.hpp).
 template <>
-struct Traits<double> {
-  static constexpr int W = 1;
-  using Mask = bool;
+struct Traits<double> : Lanes<double> {
   using Index = std::uint32_t;
-  static double load(const double* p) { return *p; }
-  static void store(double* p, double v) { *p = v; }
   static Index index(const std::uint32_t* idx) { return idx[0]; }
   static double gather(const double* base, Index i) { return base[i]; }
   static Mask first_lanes(std::size_t cnt) { return cnt > 0; }  // lanes [0, cnt) valid
   static Mask both(Mask a, Mask b) { return a && b; }
-  static unsigned bits(Mask m) { return m ? 1u : 0u; }
   // Compaction: the lanes set in `bits`, in lane order, to dst[0..popcount) (dst has W
   // entries of room; the other entries written are garbage).
   static void compress(double v, unsigned, double* dst) { *dst = v; }
@@ -348,7 +345,8 @@ struct Impl {
       const T x = L::load(v.x + i), y = L::load(v.y + i);
       const T d = F::polydisperse ? L::load(v.diameter + i) : T(v.d0);
       const T half_d = T(0.5) * d;
-      const T dist[kNumWalls] = {x - T(v.xlo), T(v.xhi) - x, y - T(v.ylo), T(v.yhi) - y};
+      const T dist[kNumWalls] = {v.box.wall_distance(0, x, y), v.box.wall_distance(1, x, y),
+                                 v.box.wall_distance(2, x, y), v.box.wall_distance(3, x, y)};
       Mask touch[kNumWalls];
       unsigned tbs[kNumWalls], any = 0;
       for (int wall = 0; wall < kNumWalls; ++wall) {
@@ -444,175 +442,24 @@ struct Impl {
     }
   }
 
-  // max over [i0, i1) of |r - r_ref|^2, NaN if any is NaN (a maximum has no order, so
-  // any grouping gives the same value).
+  // The integrator's element loops and the displacement since the list build are written
+  // once over the value type (kernels/element_loops.hpp) and shared with the reference.
+  using Loops = kernels::ElementLoops<T, L>;
   static double max_disp2(const StepView& v, const double* xr, const double* yr, std::size_t i0, std::size_t i1) {
-    using ops::select;
-    T m(0.0);
-    unsigned nan = 0;
-    std::size_t i = i0;
-    for (; i + W <= i1; i += W) {
-      const T dx = L::load(v.x + i) - L::load(xr + i), dy = L::load(v.y + i) - L::load(yr + i);
-      const T d2 = dx * dx + dy * dy;
-      nan |= L::bits(d2 != d2);
-      m = select(d2 > m, d2, m);
-    }
-    alignas(64) double lanes[W];
-    L::store(lanes, m);
-    double r = 0.0;
-    for (int l = 0; l < W; ++l) r = lanes[l] > r ? lanes[l] : r;
-    for (; i < i1; ++i) {
-      const double dx = v.x[i] - xr[i], dy = v.y[i] - yr[i];
-      const double d2 = dx * dx + dy * dy;
-      nan |= d2 != d2;
-      r = d2 > r ? d2 : r;
-    }
-    return nan ? __builtin_nan("") : r;
-  }
-
-  static void verlet_first(const StepView& v, std::size_t i0, std::size_t i1) {
-    const T dt(v.dt), h(0.5 * v.dt);
-    for (std::size_t i = i0; i < i1; i += W) {
-      const T vx = L::load(v.vx + i) + h * (L::load(v.fx + i) * L::load(v.inv_mass + i));
-      const T vy = L::load(v.vy + i) + h * (L::load(v.fy + i) * L::load(v.inv_mass + i));
-      L::store(v.vx + i, vx);
-      L::store(v.vy + i, vy);
-      L::store(v.x + i, L::load(v.x + i) + dt * vx);
-      L::store(v.y + i, L::load(v.y + i) + dt * vy);
-      if (v.rotation) {
-        const T w = L::load(v.omega + i) + h * (L::load(v.tq + i) * L::load(v.inv_inertia + i));
-        L::store(v.omega + i, w);
-        L::store(v.theta + i, L::load(v.theta + i) + dt * w);
-      }
-    }
-  }
-
-  static void verlet_second(const StepView& v, std::size_t i0, std::size_t i1) {
-    const T h(0.5 * v.dt);
-    for (std::size_t i = i0; i < i1; i += W) {
-      L::store(v.vx + i, L::load(v.vx + i) + h * (L::load(v.fx + i) * L::load(v.inv_mass + i)));
-      L::store(v.vy + i, L::load(v.vy + i) + h * (L::load(v.fy + i) * L::load(v.inv_mass + i)));
-      if (v.rotation)
-        L::store(v.omega + i, L::load(v.omega + i) + h * (L::load(v.tq + i) * L::load(v.inv_inertia + i)));
-    }
-  }
-
-  // Without rotation, theta and omega (quantities 2 and 5) are left as they are.
-  static bool integrated(const StepView& v, int q) { return v.rotation || (q != 2 && q != 5); }
-
-  // f = (vx, vy, omega, fx/m, fy/m, tq/I) at slot i, as in kernels::derivative.
-  static void derivative(const StepView& v, std::size_t i, T f[6]) {
-    f[0] = L::load(v.vx + i);
-    f[1] = L::load(v.vy + i);
-    f[2] = L::load(v.omega + i);
-    f[3] = L::load(v.fx + i) * L::load(v.inv_mass + i);
-    f[4] = L::load(v.fy + i) * L::load(v.inv_mass + i);
-    f[5] = L::load(v.tq + i) * L::load(v.inv_inertia + i);
-  }
-
-  static double* state(const StepView& v, int q) {
-    double* const a[6] = {v.x, v.y, v.theta, v.vx, v.vy, v.omega};
-    return a[q];
-  }
-
-  static int ring_slot(const StepView& v, int j) { return ((v.head - j) % v.order + v.order) % v.order; }
-
-  static void adams_store(const StepView& v, std::size_t i0, std::size_t i1, int slot) {
-    for (std::size_t i = i0; i < i1; i += W) {
-      T f[6];
-      derivative(v, i, f);
-      for (int q = 0; q < 6; ++q)
-        if (integrated(v, q)) L::store(v.hist[q][slot] + i, f[q]);
-    }
-  }
-
-  template <int M>
-  static void adams_predict_m(const StepView& v, std::size_t i0, std::size_t i1) {
-    for (int q = 0; q < 6; ++q) {
-      if (!integrated(v, q)) continue;
-      double* y = state(v, q);
-      double* y0 = v.y0[q];
-      const double* h[M];
-      for (int j = 0; j < M; ++j) h[j] = v.hist[q][ring_slot(v, j)];
-      for (std::size_t i = i0; i < i1; i += W) {
-        T f[M];
-        for (int j = 0; j < M; ++j) f[j] = L::load(h[j] + i);
-        const T yn = L::load(y + i);
-        L::store(y0 + i, yn);
-        L::store(y + i, jamdem::adams_predict(M, v.dt, yn, f));
-      }
-    }
-  }
-
-  // Quantities in the order x, y, theta, vx, vy, omega: position derivatives (velocities)
-  // are read before the velocities are corrected.
-  template <int M>
-  static void adams_correct_m(const StepView& v, std::size_t i0, std::size_t i1, int new_slot) {
-    for (int q = 0; q < 6; ++q) {
-      if (!integrated(v, q)) continue;
-      double* y = state(v, q);
-      const double* y0 = v.y0[q];
-      const double* h[M];
-      for (int j = 0; j < M; ++j) h[j] = v.hist[q][ring_slot(v, j)];
-      double* hn = v.hist[q][new_slot];
-      const double* vel = q == 0 ? v.vx : q == 1 ? v.vy : v.omega;
-      const double* force = q == 3 ? v.fx : q == 4 ? v.fy : v.tq;
-      const double* inv = q == 5 ? v.inv_inertia : v.inv_mass;
-      const bool is_position = q < 3;
-      for (std::size_t i = i0; i < i1; i += W) {
-        const T fp = is_position ? L::load(vel + i) : L::load(force + i) * L::load(inv + i);
-        T f[M];
-        for (int j = 0; j < M; ++j) f[j] = L::load(h[j] + i);
-        L::store(y + i, jamdem::adams_correct(M, v.dt, L::load(y0 + i), fp, f));
-        L::store(hn + i, fp);
-      }
-    }
-  }
-
-  static void adams_predict(const StepView& v, std::size_t i0, std::size_t i1, int m) {
-    switch (m) {
-      case 1:
-        adams_predict_m<1>(v, i0, i1);
-        break;
-      case 2:
-        adams_predict_m<2>(v, i0, i1);
-        break;
-      case 3:
-        adams_predict_m<3>(v, i0, i1);
-        break;
-      case 4:
-        adams_predict_m<4>(v, i0, i1);
-        break;
-      default:
-        adams_predict_m<5>(v, i0, i1);
-        break;
-    }
-  }
-
-  static void adams_correct(const StepView& v, std::size_t i0, std::size_t i1, int m, int new_slot) {
-    switch (m) {
-      case 1:
-        adams_correct_m<1>(v, i0, i1, new_slot);
-        break;
-      case 2:
-        adams_correct_m<2>(v, i0, i1, new_slot);
-        break;
-      case 3:
-        adams_correct_m<3>(v, i0, i1, new_slot);
-        break;
-      case 4:
-        adams_correct_m<4>(v, i0, i1, new_slot);
-        break;
-      default:
-        adams_correct_m<5>(v, i0, i1, new_slot);
-        break;
-    }
+    return Loops::max_disp2(v.x, v.y, xr, yr, i0, i1);
   }
 
   static LaneKernels table(const char* isa) {
-    return LaneKernels{
-        isa,           W, &pair_forces, &walls, &max_disp2, &verlet_first, &verlet_second, &adams_store, &adams_predict,
-        &adams_correct};
+    return LaneKernels{isa,
+                       W,
+                       &pair_forces,
+                       &walls,
+                       &max_disp2,
+                       &Loops::verlet_kick_drift,
+                       &Loops::verlet_kick,
+                       &Loops::adams_store,
+                       &Loops::adams_predict,
+                       &Loops::adams_correct};
   }
 };
 
