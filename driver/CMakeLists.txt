@@ -7,6 +7,9 @@ add_library(jamdem_driver
   scene/check.cpp
   scene/default_scene.cpp
   scene/scene.cpp
+  scene/scene_protocol.cpp
+  scene/scene_reader.cpp
+  scene/scene_sections.cpp
   scene/setup.cpp
   output/checkpoint.cpp
   output/hdf5_out.cpp

@@ -260,20 +260,11 @@ Throughput measure_throughput(Backend& backend, const System& sys, std::uint64_t
   return t;
 }
 
-int check_command(const CheckOptions& opt) {
-  Scene scene;
-  System sys;
-  std::unique_ptr<Backend> backend;
-  try {
-    scene = load_scene_or_default(opt.scene_path, opt.overrides);
-    if (!(opt.throughput > 0)) backend = make_backend(opt.backend, opt.threads);
-    build_system(scene, sys);
-  } catch (const std::exception& e) {
-    std::cerr << "jamdem: error: " << e.what() << "\n";
-    return 2;
-  }
+namespace {
+
+// The scene's disks, contact law and kernel variant: the head of `jamdem check`.
+void print_scene(const Scene& scene, const System& sys) {
   const auto diam = distinct_diameters(sys);
-  const SceneStability st = scene_stability(scene, sys);
   std::printf("jamdem check: %s\n", scene.origin.c_str());
   std::printf("  particles %zu, diameters", sys.p.n);
   for (double d : diam) std::printf(" %s", g(d, 6).c_str());
@@ -281,6 +272,10 @@ int check_command(const CheckOptions& opt) {
               scene.law.eta_n, scene.law.eta_t, scene.law.mu);
   std::printf("  kernel variant %s (run.kernel = \"%s\"; docs/ARCHITECTURE.md, \"Kernel variants\")\n",
               sys.variant.name().c_str(), scene.kernel.c_str());
+}
+
+// One row per contact type (pairs of sizes, disk on wall): the isolated contact's physics.
+void print_pairs(const Scene& scene, const SceneStability& st) {
   std::printf(
       "\n  contact        meff      zeta_n  restitution  contact time      steps/contact"
       "  zeta_t  tunnel speed\n");
@@ -295,6 +290,11 @@ int check_command(const CheckOptions& opt) {
       "  (zeta: damping ratio, > 1 overdamped; zeta_t: the tangential mode with rotation,"
       " meff/3, while sticking;\n   tunnel speed: head-on approach speed at which the"
       " centres meet (pairs) or the centre reaches the wall)\n");
+}
+
+// The collective modes (the bound for any packing, the reference packing) as multiples of
+// the stiffest isolated pair.
+void print_networks(const Scene& scene, const SceneStability& st) {
   double pair_n = 0, pair_t = 0;
   for (const auto& p : st.pairs) {
     pair_n = std::max(pair_n, p.normal.k_over_m / scene.law.kn);
@@ -314,6 +314,10 @@ int check_command(const CheckOptions& opt) {
         " with rotation %.4g (%.2f x)\n",
         "", st.reference.contacts, st.reference.mean_z, st.reference.lambda_n, st.reference.lambda_n / pair_n,
         st.reference.lambda_t, st.reference.lambda_t / pair_t);
+}
+
+// The critical time step of every integrator, this scene's marked.
+void print_limits(const Scene& scene, const SceneStability& st) {
   std::printf("\n  critical time step (linear stability of the stiffest mode; docs/stability.md)\n");
   std::printf("  integrator  dt_crit      dt/dt_crit  reference   stiffest mode (any packing)\n");
   for (std::size_t k = 0; k < st.limits.size(); ++k) {
@@ -324,7 +328,11 @@ int check_command(const CheckOptions& opt) {
                 l.dt_crit > 0 ? g(scene.dt / l.dt_crit, 3).c_str() : "inf", g(ref, 4).c_str(), l.mode.c_str(),
                 mine ? "   <- this scene" : "");
   }
-  // Projected cost.
+}
+
+// The particle-steps of the run and their time, at the stated throughput or at one
+// measured on the scene (backend is there when none was stated).
+void print_projection(const CheckOptions& opt, const Scene& scene, const System& sys, Backend* backend) {
   double rate = opt.throughput;
   std::string how = "stated";
   if (!(rate > 0) && sys.p.n > 0 && scene.steps > 0) {
@@ -344,6 +352,28 @@ int check_command(const CheckOptions& opt) {
     std::printf(", %.3g s at %.3g particle-steps/s (%s)\n", ps / rate, rate, how.c_str());
   else
     std::printf("\n");
+}
+
+}  // namespace
+
+int check_command(const CheckOptions& opt) {
+  Scene scene;
+  System sys;
+  std::unique_ptr<Backend> backend;
+  try {
+    scene = load_scene_or_default(opt.scene_path, opt.overrides);
+    if (!(opt.throughput > 0)) backend = make_backend(opt.backend, opt.threads);
+    build_system(scene, sys);
+  } catch (const std::exception& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return 2;
+  }
+  const SceneStability st = scene_stability(scene, sys);
+  print_scene(scene, sys);
+  print_pairs(scene, st);
+  print_networks(scene, st);
+  print_limits(scene, st);
+  print_projection(opt, scene, sys, backend.get());
   if (const auto msg = dt_refusal(scene, st)) {
     std::fprintf(stderr, "jamdem: %s: %s\n", opt.force ? "warning" : "error", msg->c_str());
     return opt.force ? 0 : 2;
