@@ -21,6 +21,9 @@ add_library(jamdem_driver
   sweep/sweep.cpp
   sweep/sweep_h5.cpp
   studies/accuracy.cpp
+  studies/accuracy_collisions.cpp
+  studies/accuracy_common.cpp
+  studies/accuracy_packings.cpp
   studies/divergence.cpp
   studies/figures.cpp
   cli/run.cpp)
