@@ -25,6 +25,7 @@ add_library(jamdem_driver
   studies/accuracy_common.cpp
   studies/accuracy_packings.cpp
   studies/divergence.cpp
+  studies/divergence_report.cpp
   studies/figures.cpp
   cli/run.cpp)
 target_link_libraries(jamdem_driver PUBLIC jamdem_backends toml11::toml11 hdf5::hdf5 Threads::Threads)

@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <bit>
-#include <cinttypes>
-#include <cstdio>
 #include <cstring>
 #include <numeric>
 #include <stdexcept>
@@ -213,79 +211,75 @@ class Collector {
   std::vector<Difference> list_;
 };
 
-// The scan of docs in divergence.hpp, in that order.
-std::vector<Difference> differences(const View& a, const View& b, std::size_t max_listed, std::size_t* count) {
-  Collector c(max_listed);
-  static const char* const box_names[4] = {"box.xlo", "box.xhi", "box.ylo", "box.yhi"};
-  for (int k = 0; k < 4; ++k) c.real(box_names[k], "box", 0, 0, a.box[k], b.box[k]);
+std::string particle_name(const View& v, std::uint32_t slot) { return "particle " + std::to_string(v.id[slot]); }
 
-  // Particles, matched by id.
+// Particles, matched by id: each one in only one copy is a difference; the slots of those in
+// both are returned as (slot in a, slot in b) in id order.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> match_particles(const View& a, const View& b, Collector& c) {
   const auto oa = slots_by_id(a), ob = slots_by_id(b);
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> both;  // (slot in a, slot in b) in id order
-  {
-    std::size_t i = 0, j = 0;
-    while (i < oa.size() || j < ob.size()) {
-      if (j == ob.size() || (i < oa.size() && a.id[oa[i]] < b.id[ob[j]])) {
-        c.integer("particle", "particle " + std::to_string(a.id[oa[i]]), a.id[oa[i]], 0, 1, 0);
-        ++i;
-      } else if (i == oa.size() || b.id[ob[j]] < a.id[oa[i]]) {
-        c.integer("particle", "particle " + std::to_string(b.id[ob[j]]), b.id[ob[j]], 0, 0, 1);
-        ++j;
-      } else {
-        both.emplace_back(oa[i++], ob[j++]);
-      }
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> both;
+  std::size_t i = 0, j = 0;
+  while (i < oa.size() || j < ob.size()) {
+    if (j == ob.size() || (i < oa.size() && a.id[oa[i]] < b.id[ob[j]])) {
+      c.integer("particle", particle_name(a, oa[i]), a.id[oa[i]], 0, 1, 0);
+      ++i;
+    } else if (i == oa.size() || b.id[ob[j]] < a.id[oa[i]]) {
+      c.integer("particle", particle_name(b, ob[j]), b.id[ob[j]], 0, 0, 1);
+      ++j;
+    } else {
+      both.emplace_back(oa[i++], ob[j++]);
     }
   }
-  auto pname = [&](std::uint32_t slot_a) { return "particle " + std::to_string(a.id[slot_a]); };
-  for (int k = 0; k < kFields; ++k)
-    for (auto [sa, sb] : both)
-      if (std::bit_cast<std::uint64_t>(a.f[k][sa]) != std::bit_cast<std::uint64_t>(b.f[k][sb]))
-        c.real(kFieldNames[k], pname(sa), a.id[sa], 0, a.f[k][sa], b.f[k][sb]);
+  return both;
+}
 
-  // Contacts (pairs and walls) by key.
-  {
-    const auto ca = contacts(a), cb = contacts(b);
-    std::size_t i = 0, j = 0;
-    while (i < ca.size() || j < cb.size()) {
-      if (j == cb.size() || (i < ca.size() && ca[i].first < cb[j].first)) {
-        c.integer("contact", contact_where(ca[i].first), static_cast<std::uint32_t>(ca[i].first >> 32), ca[i].first, 1,
-                  0);
-        ++i;
-      } else if (i == ca.size() || cb[j].first < ca[i].first) {
-        c.integer("contact", contact_where(cb[j].first), static_cast<std::uint32_t>(cb[j].first >> 32), cb[j].first, 0,
-                  1);
-        ++j;
-      } else {
-        if (ca[i].second != cb[j].second)
-          c.real("ut", contact_where(ca[i].first), static_cast<std::uint32_t>(ca[i].first >> 32), ca[i].first,
-                 std::bit_cast<double>(ca[i].second), std::bit_cast<double>(cb[j].second));
-        ++i, ++j;
-      }
+// Contacts (pairs and walls) by key: one in only one copy, or u^t differing.
+void compare_contacts(const View& a, const View& b, Collector& c) {
+  const auto ca = contacts(a), cb = contacts(b);
+  std::size_t i = 0, j = 0;
+  while (i < ca.size() || j < cb.size()) {
+    if (j == cb.size() || (i < ca.size() && ca[i].first < cb[j].first)) {
+      c.integer("contact", contact_where(ca[i].first), static_cast<std::uint32_t>(ca[i].first >> 32), ca[i].first, 1,
+                0);
+      ++i;
+    } else if (i == ca.size() || cb[j].first < ca[i].first) {
+      c.integer("contact", contact_where(cb[j].first), static_cast<std::uint32_t>(cb[j].first >> 32), cb[j].first, 0,
+                1);
+      ++j;
+    } else {
+      if (ca[i].second != cb[j].second)
+        c.real("ut", contact_where(ca[i].first), static_cast<std::uint32_t>(ca[i].first >> 32), ca[i].first,
+               std::bit_cast<double>(ca[i].second), std::bit_cast<double>(cb[j].second));
+      ++i, ++j;
     }
   }
+}
 
-  // Adams: y0 and the stored derivatives, by id.
-  if (a.adams && b.adams) {
-    c.integer("adams count", "integrator", 0, 0, static_cast<std::uint64_t>(a.count),
-              static_cast<std::uint64_t>(b.count));
-    const int m = std::min(a.count, b.count);
-    for (int q = 0; q < kNumQuantities; ++q) {
-      if (!a.integrated[q] || !b.integrated[q]) continue;
-      auto arr = [&](const char* what, const double* pa, const double* pb) {
-        const std::string field = std::string(what) + kQuantityNames[q];
-        for (auto [sa, sb] : both)
-          if (std::bit_cast<std::uint64_t>(pa[sa]) != std::bit_cast<std::uint64_t>(pb[sb]))
-            c.real(field, pname(sa), a.id[sa], 0, pa[sa], pb[sb]);
-      };
-      arr("y0.", a.y0[q], b.y0[q]);
-      for (int j = 0; j < m; ++j) {
-        const std::string what = j == 0 ? "f[n]." : "f[n-" + std::to_string(j) + "].";
-        arr(what.c_str(), a.hist[q][j], b.hist[q][j]);
-      }
+// Adams: the count of stored derivatives, then y0 and the derivatives of the particles in
+// both copies.
+void compare_adams(const View& a, const View& b, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& both,
+                   Collector& c) {
+  c.integer("adams count", "integrator", 0, 0, static_cast<std::uint64_t>(a.count),
+            static_cast<std::uint64_t>(b.count));
+  const int m = std::min(a.count, b.count);
+  for (int q = 0; q < kNumQuantities; ++q) {
+    if (!a.integrated[q] || !b.integrated[q]) continue;
+    auto arr = [&](const char* what, const double* pa, const double* pb) {
+      const std::string field = std::string(what) + kQuantityNames[q];
+      for (auto [sa, sb] : both)
+        if (std::bit_cast<std::uint64_t>(pa[sa]) != std::bit_cast<std::uint64_t>(pb[sb]))
+          c.real(field, particle_name(a, sa), a.id[sa], 0, pa[sa], pb[sb]);
+    };
+    arr("y0.", a.y0[q], b.y0[q]);
+    for (int j = 0; j < m; ++j) {
+      const std::string what = j == 0 ? "f[n]." : "f[n-" + std::to_string(j) + "].";
+      arr(what.c_str(), a.hist[q][j], b.hist[q][j]);
     }
   }
+}
 
-  // Structure: list builds, list entries (ordered id pairs), storage order.
+// Structure: list builds, list entries (ordered id pairs), storage order.
+void compare_structure(const View& a, const View& b, Collector& c) {
   c.integer("builds", "neighbour list", 0, 0, a.builds, b.builds);
   c.integer("list size", "neighbour list", 0, 0, a.np, b.np);
   for (std::size_t k = 0; k < std::min(a.np, b.np); ++k) {
@@ -301,7 +295,21 @@ std::vector<Difference> differences(const View& a, const View& b, std::size_t ma
   }
   for (std::size_t k = 0; k < std::min(a.n, b.n); ++k)
     c.integer("slot", "slot " + std::to_string(k), a.id[k], k, a.id[k], b.id[k]);
+}
 
+// The scan of docs in divergence.hpp, in that order.
+std::vector<Difference> differences(const View& a, const View& b, std::size_t max_listed, std::size_t* count) {
+  Collector c(max_listed);
+  static const char* const box_names[4] = {"box.xlo", "box.xhi", "box.ylo", "box.yhi"};
+  for (int k = 0; k < 4; ++k) c.real(box_names[k], "box", 0, 0, a.box[k], b.box[k]);
+  const auto both = match_particles(a, b, c);
+  for (int k = 0; k < kFields; ++k)
+    for (auto [sa, sb] : both)
+      if (std::bit_cast<std::uint64_t>(a.f[k][sa]) != std::bit_cast<std::uint64_t>(b.f[k][sb]))
+        c.real(kFieldNames[k], particle_name(a, sa), a.id[sa], 0, a.f[k][sa], b.f[k][sb]);
+  compare_contacts(a, b, c);
+  if (a.adams && b.adams) compare_adams(a, b, both, c);
+  compare_structure(a, b, c);
   if (count) *count = c.count();
   return c.take();
 }
@@ -362,12 +370,6 @@ class Checker final : public StepObserver {
   std::uint64_t step_ = 0;
   std::size_t next_ = 0;
 };
-
-std::string real_text(double v, std::uint64_t bits) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g  0x%016" PRIx64, v, bits);
-  return buf;
-}
 
 }  // namespace
 
@@ -447,51 +449,6 @@ Divergence find_divergence(const Scene& scene, const BackendSpec& a, const Backe
   System s;
   build_system(scene, s);
   return find_divergence(s, a, b, steps, opt);
-}
-
-std::string format_divergence(const Divergence& d) {
-  std::string out;
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "a = %s, b = %s; %zu particles, %s, kernel %s; compared %s\n", d.a.label().c_str(),
-                d.b.label().c_str(), d.particles, d.integrator.c_str(), d.kernel.c_str(),
-                d.every_phase ? "after every phase of every step" : "at the end of every step");
-  out += buf;
-  if (!d.found) {
-    std::snprintf(buf, sizeof buf, "no divergence in %" PRIu64 " steps\n", d.steps_done);
-    out += buf;
-  } else {
-    const Difference& f = d.first();
-    std::snprintf(buf, sizeof buf,
-                  "first divergence at step %" PRIu64 " (System::step %" PRIu64 " -> %" PRIu64
-                  "), after phase %s: %s, field %s\n",
-                  d.step, d.system_step, d.system_step + 1, d.phase.c_str(), f.where.c_str(), f.field.c_str());
-    out += buf;
-    const std::size_t w = std::max(d.a.label().size(), d.b.label().size());
-    auto value = [&](const Difference& x, bool first) {
-      if (x.real) return real_text(first ? x.a : x.b, first ? x.a_bits : x.b_bits);
-      return std::to_string(first ? x.a_bits : x.b_bits);
-    };
-    std::snprintf(buf, sizeof buf, "  a %-*s  %s\n", static_cast<int>(w), d.a.label().c_str(), value(f, true).c_str());
-    out += buf;
-    std::snprintf(buf, sizeof buf, "  b %-*s  %s\n", static_cast<int>(w), d.b.label().c_str(), value(f, false).c_str());
-    out += buf;
-    if (d.count == 1) {
-      out += "  no other value differs at this phase\n";
-    } else {
-      std::snprintf(buf, sizeof buf, "  %zu values differ at this phase; the first %zu:\n", d.count, d.listed.size());
-      out += buf;
-      for (const auto& x : d.listed) {
-        std::snprintf(buf, sizeof buf, "    %-10s %-24s a %s   b %s\n", x.field.c_str(), x.where.c_str(),
-                      value(x, true).c_str(), value(x, false).c_str());
-        out += buf;
-      }
-    }
-  }
-  std::snprintf(buf, sizeof buf, "state_hash after %" PRIu64 " steps: a %s, b %s%s\n", d.steps_done,
-                hash_hex(d.hash_a).c_str(), hash_hex(d.hash_b).c_str(),
-                d.found && d.hash_a == d.hash_b ? " (the hash leaves out forces and the Adams history)" : "");
-  out += buf;
-  return out;
 }
 
 }  // namespace jamdem

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -174,6 +175,124 @@ fs::path plot_script() {
 
 }  // namespace
 
+namespace {
+
+// Writes the profile's scenes and sweeps into dir and parses the sweeps as `jamdem sweep`
+// would; nothing on an error (printed).
+std::optional<std::vector<SweepSpec>> write_sweeps(const FiguresProfile& prof, const std::vector<SweepFile>& sweeps,
+                                                   const fs::path& dir) {
+  std::vector<SweepSpec> specs;
+  try {
+    for (const auto& [name, text] : scene_files(prof)) write_file(dir / name, text);
+    for (const auto& s : sweeps) {
+      write_file(dir / (s.name + ".toml"), s.text);
+      specs.push_back(parse_sweep(s.text, (dir / (s.name + ".toml")).string(), fs::absolute(dir).string()));
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+    return std::nullopt;
+  }
+  return specs;
+}
+
+// Prints the tasks of each sweep still to run and the projected run time, from this
+// machine's measured throughput; returns that time in seconds, nothing on an error (printed).
+std::optional<double> project(const FiguresProfile& prof, const std::vector<SweepSpec>& specs,
+                              const std::vector<SweepFile>& sweeps, const fs::path& dir, const FiguresOptions& opt) {
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int workers = opt.workers > 0 ? opt.workers : cores;
+  double rate = 0;
+  try {
+    rate = measure_throughput(prof, opt.backend);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+    return std::nullopt;
+  }
+  double total_ps = 0;
+  std::size_t pending = 0, all = 0;
+  std::printf(
+      "jamdem figures, profile %s: %d disks, strain rates %s, %d samples (p(phi)) and %d (moduli), "
+      "relaxations up to %d steps\n",
+      prof.name.c_str(), prof.count, list(prof.rates).c_str(), prof.samples_curves, prof.samples_moduli,
+      prof.max_relax_steps);
+  for (std::size_t k = 0; k < specs.size(); ++k) {
+    SweepPlan plan;
+    std::vector<std::size_t> todo;
+    try {
+      plan = plan_sweep(specs[k]);
+      todo = pending_tasks(plan, (dir / (sweeps[k].name + ".h5")).string());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+      return std::nullopt;
+    }
+    double ps = 0;
+    for (auto t : todo) ps += projected_particle_steps(plan.tasks[t].scene);
+    std::printf("  %-12s %4zu tasks, %4zu to run, %.3g particle-steps\n", sweeps[k].name.c_str(), plan.tasks.size(),
+                todo.size(), ps);
+    total_ps += ps;
+    pending += todo.size();
+    all += plan.tasks.size();
+  }
+  const double eff =
+      static_cast<double>(std::min<std::size_t>(static_cast<std::size_t>(workers), std::max<std::size_t>(pending, 1)));
+  const double projected = total_ps / (rate * eff);
+  std::printf(
+      "  projected run time %s: %.3g particle-steps at %.3g particle-steps/s per task (measured, "
+      "backend %s) x %d tasks at once\n",
+      fmt_seconds(projected).c_str(), total_ps, rate, opt.backend.c_str(), static_cast<int>(eff));
+  std::fflush(stdout);
+  return projected;
+}
+
+// Runs (or resumes) the sweeps: 0, 3 when a task failed, nothing when a sweep could not
+// run (printed).
+std::optional<int> run_sweeps(const std::vector<SweepSpec>& specs, const std::vector<SweepFile>& sweeps,
+                              const fs::path& dir, const FiguresOptions& opt, double projected) {
+  int status = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t k = 0; k < specs.size(); ++k) {
+    SweepOptions so;
+    so.out = (dir / (sweeps[k].name + ".h5")).string();
+    so.workers = opt.workers;
+    so.backend = opt.backend;
+    so.quiet = opt.quiet;
+    try {
+      const SweepResult r = run_sweep(specs[k], so);
+      if (r.failed() > 0) {
+        std::fprintf(stderr, "jamdem figures: %s: %zu of %zu tasks failed (see /summary/message)\n",
+                     sweeps[k].name.c_str(), r.failed(), r.tasks.size());
+        status = 3;
+      }
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+      return std::nullopt;
+    }
+  }
+  const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("  ran in %s (projected %s)\n", fmt_seconds(el).c_str(), fmt_seconds(projected).c_str());
+  return status;
+}
+
+// The figures and tables drawn by the script next to the binary from the result files in
+// dir: status as it was, or Exit::NoPlot when the script is missing or fails.
+int draw_figures(const fs::path& dir, int status) {
+  const fs::path script = plot_script();
+  if (!fs::exists(script) || !fs::exists("/usr/bin/python3")) {
+    std::fprintf(stderr, "jamdem: error: no figures: needs /usr/bin/python3 and %s (the sweep results are written)\n",
+                 script.c_str());
+    return code(Exit::NoPlot);
+  }
+  const std::vector<std::string> argv{"/usr/bin/python3", script.string(), dir.string()};
+  if (!run_child(argv).ok()) {
+    std::fprintf(stderr, "jamdem: error: the plot script failed: %s (the sweep results are written)\n",
+                 shell_quoted(argv).c_str());
+    return code(Exit::NoPlot);
+  }
+  return status;
+}
+
+}  // namespace
+
 int figures_command(const FiguresOptions& opt) {
   FiguresProfile prof;
   try {
@@ -192,96 +311,16 @@ int figures_command(const FiguresOptions& opt) {
   const auto sweeps = sweep_files(prof);
   int status = 0;
   if (!opt.plot_only) {
-    std::vector<SweepSpec> specs;
-    try {
-      for (const auto& [name, text] : scene_files(prof)) write_file(dir / name, text);
-      for (const auto& s : sweep_files(prof)) {
-        write_file(dir / (s.name + ".toml"), s.text);
-        specs.push_back(parse_sweep(s.text, (dir / (s.name + ".toml")).string(), fs::absolute(dir).string()));
-      }
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "jamdem: error: %s\n", e.what());
-      return 2;
-    }
-    // the projection, from this machine's measured throughput
-    const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-    const int workers = opt.workers > 0 ? opt.workers : cores;
-    double rate = 0;
-    try {
-      rate = measure_throughput(prof, opt.backend);
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "jamdem: error: %s\n", e.what());
-      return 2;
-    }
-    double total_ps = 0;
-    std::size_t pending = 0, all = 0;
-    std::printf(
-        "jamdem figures, profile %s: %d disks, strain rates %s, %d samples (p(phi)) and %d (moduli), "
-        "relaxations up to %d steps\n",
-        prof.name.c_str(), prof.count, list(prof.rates).c_str(), prof.samples_curves, prof.samples_moduli,
-        prof.max_relax_steps);
-    for (std::size_t k = 0; k < specs.size(); ++k) {
-      SweepPlan plan;
-      std::vector<std::size_t> todo;
-      try {
-        plan = plan_sweep(specs[k]);
-        todo = pending_tasks(plan, (dir / (sweeps[k].name + ".h5")).string());
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "jamdem: error: %s\n", e.what());
-        return 2;
-      }
-      double ps = 0;
-      for (auto t : todo) ps += projected_particle_steps(plan.tasks[t].scene);
-      std::printf("  %-12s %4zu tasks, %4zu to run, %.3g particle-steps\n", sweeps[k].name.c_str(), plan.tasks.size(),
-                  todo.size(), ps);
-      total_ps += ps;
-      pending += todo.size();
-      all += plan.tasks.size();
-    }
-    const double eff = static_cast<double>(
-        std::min<std::size_t>(static_cast<std::size_t>(workers), std::max<std::size_t>(pending, 1)));
-    const double projected = total_ps / (rate * eff);
-    std::printf(
-        "  projected run time %s: %.3g particle-steps at %.3g particle-steps/s per task (measured, "
-        "backend %s) x %d tasks at once\n",
-        fmt_seconds(projected).c_str(), total_ps, rate, opt.backend.c_str(), static_cast<int>(eff));
-    std::fflush(stdout);
+    const auto specs = write_sweeps(prof, sweeps, dir);
+    if (!specs) return 2;
+    const auto projected = project(prof, *specs, sweeps, dir, opt);
+    if (!projected) return 2;
     if (opt.dry_run) return 0;
-    const auto t0 = std::chrono::steady_clock::now();
-    for (std::size_t k = 0; k < specs.size(); ++k) {
-      SweepOptions so;
-      so.out = (dir / (sweeps[k].name + ".h5")).string();
-      so.workers = opt.workers;
-      so.backend = opt.backend;
-      so.quiet = opt.quiet;
-      try {
-        const SweepResult r = run_sweep(specs[k], so);
-        if (r.failed() > 0) {
-          std::fprintf(stderr, "jamdem figures: %s: %zu of %zu tasks failed (see /summary/message)\n",
-                       sweeps[k].name.c_str(), r.failed(), r.tasks.size());
-          status = 3;
-        }
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "jamdem: error: %s\n", e.what());
-        return 2;
-      }
-    }
-    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("  ran in %s (projected %s)\n", fmt_seconds(el).c_str(), fmt_seconds(projected).c_str());
+    const auto ran = run_sweeps(*specs, sweeps, dir, opt, *projected);
+    if (!ran) return 2;
+    status = *ran;
   }
-  const fs::path script = plot_script();
-  if (!fs::exists(script) || !fs::exists("/usr/bin/python3")) {
-    std::fprintf(stderr, "jamdem: error: no figures: needs /usr/bin/python3 and %s (the sweep results are written)\n",
-                 script.c_str());
-    return code(Exit::NoPlot);
-  }
-  const std::vector<std::string> argv{"/usr/bin/python3", script.string(), dir.string()};
-  if (!run_child(argv).ok()) {
-    std::fprintf(stderr, "jamdem: error: the plot script failed: %s (the sweep results are written)\n",
-                 shell_quoted(argv).c_str());
-    return code(Exit::NoPlot);
-  }
-  return status;
+  return draw_figures(dir, status);
 }
 
 }  // namespace jamdem
