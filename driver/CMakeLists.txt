@@ -7,6 +7,9 @@ add_library(jamdem_driver
   scene/check.cpp
   scene/default_scene.cpp
   scene/scene.cpp
+  scene/scene_protocol.cpp
+  scene/scene_reader.cpp
+  scene/scene_sections.cpp
   scene/setup.cpp
   output/checkpoint.cpp
   output/checkpoint_file.cpp
@@ -36,7 +39,11 @@ add_library(jamdem_driver
   sweep/sweep_task.cpp
   sweep/sweep_results.cpp
   studies/accuracy.cpp
+  studies/accuracy_collisions.cpp
+  studies/accuracy_common.cpp
+  studies/accuracy_packings.cpp
   studies/divergence.cpp
+  studies/divergence_report.cpp
   studies/figures.cpp
   cli/run.cpp
   cli/run_report.cpp)
