@@ -33,6 +33,7 @@ add_library(jamdem_driver
   protocol/relaxed_quantities.cpp
   protocol/result_io.cpp
   sweep/sweep.cpp
+  sweep/sweep_bytes.cpp
   sweep/sweep_h5.cpp
   sweep/sweep_plan.cpp
   sweep/sweep_spec.cpp

@@ -87,7 +87,7 @@ TEST(InputScene, WrongTypes) {
 }
 
 // BUG (reported, not fixed here): docs/scenes.md promises the allowed range for a wrong
-// type too, but Reader::real / Reader::integer (driver/scene/scene.cpp) only say "expected a
+// type too, but Reader::real / Reader::integer (driver/scene/scene_reader.cpp) only say "expected a
 // number, got string". Enable when fixed.
 TEST(InputScene, WrongTypeMessagesNameTheAllowedRange) {
   expect_all(scene_error("[run]\ndt = \"fast\"\n"), {"bad.toml:2", "run.dt", "(0, inf)"});

@@ -157,37 +157,52 @@ std::string task_group(std::size_t t) {
   return b;
 }
 
-void write_contents(hid_t f, const SweepResult& r) {
-  const SweepSpec& sp = r.spec;
-  const std::size_t n = r.tasks.size();
-  put_attr(f, "format", std::string(kFormat));
-  put_attr(f, "schema_version", kSweepSchema);
-  put_attr(f, "engine", std::string("jamdem " JAMDEM_VERSION));
-  put_attr(f, "identity", r.identity);
-  put_attr(f, "tasks_total", static_cast<std::int64_t>(n));
-  put_attr(f, "tasks_done", static_cast<std::int64_t>(r.done()));
-  put_attr(f, "status", std::string(r.done() == n ? "complete" : "partial"));
+// /sweep: the definition, the base scene and the grid's axes.
+void write_sweep_group(hid_t f, const SweepSpec& sp) {
+  Handle g(make_group(f, "sweep"), H5Gclose, "create group /sweep");
+  put_strings_untracked(g, "definition", {sp.definition()}, true);
+  put_strings_untracked(g, "scene", {sp.scene_text}, true);
+  std::vector<std::string> keys;
+  for (const auto& a : sp.axes) keys.push_back(a.key);
+  put_strings_untracked(g, "keys", keys);
+  put_attr(g, "samples", static_cast<std::int64_t>(sp.samples));
+  put_attr(g, "points", static_cast<std::int64_t>(sp.points()));
+  Handle ax(make_group(g, "axes"), H5Gclose, "create group /sweep/axes");
+  for (const auto& a : sp.axes) {
+    if (a.type == GridAxis::Type::Real)
+      put_untracked(ax, a.key, a.reals);
+    else if (a.type == GridAxis::Type::Integer || a.type == GridAxis::Type::Boolean)
+      put_untracked(ax, a.key, a.integers);
+    else
+      put_strings_untracked(ax, a.key, a.strings);
+  }
+}
 
-  {
-    Handle g(make_group(f, "sweep"), H5Gclose, "create group /sweep");
-    put_strings_untracked(g, "definition", {sp.definition()}, true);
-    put_strings_untracked(g, "scene", {sp.scene_text}, true);
-    std::vector<std::string> keys;
-    for (const auto& a : sp.axes) keys.push_back(a.key);
-    put_strings_untracked(g, "keys", keys);
-    put_attr(g, "samples", static_cast<std::int64_t>(sp.samples));
-    put_attr(g, "points", static_cast<std::int64_t>(sp.points()));
-    Handle ax(make_group(g, "axes"), H5Gclose, "create group /sweep/axes");
-    for (const auto& a : sp.axes) {
-      if (a.type == GridAxis::Type::Real)
-        put_untracked(ax, a.key, a.reals);
-      else if (a.type == GridAxis::Type::Integer || a.type == GridAxis::Type::Boolean)
-        put_untracked(ax, a.key, a.integers);
-      else
-        put_strings_untracked(ax, a.key, a.strings);
+// One /summary column per grid axis: each task's value on it.
+void put_axis_columns(hid_t s, const SweepSpec& sp, const std::vector<std::vector<std::size_t>>& levels) {
+  const std::size_t n = levels.size();
+  for (std::size_t a = 0; a < sp.axes.size(); ++a) {
+    const GridAxis& ax = sp.axes[a];
+    if (ax.type == GridAxis::Type::Real) {
+      std::vector<double> v;
+      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.reals[levels[t][a]]);
+      put_untracked(s, ax.key, v);
+    } else if (ax.type == GridAxis::Type::Integer || ax.type == GridAxis::Type::Boolean) {
+      std::vector<std::int64_t> v;
+      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.integers[levels[t][a]]);
+      put_untracked(s, ax.key, v);
+    } else {
+      std::vector<std::string> v;
+      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.strings[levels[t][a]]);
+      put_strings_untracked(s, ax.key, v);
     }
   }
+}
 
+// /summary: a row per task (its point, sample, seed, grid values, status and results).
+void write_summary(hid_t f, const SweepResult& r) {
+  const SweepSpec& sp = r.spec;
+  const std::size_t n = r.tasks.size();
   Handle s(make_group(f, "summary"), H5Gclose, "create group /summary");
   std::vector<std::int64_t> task(n), point(n), sample(n), seed(n);
   std::vector<std::string> set(n), status(n), message(n), hash(n);
@@ -210,28 +225,17 @@ void write_contents(hid_t f, const SweepResult& r) {
   put_untracked(s, "point", point);
   put_untracked(s, "sample", sample);
   put_untracked(s, "seed", seed);
-  for (std::size_t a = 0; a < sp.axes.size(); ++a) {
-    const GridAxis& ax = sp.axes[a];
-    if (ax.type == GridAxis::Type::Real) {
-      std::vector<double> v;
-      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.reals[levels[t][a]]);
-      put_untracked(s, ax.key, v);
-    } else if (ax.type == GridAxis::Type::Integer || ax.type == GridAxis::Type::Boolean) {
-      std::vector<std::int64_t> v;
-      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.integers[levels[t][a]]);
-      put_untracked(s, ax.key, v);
-    } else {
-      std::vector<std::string> v;
-      for (std::size_t t = 0; t < n; ++t) v.push_back(ax.strings[levels[t][a]]);
-      put_strings_untracked(s, ax.key, v);
-    }
-  }
+  put_axis_columns(s, sp, levels);
   put_strings_untracked(s, "set", set);
   put_strings_untracked(s, "status", status);
   put_strings_untracked(s, "message", message);
   put_rows(s, r.tasks);
   put_strings_untracked(s, "state_hash", hash);
+}
 
+// /tasks/<t>: the p(phi) points and biaxial increments of each finished task.
+void write_task_groups(hid_t f, const SweepResult& r) {
+  const std::size_t n = r.tasks.size();
   Handle tg(make_group(f, "tasks"), H5Gclose, "create group /tasks");
   for (std::size_t t = 0; t < n; ++t) {
     const TaskResult& tr = r.tasks[t];
@@ -246,7 +250,11 @@ void write_contents(hid_t f, const SweepResult& r) {
       put_rows(b, tr.biaxial);
     }
   }
+}
 
+// /timing: what the runs took (not part of the result: equal results differ here).
+void write_timing(hid_t f, const SweepResult& r) {
+  const std::size_t n = r.tasks.size();
   Handle tm(make_group(f, "timing"), H5Gclose, "create group /timing");
   std::vector<double> wall(n), cpu(n), tcpu(n);
   std::vector<std::int64_t> threads(n), resumes(n), resumed_from(n), checkpoints(n);
@@ -270,6 +278,21 @@ void write_contents(hid_t f, const SweepResult& r) {
   put_untracked(tm, "resumes", resumes);
   put_untracked(tm, "resumed_from", resumed_from);
   put_untracked(tm, "checkpoints", checkpoints);
+}
+
+void write_contents(hid_t f, const SweepResult& r) {
+  const std::size_t n = r.tasks.size();
+  put_attr(f, "format", std::string(kFormat));
+  put_attr(f, "schema_version", kSweepSchema);
+  put_attr(f, "engine", std::string("jamdem " JAMDEM_VERSION));
+  put_attr(f, "identity", r.identity);
+  put_attr(f, "tasks_total", static_cast<std::int64_t>(n));
+  put_attr(f, "tasks_done", static_cast<std::int64_t>(r.done()));
+  put_attr(f, "status", std::string(r.done() == n ? "complete" : "partial"));
+  write_sweep_group(f, r.spec);
+  write_summary(f, r);
+  write_task_groups(f, r);
+  write_timing(f, r);
 }
 
 }  // namespace
@@ -417,110 +440,6 @@ std::map<std::string, std::string> h5_dataset_contents(const std::string& path, 
   if (H5Lvisit(f, H5_INDEX_NAME, H5_ITER_INC, visit_link, &v) < 0)
     throw std::runtime_error(path + ": " + (v.error.empty() ? "cannot visit its objects" : v.error));
   return v.out;
-}
-
-// ---------------------------------------------------------------------------------------
-// Bytes (MPI)
-
-namespace {
-
-struct Out {
-  std::string b;
-  template <class T>
-  void pod(T x) {
-    b.append(reinterpret_cast<const char*>(&x), sizeof x);
-  }
-  void str(const std::string& s) {
-    pod<std::uint64_t>(s.size());
-    b += s;
-  }
-};
-
-struct In {
-  const std::string& b;
-  std::size_t at = 0;
-  template <class T>
-  T pod() {
-    if (at + sizeof(T) > b.size()) throw std::runtime_error("a task result message is cut short");
-    T x;
-    std::memcpy(&x, b.data() + at, sizeof x);
-    at += sizeof x;
-    return x;
-  }
-  std::string str() {
-    const auto n = pod<std::uint64_t>();
-    if (at + n > b.size()) throw std::runtime_error("a task result message is cut short");
-    std::string s = b.substr(at, n);
-    at += n;
-    return s;
-  }
-};
-
-template <class Row>
-void out_row(Out& o, const Row& r) {
-  for (const auto& c : columns<Row>()) {
-    if (c.integral)
-      o.pod(c.integer(r));
-    else
-      o.pod(c.real(r));
-  }
-}
-template <class Row>
-void in_row(In& in, Row& r) {
-  for (const auto& c : columns<Row>()) {
-    if (c.integral)
-      c.integer(r) = in.pod<std::int64_t>();
-    else
-      c.real(r) = in.pod<double>();
-  }
-}
-
-}  // namespace
-
-std::string serialize_task(std::size_t index, const TaskResult& r) {
-  Out o;
-  o.pod<std::uint32_t>(0x4a535732);  // "JSW2"
-  o.pod<std::uint64_t>(index);
-  o.pod<std::int32_t>(static_cast<std::int32_t>(r.status));
-  o.str(r.message);
-  o.str(r.state_hash);
-  o.str(r.worker);
-  o.pod(r.wall_seconds);
-  o.pod(r.thread_cpu_seconds);
-  o.pod(r.threads);
-  o.pod(r.resumes);
-  o.pod(r.resumed_from);
-  o.pod(r.checkpoints);
-  out_row(o, r);
-  o.pod<std::uint64_t>(r.curve.size());
-  for (const auto& c : r.curve) out_row(o, c);
-  o.pod<std::uint64_t>(r.biaxial.size());
-  for (const auto& b : r.biaxial) out_row(o, b);
-  return o.b;
-}
-
-std::size_t deserialize_task(const std::string& bytes, TaskResult& r) {
-  In in{bytes};
-  if (in.pod<std::uint32_t>() != 0x4a535732) throw std::runtime_error("not a task result message");
-  const auto index = in.pod<std::uint64_t>();
-  r = TaskResult{};
-  r.status = static_cast<TaskStatus>(in.pod<std::int32_t>());
-  r.message = in.str();
-  r.state_hash = in.str();
-  r.worker = in.str();
-  r.wall_seconds = in.pod<double>();
-  r.thread_cpu_seconds = in.pod<double>();
-  r.threads = in.pod<std::int64_t>();
-  r.resumes = in.pod<std::int64_t>();
-  r.resumed_from = in.pod<std::int64_t>();
-  r.checkpoints = in.pod<std::int64_t>();
-  in_row(in, r);
-  r.curve.resize(in.pod<std::uint64_t>());
-  for (auto& c : r.curve) in_row(in, c);
-  r.biaxial.resize(in.pod<std::uint64_t>());
-  for (auto& b : r.biaxial) in_row(in, b);
-  if (in.at != bytes.size()) throw std::runtime_error("a task result message has trailing bytes");
-  return static_cast<std::size_t>(index);
 }
 
 }  // namespace jamdem
