@@ -7,7 +7,8 @@
 namespace jamdem {
 
 std::unique_ptr<Backend> make_scalar_backend();
-std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const LaneKernels& k, int threads);
+std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const LaneKernels& k, int threads,
+                                               const BackendOptions& options);
 
 void Backend::rebuild(System& s) {
   if (s.p.n == 0) {
@@ -151,7 +152,7 @@ std::vector<BackendInfo> list_backends() {
   };
 }
 
-std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads) {
+std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads, const BackendOptions& options) {
   if (threads < 1)
     throw std::invalid_argument("the thread count must be at least 1 (it is " + std::to_string(threads) + ")");
   const auto colon = full_name.find(':');
@@ -164,22 +165,22 @@ std::unique_ptr<Backend> make_backend(const std::string& full_name, int threads)
   };
   if (name == "auto" && isa.empty()) {
     const bool simd_runs = kHaveSimd && (cpu_has_avx2() || cpu_has_avx512());
-    if (threads == 1) return make_backend(simd_runs ? "simd" : "scalar", 1);
-    return make_backend(simd_runs ? "omp-simd" : "omp", threads);
+    if (threads == 1) return make_backend(simd_runs ? "simd" : "scalar", 1, options);
+    return make_backend(simd_runs ? "omp-simd" : "omp", threads, options);
   }
   if (name == "scalar" && isa.empty()) {
     one_thread("omp");
     return make_scalar_backend();
   }
-  if (name == "omp" && isa.empty()) return make_parallel_backend(full_name, lane_kernels_scalar(), threads);
+  if (name == "omp" && isa.empty()) return make_parallel_backend(full_name, lane_kernels_scalar(), threads, options);
   if (name == "simd") {
     one_thread("omp-simd");
     const LaneKernels& k = simd_lanes(isa);
-    return make_parallel_backend(std::string("simd:") + k.isa, k, 1);
+    return make_parallel_backend(std::string("simd:") + k.isa, k, 1, options);
   }
   if (name == "omp-simd") {
     const LaneKernels& k = simd_lanes(isa);
-    return make_parallel_backend(std::string("omp-simd:") + k.isa, k, threads);
+    return make_parallel_backend(std::string("omp-simd:") + k.isa, k, threads, options);
   }
   std::string known;
   for (const auto& b : list_backends()) known += "\n  " + b.name + (b.compiled ? "" : " (not compiled in)");

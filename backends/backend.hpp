@@ -80,12 +80,22 @@ struct BackendInfo {
   std::string note;
 };
 
+// How a backend schedules its work; never what it computes (every option gives the same
+// bits).
+struct BackendOptions {
+  // Threaded backends run ranges shorter than this many elements on the calling thread: an
+  // OpenMP region costs a few microseconds, more than a small range's work (at N = 1000 two
+  // threads were slower than one). 0 splits every range, so that the threaded code paths
+  // run on systems of a few disks (the tests).
+  std::size_t parallel_min = 8192;
+};
+
 // Registry: every backend this build knows, compiled in or not.
 std::vector<BackendInfo> list_backends();
 // Names: scalar, omp, simd, omp-simd; simd and omp-simd accept ":avx2" or ":avx512" to
 // force the instruction set (default: the best this CPU runs). Throws
 // std::invalid_argument with the list of backends on an unknown name, a CPU that lacks
 // the instruction set, or an unsupported thread count.
-std::unique_ptr<Backend> make_backend(const std::string& name, int threads);
+std::unique_ptr<Backend> make_backend(const std::string& name, int threads, const BackendOptions& options = {});
 
 }  // namespace jamdem

@@ -10,7 +10,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cstdlib>
 #include <stdexcept>
 
 #include "backends/backend.hpp"
@@ -23,8 +22,8 @@ namespace {
 
 class ParallelBackend final : public Backend {
  public:
-  ParallelBackend(std::string name, const LaneKernels& k, int threads)
-      : name_(std::move(name)), k_(k), nt_(threads), min_parallel_(min_parallel_from_env()) {}
+  ParallelBackend(std::string name, const LaneKernels& k, int threads, const BackendOptions& options)
+      : name_(std::move(name)), k_(k), nt_(threads), min_parallel_(options.parallel_min) {}
 
   std::string name() const override { return name_; }
   int threads() const override { return nt_; }
@@ -33,14 +32,8 @@ class ParallelBackend final : public Backend {
 
  protected:
   // Splits [0, n) into blocks starting on multiples of kPadLanes and runs f(b, e) on them.
-  // Ranges shorter than this run on the calling thread: an OpenMP region costs a few
-  // microseconds, more than a small range's work (at N = 1000, two threads were slower than
-  // one). Only the schedule changes, never the bits. JAMDEM_PARALLEL_MIN overrides it
-  // (the tests set 0 so that small systems exercise the threaded paths).
-  static std::size_t min_parallel_from_env() {
-    if (const char* e = std::getenv("JAMDEM_PARALLEL_MIN")) return std::strtoull(e, nullptr, 10);
-    return 8192;
-  }
+  // Ranges shorter than BackendOptions::parallel_min run on the calling thread; only the
+  // schedule changes, never the bits.
   bool parallel(std::size_t n) const { return nt_ > 1 && n >= min_parallel_; }
 
   template <class F>
@@ -298,8 +291,9 @@ class ParallelBackend final : public Backend {
 
 }  // namespace
 
-std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const LaneKernels& k, int threads) {
-  return std::make_unique<ParallelBackend>(name, k, threads);
+std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const LaneKernels& k, int threads,
+                                               const BackendOptions& options) {
+  return std::make_unique<ParallelBackend>(name, k, threads, options);
 }
 
 }  // namespace jamdem

@@ -74,6 +74,12 @@ int main(int argc, char** argv) {
   app.add_option("--a", a_text, "Backend of copy a: NAME[:THREADS], e.g. scalar, omp:2, simd:avx2, omp-simd:avx512:3")
       ->required();
   app.add_option("--b", b_text, "Backend of copy b, as --a")->required();
+  std::size_t parallel_min = jamdem::BackendOptions{}.parallel_min;
+  app.add_option("--parallel-min", parallel_min,
+                 "Threaded backends run ranges shorter than N elements on one thread; 0 splits every range (the "
+                 "schedule only, never the bits)")
+      ->type_name("N")
+      ->capture_default_str();
   auto* steps_opt = app.add_option("--steps", steps, "Steps to compare (default: the scene's run.steps)")
                         ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 62) & jamdem::cli::kFinite);
   app.add_flag("--end-of-step", end_only, "Compare only at the end of each step (faster; the phase is not named)");
@@ -102,6 +108,7 @@ int main(int argc, char** argv) {
   try {
     a = jamdem::parse_backend_spec(a_text);
     b = jamdem::parse_backend_spec(b_text);
+    a.parallel_min = b.parallel_min = parallel_min;
     const jamdem::Scene scene = jamdem::load_scene_or_default(scene_path, overrides);
     if (steps_opt->count() == 0) steps = scene.steps;
     jamdem::build_system(scene, sys);

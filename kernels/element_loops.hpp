@@ -105,33 +105,32 @@ struct ElementLoops {
 
   // ---- Adams-Bashforth-Moulton ----
   // Without rotation (kernels/variant.hpp) theta and omega are left as they are.
-  static bool integrated(const StepView& v, int q) { return v.rotation || (q != kTheta && q != kOmega); }
+  static bool integrated(const StepView& v, int q) { return v.rotation || !kQuantityArrays[q].rotational; }
 
-  // The derivative f = (vx, vy, omega, fx/m, fy/m, tq/I) at slot i.
-  static void derivative(const StepView& v, std::size_t i, T f[kNumQuantities]) {
-    f[kX] = L::load(v.vx + i);
-    f[kY] = L::load(v.vy + i);
-    f[kTheta] = L::load(v.omega + i);
-    f[kVx] = L::load(v.fx + i) * L::load(v.inv_mass + i);
-    f[kVy] = L::load(v.fy + i) * L::load(v.inv_mass + i);
-    f[kOmega] = L::load(v.tq + i) * L::load(v.inv_inertia + i);
+  // The arrays of quantity q in v: the quantity, and rate and inv of its derivative.
+  struct Arrays {
+    double* value;
+    const double* rate;
+    const double* inv;  // null: the derivative is rate itself
+  };
+  static Arrays arrays(const StepView& v, int q) {
+    const QuantityArrays& a = kQuantityArrays[q];
+    return Arrays{v.*a.value, v.*a.rate, a.inv ? v.*a.inv : nullptr};
   }
-
-  static double* state(const StepView& v, int q) {
-    double* const a[kNumQuantities] = {v.x, v.y, v.theta, v.vx, v.vy, v.omega};
-    return a[q];
+  // The derivative of quantity q at slot i: vx, vy, omega, fx/m, fy/m or tq/I.
+  static T derivative(const Arrays& a, std::size_t i) {
+    return a.inv ? L::load(a.rate + i) * L::load(a.inv + i) : L::load(a.rate + i);
   }
 
   static int ring_slot(const StepView& v, int j) { return ((v.head - j) % v.order + v.order) % v.order; }  // f_{n-j}
 
   // Stores the derivative at the current state into ring slot `slot`.
   static void adams_store(const StepView& v, std::size_t i0, std::size_t i1, int slot) {
-    for (std::size_t i = i0; i < i1; i += W) {
-      T f[kNumQuantities];
-      derivative(v, i, f);
+    Arrays a[kNumQuantities];
+    for (int q = 0; q < kNumQuantities; ++q) a[q] = arrays(v, q);
+    for (std::size_t i = i0; i < i1; i += W)
       for (int q = 0; q < kNumQuantities; ++q)
-        if (integrated(v, q)) L::store(v.hist[q][slot] + i, f[q]);
-    }
+        if (integrated(v, q)) L::store(v.hist[q][slot] + i, derivative(a[q], i));
   }
 
   // y0 <- y_n; y <- AB_m prediction.
@@ -139,7 +138,7 @@ struct ElementLoops {
     with_order(m, [&]<int M>() {
       for (int q = 0; q < kNumQuantities; ++q) {
         if (!integrated(v, q)) continue;
-        double* y = state(v, q);
+        double* y = arrays(v, q).value;
         double* y0 = v.y0[q];
         const double* h[M];
         for (int j = 0; j < M; ++j) h[j] = v.hist[q][ring_slot(v, j)];
@@ -162,17 +161,14 @@ struct ElementLoops {
     with_order(m, [&]<int M>() {
       for (int q = 0; q < kNumQuantities; ++q) {
         if (!integrated(v, q)) continue;
-        double* y = state(v, q);
+        const Arrays a = arrays(v, q);
+        double* y = a.value;
         const double* y0 = v.y0[q];
         const double* h[M];
         for (int j = 0; j < M; ++j) h[j] = v.hist[q][ring_slot(v, j)];
         double* hn = v.hist[q][new_slot];
-        const double* vel = q == kX ? v.vx : q == kY ? v.vy : v.omega;
-        const double* force = q == kVx ? v.fx : q == kVy ? v.fy : v.tq;
-        const double* inv = q == kOmega ? v.inv_inertia : v.inv_mass;
-        const bool is_position = q < kVx;
         for (std::size_t i = i0; i < i1; i += W) {
-          const T fp = is_position ? L::load(vel + i) : L::load(force + i) * L::load(inv + i);
+          const T fp = derivative(a, i);
           T f[M];
           for (int j = 0; j < M; ++j) f[j] = L::load(h[j] + i);
           L::store(y + i, jamdem::adams_correct(M, v.dt, L::load(y0 + i), fp, f));

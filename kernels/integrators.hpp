@@ -24,7 +24,10 @@ enum class IntegratorKind : std::uint8_t { Adams, Verlet };
 
 inline constexpr int kMaxAdamsOrder = 5;
 
-// Integrated quantities, in the order of IntegratorState arrays.
+// The integrated quantities y = (x, y, theta, vx, vy, omega), in the order of the
+// IntegratorState arrays and of the corrector's pass (the positions before the velocities
+// that are their derivatives). Which arrays each one uses: kQuantityArrays
+// (kernels/step_view.hpp).
 enum Quantity { kX, kY, kTheta, kVx, kVy, kOmega, kNumQuantities };
 
 // AB coefficients b^m_j, m = 1..5 (row m-1), applied to f_n, f_{n-1}, ...

@@ -36,6 +36,24 @@ struct StepView {
   double* hist[6][kMaxAdamsOrder];
 };
 
+// The arrays each integrated quantity (kernels/integrators.hpp) uses: its own (value) and
+// those of its derivative, y' = rate for a position (its velocity) and y' = rate * inv for
+// a velocity (force times inverse mass, torque times inverse inertia). Rotational
+// quantities are left as they are when the kernel variant leaves rotation out.
+struct QuantityArrays {
+  double* StepView::*value;
+  double* StepView::*rate;
+  const double* StepView::*inv;  // null for a position: y' = rate
+  bool rotational;
+};
+inline constexpr QuantityArrays kQuantityArrays[kNumQuantities] = {
+    {&StepView::x, &StepView::vx, nullptr, false},                     // kX
+    {&StepView::y, &StepView::vy, nullptr, false},                     // kY
+    {&StepView::theta, &StepView::omega, nullptr, true},               // kTheta
+    {&StepView::vx, &StepView::fx, &StepView::inv_mass, false},        // kVx
+    {&StepView::vy, &StepView::fy, &StepView::inv_mass, false},        // kVy
+    {&StepView::omega, &StepView::tq, &StepView::inv_inertia, true}};  // kOmega
+
 // Force contributions held back for the boundary slots of one thread's share of the pair
 // list (slots that also receive contributions from another share). They are recorded in
 // list order, as (slot, fx, fy, tq) to be added, and replayed share by share after all

@@ -12,10 +12,10 @@ add_dependencies(jamdem_tests jamdem jamdem_divergence)
 include(GoogleTest)
 # ctest -j2 runs two tests at once on two cores: with OpenMP's default busy-waiting, a
 # threaded test whose partner thread is descheduled waits a time slice at every barrier.
-# Passive waiting keeps the threaded tests fast on a shared machine. JAMDEM_PARALLEL_MIN=0
-# makes the threaded backends split even small ranges, so small test systems exercise them.
+# Passive waiting keeps the threaded tests fast on a shared machine. (The tests make their
+# threaded backends split even small ranges themselves: test::threaded_paths().)
 gtest_discover_tests(jamdem_tests DISCOVERY_TIMEOUT 60
-  PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;JAMDEM_PARALLEL_MIN=0")
+  PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
 file(GLOB JAMDEM_LONG_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/long/*.cpp)
 if(JAMDEM_LONG_TEST_SOURCES)
@@ -23,7 +23,7 @@ if(JAMDEM_LONG_TEST_SOURCES)
   target_link_libraries(jamdem_long_tests PRIVATE jamdem_driver GTest::gtest_main Threads::Threads)
   target_compile_definitions(jamdem_long_tests PRIVATE
     JAMDEM_BIN="$<TARGET_FILE:jamdem>" JAMDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(jamdem_long_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 3600 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;JAMDEM_PARALLEL_MIN=0")
+  gtest_discover_tests(jamdem_long_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 3600 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 endif()
 
 # Kill-and-resume trials (docs/checkpoint.md): SIGKILL at random moments, resume, compare

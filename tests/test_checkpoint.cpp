@@ -68,6 +68,7 @@ RunOptions options(const std::string& scene, const std::vector<std::string>& set
   o.backend = backend;
   o.threads = threads;
   o.quiet = true;
+  o.parallel_min = 0;  // small systems through the threaded code too
   return o;
 }
 

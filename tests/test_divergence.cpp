@@ -39,7 +39,7 @@ Scene scene_of(const std::string& text) { return parse_scene(text, "<divergence 
 std::uint64_t plain_hash(const Scene& sc, const std::string& backend, int threads, std::uint64_t steps) {
   System s;
   build_system(sc, s);
-  auto b = make_backend(backend, threads);
+  auto b = test::test_backend(backend, threads);
   for (std::uint64_t k = 0; k < steps; ++k) b->step(s);
   return state_hash(s);
 }
@@ -54,7 +54,7 @@ bool runs(const std::string& backend, int threads) {
 }
 
 // The second backend of the planted tests: simd where this CPU runs it, else omp.
-BackendSpec other_backend() { return runs("simd", 1) ? BackendSpec{"simd", 1} : BackendSpec{"omp", 2}; }
+BackendSpec other_backend() { return runs("simd", 1) ? BackendSpec{"simd", 1} : BackendSpec{"omp", 2, 0}; }
 
 // True when storage is no longer in id order (the list rebuilds reordered it), so a
 // comparison by slot would name the wrong particle.
@@ -69,9 +69,9 @@ bool permuted(const System& s) {
 TEST(Divergence, AgreeingBackendsGiveNoneAndThePlainHash) {
   const Scene sc = scene_of(small_scene());
   const std::uint64_t ref = plain_hash(sc, "scalar", 1, kSteps);
-  std::vector<std::pair<BackendSpec, BackendSpec>> pairs = {{{"scalar", 1}, {"omp", 2}}};
+  std::vector<std::pair<BackendSpec, BackendSpec>> pairs = {{{"scalar", 1}, {"omp", 2, 0}}};
   if (runs("simd", 1)) pairs.push_back({{"scalar", 1}, {"simd", 1}});
-  if (runs("omp-simd", 3)) pairs.push_back({{"simd", 1}, {"omp-simd", 3}});
+  if (runs("omp-simd", 3)) pairs.push_back({{"simd", 1}, {"omp-simd", 3, 0}});
   for (const auto& [a, b] : pairs) {
     const Divergence d = find_divergence(sc, a, b, kSteps);
     EXPECT_FALSE(d.found) << format_divergence(d);
@@ -85,7 +85,7 @@ TEST(Divergence, AgreeingBackendsGiveNoneAndThePlainHash) {
 
 TEST(Divergence, AgreeingBackendsVerlet) {
   const Scene sc = scene_of(small_scene("verlet"));
-  const Divergence d = find_divergence(sc, {"scalar", 1}, {"omp", 3}, kSteps);
+  const Divergence d = find_divergence(sc, {"scalar", 1}, {"omp", 3, 0}, kSteps);
   EXPECT_FALSE(d.found) << format_divergence(d);
   EXPECT_EQ(hash_hex(d.hash_b), hash_hex(plain_hash(sc, "scalar", 1, kSteps)));
 }
@@ -263,7 +263,7 @@ TEST(Divergence, PlantedUlpInTheStartEvaluationAndInVerlet) {
   // Step 1 begins with the start-up evaluation; Verlet has its own phase names.
   const Scene adams = scene_of(small_scene());
   Plant st{1, StepPhase::Start, 7, "tq"};
-  const Divergence d = find_divergence(adams, {"scalar", 1}, {"omp", 2}, 20, st.options());
+  const Divergence d = find_divergence(adams, {"scalar", 1}, {"omp", 2, 0}, 20, st.options());
   ASSERT_TRUE(d.found) << format_divergence(d);
   EXPECT_EQ(d.step, 1u);
   EXPECT_EQ(d.phase, "start");
@@ -272,7 +272,7 @@ TEST(Divergence, PlantedUlpInTheStartEvaluationAndInVerlet) {
 
   const Scene verlet = scene_of(small_scene("verlet"));
   Plant kd{60, StepPhase::KickDrift, 250, "vy"};
-  const Divergence e = find_divergence(verlet, {"scalar", 1}, {"omp", 2}, kSteps, kd.options());
+  const Divergence e = find_divergence(verlet, {"scalar", 1}, {"omp", 2, 0}, kSteps, kd.options());
   ASSERT_TRUE(e.found) << format_divergence(e);
   EXPECT_EQ(e.step, 60u);
   EXPECT_EQ(e.phase, "kick-drift");
@@ -320,6 +320,7 @@ TEST(Divergence, CommandLine) {
   const std::string scene = dir.file("gas.toml", small_scene());
   auto run = [&](std::vector<std::string> args) {
     args.insert(args.begin(), JAMDEM_DIVERGENCE_BIN);
+    args.insert(args.end(), {"--parallel-min", "0"});  // small systems through the threaded code too
     const auto c =
         run_child(args, {dir.path().string(), (dir.path() / "out.txt").string(), (dir.path() / "err.txt").string()});
     test::Result r;

@@ -28,7 +28,7 @@ Ran run_scene(const std::string& toml, const std::vector<std::string>& overrides
   const Scene sc = parse_scene(toml, "test.toml", overrides, dir);
   Ran r;
   build_system(sc, r.sys);
-  auto b = make_backend(backend, threads);
+  auto b = test::test_backend(backend, threads);
   TimeSeries ts;
   r.res = run_protocol(sc, r.sys, *b, ts, sc.sample_interval(), false);
   return r;

@@ -17,6 +17,7 @@
 #include "backends/backend.hpp"
 #include "driver/scene/check.hpp"
 #include "driver/protocol/protocol.hpp"
+#include "test_util.hpp"
 #include "driver/scene/setup.hpp"
 #include "kernels/measure.hpp"
 #include "kernels/stability.hpp"
@@ -56,7 +57,7 @@ Packing run(const std::vector<std::string>& overrides, const std::string& backen
   Packing p;
   p.scene = parse_scene(kCompaction, "compaction.toml", overrides);
   build_system(p.scene, p.sys);
-  auto b = make_backend(backend, threads);
+  auto b = test::test_backend(backend, threads);
   TimeSeries ts;
   p.res = run_protocol(p.scene, p.sys, *b, ts, p.scene.sample_interval(), false);
   return p;
@@ -251,7 +252,7 @@ TEST(Static, ZeroedRattlersMeetThePapersCriterion) {
 TEST(Static, DefaultJobRelaxationsEndStaticOnEveryBackend) {
   const test::TempDir d("static_default");
   std::string hash;
-  for (const char* backend : {"scalar --threads 1", "simd --threads 1", "omp-simd --threads 2"}) {
+  for (const char* backend : {"scalar --threads 1", "simd --threads 1", "omp-simd --threads 2 --parallel-min 0"}) {
     const auto r = test::run_bin(d, std::string("run --quiet --json --out job.h5 --backend ") + backend);
     ASSERT_EQ(r.rc, 0) << r.err;
     auto num = [&](const std::string& key) {

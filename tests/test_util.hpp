@@ -139,7 +139,7 @@ inline std::vector<BackendConfig> backend_configs(const std::vector<int>& thread
 
 // Each backend once, for the physics tests that also run on all of them (collisions,
 // conservation): scalar, simd:avx2, simd:avx512, omp x2 and omp-simd x2. Two threads with
-// JAMDEM_PARALLEL_MIN=0 (backend_for) run the threaded code: OpenMP regions, the pair list
+// parallel_min = 0 (backend_for) run the threaded code: OpenMP regions, the pair list
 // cut into shares (one pair leaves a share empty and no slot shared; the 1000-disk gas has
 // boundary slots to replay). In systems of one or two disks the OpenMP regions of a step
 // cost most of its time, so omp-simd runs at one instruction set here, the best this CPU
@@ -182,18 +182,22 @@ inline std::string describe(const BackendConfig& c) {
   return make_backend(c.backend, c.threads)->name() + " x" + std::to_string(c.threads);
 }
 
-// The backend of c. Threaded backends split only ranges of at least JAMDEM_PARALLEL_MIN
-// elements (8192 unless set, read when the backend is made) and run shorter ones on the
-// calling thread. ctest sets it to 0 (tests/CMakeLists.txt); so does this, so that the
-// systems of one or two disks take the threaded paths also when the test binary is
-// started by hand.
-inline std::unique_ptr<Backend> backend_for(const BackendConfig& c) {
-  if (c.threads > 1) {
-    ::setenv("JAMDEM_PARALLEL_MIN", "0", 1);
-    EXPECT_STREQ(std::getenv("JAMDEM_PARALLEL_MIN"), "0");
-  }
-  return make_backend(c.backend, c.threads);
+// Threaded backends run ranges shorter than BackendOptions::parallel_min (8192 by default)
+// on the calling thread; the tests make theirs with 0, so that systems of one or two disks
+// take the threaded paths.
+inline BackendOptions threaded_paths() {
+  BackendOptions o;
+  o.parallel_min = 0;
+  return o;
 }
+
+// The backend of a test: backend name and thread count, every range split.
+inline std::unique_ptr<Backend> test_backend(const std::string& name, int threads) {
+  return make_backend(name, threads, threaded_paths());
+}
+
+// The backend of c.
+inline std::unique_ptr<Backend> backend_for(const BackendConfig& c) { return test_backend(c.backend, c.threads); }
 
 // The state_hash of the states a run passed through (every step, or every sample).
 struct HashTrace {

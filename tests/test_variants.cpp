@@ -10,6 +10,7 @@
 #include "driver/scene/scene.hpp"
 #include "driver/scene/setup.hpp"
 #include "kernels/state_hash.hpp"
+#include "test_util.hpp"
 
 using namespace jamdem;
 
@@ -78,7 +79,7 @@ void run(const std::string& text, const Config& c, bool spin, VariantRun& out) {
     for (std::size_t i = 0; i < s.p.n; ++i) s.p.omega[i] = 0.3 * std::sin(1.0 + static_cast<double>(i));
     apply_variant(s, choose_variant(s, sc.kernel == "general"));
   }
-  auto b = make_backend(c.backend, c.threads);
+  auto b = test::test_backend(c.backend, c.threads);
   for (std::uint64_t k = 0; k < sc.steps; ++k) b->step(s);
   out.hash = state_hash(s);
 }

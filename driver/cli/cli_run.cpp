@@ -71,6 +71,12 @@ CLI::App* add_run_cli(CLI::App& app, RunOptions& ro) {
                   "checkpoints go on to FILE at the stored pace unless --checkpoint, --every-steps or "
                   "--every-seconds say otherwise")
       ->type_name("FILE");
+  run->add_option("--parallel-min", ro.parallel_min,
+                  "Threaded backends run ranges shorter than N elements on one thread (an OpenMP region costs more "
+                  "than a short range's work); 0 splits every range. Only the schedule changes, never the bits")
+      ->type_name("N")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{0}, std::size_t{1} << 40));
   run->add_flag("--json", ro.json, "Print a JSON summary as the last line of stdout");
   run->add_flag("--quiet", ro.quiet, "No summary and no progress (with --json: JSON only)");
 

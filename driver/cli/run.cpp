@@ -162,7 +162,9 @@ void prepare(const RunOptions& opt, Start& st) {
     resume_start(opt, overrides, st);
   else
     st.scene = load_scene_or_default(opt.scene_path, overrides);
-  st.backend = make_backend(opt.backend, opt.threads);
+  BackendOptions bo;
+  bo.parallel_min = opt.parallel_min;
+  st.backend = make_backend(opt.backend, opt.threads, bo);
   if (!st.resuming) build_system(st.scene, st.sys);
 }
 

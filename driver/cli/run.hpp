@@ -2,6 +2,7 @@
 #include <string>
 #include <vector>
 
+#include "backends/backend.hpp"
 #include "driver/output/checkpoint.hpp"
 #include "kernels/guards.hpp"
 
@@ -21,6 +22,9 @@ struct RunOptions {
   GuardLimits guards;            // runtime guards (kernels/guards.hpp)
   CheckpointOptions checkpoint;  // --checkpoint FILE, --every-steps K, --every-seconds T
   std::string resume;            // --resume FILE: continue the run of this checkpoint (docs/checkpoint.md)
+  // --parallel-min: threaded backends run shorter ranges on one thread (the schedule only,
+  // never the bits; backends/backend.hpp, BackendOptions)
+  std::size_t parallel_min = BackendOptions{}.parallel_min;
 };
 
 struct RunOutcome {

@@ -419,8 +419,11 @@ std::vector<Difference> compare_states(const System& a, const System& b, std::si
 
 Divergence find_divergence(const System& s, const BackendSpec& a, const BackendSpec& b, std::uint64_t steps,
                            const DivergenceOptions& opt) {
-  auto ba = make_backend(a.name, a.threads);
-  auto bb = make_backend(b.name, b.threads);
+  BackendOptions oa, ob;
+  oa.parallel_min = a.parallel_min;
+  ob.parallel_min = b.parallel_min;
+  auto ba = make_backend(a.name, a.threads, oa);
+  auto bb = make_backend(b.name, b.threads, ob);
   Divergence d;
   d.a = {ba->name(), ba->threads()};
   d.b = {bb->name(), bb->threads()};

@@ -34,7 +34,8 @@ namespace jamdem {
 struct BackendSpec {
   std::string name = "scalar";
   int threads = 1;
-  std::string label() const;  // "omp-simd:avx512 x3"
+  std::size_t parallel_min = BackendOptions{}.parallel_min;  // the schedule of threaded backends
+  std::string label() const;                                 // "omp-simd:avx512 x3"
 };
 
 // "NAME" or "NAME:THREADS" (threads: a positive integer after the last colon), e.g. "scalar",
