@@ -3,6 +3,8 @@
 # includes only itself and the folders before it (checked by the DriverLayers test).
 add_library(jamdem_driver
   base/atomic_file.cpp
+  base/h5_image.cpp
+  base/sealed_file.cpp
   base/spawn.cpp
   scene/check.cpp
   scene/default_scene.cpp

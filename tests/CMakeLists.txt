@@ -44,3 +44,13 @@ add_test(NAME DriverLayers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/
 # Every C++ file as clang-format-14 writes it (.clang-format); skipped without clang-format-14.
 add_test(NAME FormatCheck COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(FormatCheck PROPERTIES SKIP_RETURN_CODE 77)
+
+# Corruption fuzzer (docs/reliability.md): damaged checkpoints and sweep results, each read
+# in a child under a time limit, every outcome a refusal or an exact read; then resumes from
+# a damaged checkpoint beside a good FILE.prev. 300 cases here, 4000 in the long set.
+add_executable(corruption_fuzz corruption_fuzz.cpp)
+target_link_libraries(corruption_fuzz PRIVATE jamdem_driver)
+add_test(NAME corruption_fuzz COMMAND corruption_fuzz --cases 300 --seed 1)
+add_test(NAME corruption_fuzz_long COMMAND corruption_fuzz --cases 4000 --seed 2)
+set_tests_properties(corruption_fuzz PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+set_tests_properties(corruption_fuzz_long PROPERTIES LABELS long TIMEOUT 3600 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")

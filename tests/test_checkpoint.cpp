@@ -16,6 +16,7 @@
 #include "backends/backend.hpp"
 #include "bin_util.hpp"
 #include "stop_util.hpp"
+#include "driver/base/sealed_file.hpp"
 #include "driver/output/checkpoint.hpp"
 #include "driver/output/hdf5_out.hpp"
 #include "driver/cli/run.hpp"
@@ -417,6 +418,7 @@ void set_schema_version(const std::string& file, std::int64_t v) {
   H5Awrite(a, H5T_NATIVE_INT64, &v);
   H5Aclose(a);
   H5Fclose(f);
+  seal_file(file, "checkpoint", kCheckpointSchema);  // edited in place: its bytes verify again
 }
 
 void flip_byte(const std::string& file, std::uint64_t offset) {

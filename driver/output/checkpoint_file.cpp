@@ -17,10 +17,16 @@
 
 #include "driver/base/atomic_file.hpp"
 #include "driver/base/h5.hpp"
+#include "driver/base/h5_image.hpp"
+#include "driver/base/sealed_file.hpp"
 #include "driver/output/checkpoint.hpp"
 #include "driver/output/hdf5_out.hpp"
 
 namespace jamdem {
+
+namespace {
+constexpr const char* kSealKind = "checkpoint";
+}  // namespace
 
 namespace {
 
@@ -127,39 +133,22 @@ void write_entries(hid_t f, const Bag& bag) {
   H5Pclose(lcpl);
 }
 
-// The file is built in memory (HDF5's core driver, no backing store) and written with
-// plain POSIX calls, so a full disk is one failed write() with its errno: HDF5 never sees
-// an I/O error (a file it cannot flush stays open in the library and breaks its exit).
+// The file is built in memory (h5_image) and sealed (its header names the kind, the
+// length and the checksum of the bytes, so a reader verifies them before libhdf5 parses any).
 std::vector<unsigned char> checkpoint_image(const Bag& bag, std::uint64_t step) {
   const std::uint64_t sum = bag.checksum();
   const std::int64_t schema = kCheckpointSchema;
-  const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
-  H5Pset_fapl_core(fapl, 1 << 20, 0);
-  // A name of its own: HDF5 (thread-safe in Debian's build) refuses a second in-memory
-  // file of one name, and the tasks of a sweep checkpoint from several threads at once.
-  static std::atomic<std::uint64_t> images{0};
-  const std::string name = "jamdem-checkpoint-image-" + std::to_string(images++);
-  const hid_t f = H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
-  H5Pclose(fapl);
-  if (f < 0) throw WriteFailure{"create the checkpoint in memory", 0};
-  std::vector<unsigned char> image;
-  try {
-    put_string_attr(f, "format", kCheckpointFormat);
-    put_attr(f, "schema_version", H5T_NATIVE_INT64, &schema);
-    put_string_attr(f, "engine", "jamdem " JAMDEM_VERSION);
-    put_attr(f, "step", H5T_NATIVE_UINT64, &step);
-    write_entries(f, bag);
-    put_attr(f, "checksum", H5T_NATIVE_UINT64, &sum);  // last: a file without it is refused
-    if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0) throw WriteFailure{"build the checkpoint in memory", 0};
-    const ssize_t size = H5Fget_file_image(f, nullptr, 0);
-    if (size <= 0) throw WriteFailure{"build the checkpoint in memory", 0};
-    image.resize(static_cast<std::size_t>(size));
-    if (H5Fget_file_image(f, image.data(), image.size()) != size) throw WriteFailure{"copy the checkpoint image", 0};
-  } catch (...) {
-    H5Fclose(f);
-    throw;
-  }
-  H5Fclose(f);
+  std::vector<unsigned char> image = h5_image(
+      [&](hid_t f) {
+        put_string_attr(f, "format", kCheckpointFormat);
+        put_attr(f, "schema_version", H5T_NATIVE_INT64, &schema);
+        put_string_attr(f, "engine", "jamdem " JAMDEM_VERSION);
+        put_attr(f, "step", H5T_NATIVE_UINT64, &step);
+        write_entries(f, bag);
+        put_attr(f, "checksum", H5T_NATIVE_UINT64, &sum);  // last: a file without it is refused
+      },
+      "the checkpoint");
+  seal_image(image, kSealKind, schema);
   return image;
 }
 
@@ -186,6 +175,8 @@ void write_checkpoint_file(const std::string& path, const Bag& bag, std::uint64_
   } catch (const WriteFailure& w) {
     throw CheckpointWriteError("checkpoint not written: cannot " + w.what + errno_text(w.err) + "; " + kept);
   } catch (const AtomicWriteError& e) {
+    throw CheckpointWriteError(std::string("checkpoint not written: ") + e.what() + "; " + kept);
+  } catch (const std::runtime_error& e) {  // the image could not be built
     throw CheckpointWriteError(std::string("checkpoint not written: ") + e.what() + "; " + kept);
   }
   // The whole new file is on disk: the current one becomes .prev, the new one takes its
@@ -300,11 +291,26 @@ bool read_attr(hid_t f, const char* name, hid_t type, T& out) {
   return ok;
 }
 
+// The file's raw bytes before libhdf5 reads any: its jamdem header of a checkpoint, its
+// length and its checksum. An output file of a run is named as one.
+void verify_checkpoint_bytes(const std::string& path) {
+  try {
+    const SealHeader h = read_seal_header(path);
+    if (h.kind == "run")
+      throw CheckpointError(path + ": a jamdem output file (schema_version " + std::to_string(h.schema) +
+                            "), not a checkpoint; checkpoints are written by `jamdem run --checkpoint FILE`");
+    verify_sealed(path, kSealKind);
+  } catch (const SealError& e) {
+    throw CheckpointError(e.what());
+  }
+}
+
 }  // namespace
 
 Bag read_checkpoint_file(const std::string& path) {
   namespace fs = std::filesystem;
   if (!fs::exists(path)) throw CheckpointError(path + ": no such file");
+  verify_checkpoint_bytes(path);
   QuietHdf5 quiet;
   if (H5Fis_hdf5(path.c_str()) <= 0)
     throw CheckpointError(path + ": not an HDF5 file, or truncated or corrupted (its header is unreadable)");

@@ -11,6 +11,8 @@
 #include <stdexcept>
 
 #include "driver/base/h5.hpp"
+#include "driver/base/h5_image.hpp"
+#include "driver/base/sealed_file.hpp"
 #include "kernels/state_hash.hpp"
 #include "kernels/step_kernels.hpp"
 
@@ -102,23 +104,23 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
 }  // namespace
 
 void write_run_h5(const std::string& path, const Scene& scene, const System& s, const TimeSeries& ts,
-                  const std::string& summary_json, const ExtraGroups& extra) {
-  AtomicFile out(path, ".partial");
+                  const std::string& summary_json, const ExtraGroups& extra, const ExtraGroups& last) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported by us, once
-  const hid_t f = H5Fcreate(out.temp().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  if (f < 0) throw std::runtime_error(path + ": cannot create the output file (directory missing or not writable?)");
+  // Built in memory and sealed (driver/base/sealed_file.hpp), then put in place with POSIX
+  // calls: a full disk is a failed write with its errno, and no HDF5 handle stays open.
+  std::vector<unsigned char> image = h5_image(
+      [&](hid_t f) {
+        write_contents(f, scene, s, ts, summary_json, extra);
+        if (last) last(f);
+      },
+      "the output file " + path);
+  seal_image(image, "run", kSchemaVersion);
   try {
-    write_contents(f, scene, s, ts, summary_json, extra);
-  } catch (...) {
-    H5Fclose(f);
-    throw;
-  }
-  if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0 || H5Fclose(f) < 0)
-    throw std::runtime_error(path + ": cannot finish writing the output file (disk full?)");
-  try {
+    AtomicFile out(path, ".partial");
+    out.write(std::string_view(reinterpret_cast<const char*>(image.data()), image.size()));
     out.commit();
   } catch (const AtomicWriteError& e) {
-    throw std::runtime_error(path + ": the finished output was not put in place: " + e.what());
+    throw std::runtime_error(path + ": the output file was not written: " + e.what());
   }
 }
 

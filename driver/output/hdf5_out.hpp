@@ -30,7 +30,8 @@ struct TimeSeries {
 // measurements: driver/protocol/protocol_h5.hpp); empty: none.
 using ExtraGroups = std::function<void(hid_t file)>;
 
+// last: called after everything else is written (the root's status may be replaced there).
 void write_run_h5(const std::string& path, const Scene& scene, const System& s, const TimeSeries& ts,
-                  const std::string& summary_json, const ExtraGroups& extra = {});
+                  const std::string& summary_json, const ExtraGroups& extra = {}, const ExtraGroups& last = {});
 
 }  // namespace jamdem

@@ -49,34 +49,15 @@ int RunGuard::abort(const std::string& kind, const std::string& message, std::ui
 void write_aborted_h5(const std::string& path, const Scene& scene, const System& good, const TimeSeries& ts,
                       const std::string& kind, const std::string& reason, std::uint64_t abort_step,
                       const std::string& status) {
-  AtomicFile out(path, "." + status);
-  const std::string& tmp = out.temp();
   const std::string summary = "{\"status\":\"" + status + "\",\"abort_step\":" + std::to_string(abort_step) +
                               ",\"state_step\":" + std::to_string(good.step) + ",\"state_hash\":\"" +
                               hash_hex(state_hash(good)) + "\"}";
-  write_run_h5(tmp, scene, good, ts, summary);
-  const hid_t f = H5Fopen(tmp.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-  if (f < 0) throw std::runtime_error(tmp + ": cannot reopen to mark it aborted");
-  try {
+  write_run_h5(path, scene, good, ts, summary, {}, [&](hid_t f) {
     h5::put_attr(f, "status", status);
     h5::put_attr(f, "abort_kind", kind);
     h5::put_attr(f, "abort_reason", reason);
-    const hid_t space = H5Screate(H5S_SCALAR);
-    const hid_t a = H5Acreate2(f, "abort_step", H5T_NATIVE_UINT64, space, H5P_DEFAULT, H5P_DEFAULT);
-    if (a < 0 || H5Awrite(a, H5T_NATIVE_UINT64, &abort_step) < 0)
-      throw std::runtime_error("HDF5: cannot write attribute abort_step");
-    H5Aclose(a);
-    H5Sclose(space);
-  } catch (...) {
-    H5Fclose(f);
-    throw;
-  }
-  if (H5Fclose(f) < 0) throw std::runtime_error(tmp + ": cannot finish marking it aborted (disk full?)");
-  try {
-    out.commit();
-  } catch (const AtomicWriteError& e) {
-    throw std::runtime_error(path + ": the aborted output was not put in place: " + e.what());
-  }
+    h5::put_attr<std::uint64_t>(f, "abort_step", abort_step);
+  });
 }
 
 }  // namespace jamdem

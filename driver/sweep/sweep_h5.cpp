@@ -11,6 +11,8 @@
 
 #include "driver/base/atomic_file.hpp"
 #include "driver/base/h5.hpp"
+#include "driver/base/h5_image.hpp"
+#include "driver/base/sealed_file.hpp"
 #include "driver/output/quantities.hpp"
 #include "driver/sweep/sweep.hpp"
 #include "driver/sweep/sweep_internal.hpp"
@@ -297,26 +299,41 @@ void write_contents(hid_t f, const SweepResult& r) {
 
 }  // namespace
 
+// Built in memory and sealed (driver/base/sealed_file.hpp: a reader verifies the bytes
+// before libhdf5 parses them), then put in place with POSIX calls, so a full disk is a
+// failed write with its errno.
 void write_sweep_h5(const std::string& path, const SweepResult& r) {
-  AtomicFile out(path);
-  const std::string& tmp = out.temp();
   try {
-    Handle f(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose, "create " + tmp);
-    write_contents(f, r);
-    if (H5Fflush(f, H5F_SCOPE_GLOBAL) < 0) throw H5Fail("HDF5: cannot flush " + tmp);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(std::string("cannot write the sweep result ") + path + ": " + e.what());
-  }
-  try {
+    std::vector<unsigned char> image = h5_image([&](hid_t f) { write_contents(f, r); }, "the sweep result");
+    seal_image(image, "sweep", kSweepSchema);
+    AtomicFile out(path);
+    out.write(std::string_view(reinterpret_cast<const char*>(image.data()), image.size()));
     out.commit();
-  } catch (const AtomicWriteError& e) {
+  } catch (const std::exception& e) {
     throw std::runtime_error(std::string("cannot write the sweep result ") + path + ": " + e.what());
   }
 }
 
+namespace {
+
+// The file's raw bytes before libhdf5 reads any: a sealed jamdem sweep result, whole. Any
+// other file is not replaced (the message says so).
+void verify_sweep_bytes(const std::string& path) {
+  try {
+    verify_sealed(path, "sweep");
+  } catch (const SealError& e) {
+    throw InputError(std::string(e.what()) +
+                     "; not a jamdem sweep result (or not a whole one), refusing to overwrite it; give another --out "
+                     "(or remove the file to start the sweep over)");
+  }
+}
+
+}  // namespace
+
 SweepResult read_sweep_h5(const std::string& path) {
   SweepResult r;
   try {
+    verify_sweep_bytes(path);
     H5E_BEGIN_TRY {
       const hid_t probe = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
       if (probe < 0)
