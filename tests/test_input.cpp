@@ -476,13 +476,14 @@ TEST(InputBinary, BlownUpRunIsRefusedOrAbortedWithTheLastGoodState) {
   EXPECT_FALSE(fs::exists(d.path() / "result.h5.partial"));
 }
 
-TEST(InputBinary, UnwritableOutputExitsThree) {
+// An output whose folder is missing is refused before the run (exit 2), not found after it.
+TEST(InputBinary, UnwritableOutputIsRefusedBeforeTheRun) {
   const TempDir d("unwritable");
   const auto r = run_bin(d, "run '" JAMDEM_SOURCE_DIR
                             "/driver/scenes/gas.toml' --set particles.count=50 "
                             "--set run.steps=5 --out no_such_dir/result.h5 --quiet");
-  EXPECT_EQ(r.rc, 3);
-  expect_all(r.err, {"no_such_dir/result.h5"});
+  EXPECT_EQ(r.rc, 2);
+  expect_all(r.err, {"no_such_dir/result.h5", "does not exist or is not writable"});
   EXPECT_FALSE(fs::exists(d.path() / "no_such_dir"));
 }
 

@@ -77,6 +77,10 @@ CLI::App* add_run_cli(CLI::App& app, RunOptions& ro) {
       ->type_name("N")
       ->capture_default_str()
       ->check(CLI::Range(std::size_t{0}, std::size_t{1} << 40));
+  run->add_flag("--overwrite", ro.overwrite,
+                "Replace whatever is at an output path (--out, --png, --checkpoint): without it jamdem replaces only "
+                "its own file of the same kind, never an input of the run, a non-regular file or another program's "
+                "file (docs/reliability.md)");
   run->add_flag("--json", ro.json, "Print a JSON summary as the last line of stdout");
   run->add_flag("--quiet", ro.quiet, "No summary and no progress (with --json: JSON only)");
 

@@ -13,6 +13,7 @@
 #include "driver/base/atomic_file.hpp"
 #include "driver/run/guard_words.hpp"
 #include "driver/output/hdf5_out.hpp"
+#include "driver/output/output_policy.hpp"
 #include "driver/base/spawn.hpp"
 #include "driver/cli/run_report.hpp"
 #include "driver/output/quantities.hpp"
@@ -28,8 +29,6 @@ namespace jamdem {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-std::string json_num(double x) { return json_number(x); }
 
 // Draws the packing and its contact forces with the plot script next to the binary
 // (bin/jamdem_plot.py, /usr/bin/python3 with matplotlib and h5py). Returns "" or a note.
@@ -169,10 +168,9 @@ void prepare(const RunOptions& opt, Start& st) {
 }
 
 // The checkpoints of the run: a resumed run goes on to the same file at the same pace
-// unless told otherwise. A folder that cannot take the file is refused before the run
-// (false, with the message), not at its first checkpoint.
-bool checkpoint_options(const RunOptions& opt, const Start& st, CheckpointOptions& cpo) {
-  cpo = opt.checkpoint;
+// unless told otherwise (whether the file may be written there is outputs_allowed's).
+CheckpointOptions checkpoint_options(const RunOptions& opt, const Start& st) {
+  CheckpointOptions cpo = opt.checkpoint;
   if (st.resuming) {
     if (cpo.path.empty()) cpo.path = opt.resume;
     if (cpo.every_steps == 0 && !(cpo.every_seconds > 0)) {
@@ -180,12 +178,41 @@ bool checkpoint_options(const RunOptions& opt, const Start& st, CheckpointOption
       cpo.every_seconds = st.header.every_seconds;
     }
   }
-  if (cpo.path.empty()) return true;
-  const auto dir = std::filesystem::absolute(cpo.path).parent_path();
-  if (std::filesystem::is_directory(dir) && ::access(dir.c_str(), W_OK) == 0) return true;
-  std::cerr << "jamdem: error: --checkpoint " << cpo.path << ": the directory " << dir.string()
-            << " does not exist or is not writable\n";
+  return cpo;
+}
+
+// The output policy (driver/output/output_policy.hpp) for every file the run writes, before
+// it starts: false, with the message, when one of them may not be written there.
+bool outputs_allowed(const RunOptions& opt, const Start& st, const std::string& out, const std::string& png,
+                     const CheckpointOptions& cpo) {
+  namespace fs = std::filesystem;
+  const std::vector<std::string> inputs{opt.scene_path, st.scene.file, opt.resume};
+  // the checkpoint a run resumes from is the one it goes on writing
+  const std::vector<std::string> scene_inputs{opt.scene_path, st.scene.file};
+  const auto same = [](const std::string& a, const std::string& b) {
+    return !a.empty() && !b.empty() && fs::absolute(a).lexically_normal() == fs::absolute(b).lexically_normal();
+  };
+  std::string why;
+  if (same(out, cpo.path) || same(png, out) || same(png, cpo.path))
+    why = "two outputs of the run are one file (--out, --png and --checkpoint must differ)";
+  for (const OutputPath& o : {OutputPath{out, "run", "--out"}, OutputPath{png, "png", "--png"}})
+    if (why.empty()) why = output_refusal(o, inputs, opt.overwrite);
+  if (why.empty()) why = output_refusal({cpo.path, "checkpoint", "--checkpoint"}, scene_inputs, opt.overwrite);
+  if (why.empty()) return true;
+  std::cerr << "jamdem: error: " << why << "\n";
   return false;
+}
+
+// Locks the files the run writes (false, with the message, when another run holds one).
+bool lock_outputs(const std::vector<std::string>& paths, std::vector<std::unique_ptr<FileLock>>& locks) {
+  try {
+    for (const std::string& p : paths)
+      if (!p.empty()) locks.push_back(std::make_unique<FileLock>(p, "another jamdem run"));
+    return true;
+  } catch (const std::runtime_error& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return false;
+  }
 }
 
 // A plain run (protocol.kind = "run"): run.steps steps through the step loop, with
@@ -306,8 +333,10 @@ RunOutcome run_scene(const RunOptions& opt) {
   // run was accepted when it started
   if (!st.resuming)
     if (const int rc = refuse_unstable_dt(scene, sys, opt.force)) return finish(rc);
-  CheckpointOptions cpo;
-  if (!checkpoint_options(opt, st, cpo)) return finish(2);
+  const CheckpointOptions cpo = checkpoint_options(opt, st);
+  if (!outputs_allowed(opt, st, out, png, cpo)) return finish(2);
+  std::vector<std::unique_ptr<FileLock>> locks;  // two runs never write one file at once
+  if (!lock_outputs({out, cpo.path}, locks)) return finish(2);
   Checkpointer cp(cpo, scene.resolved_toml(), backend->name());
   cp.set_outputs(out, png);
   if (cp.enabled()) std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: an error, not a kill

@@ -19,6 +19,7 @@ struct RunOptions {
   bool json = false;
   bool quiet = false;
   bool force = false;            // run even when dt is above the stability limit (jamdem check)
+  bool overwrite = false;        // --overwrite: replace what is at an output path (docs/reliability.md)
   GuardLimits guards;            // runtime guards (kernels/guards.hpp)
   CheckpointOptions checkpoint;  // --checkpoint FILE, --every-steps K, --every-seconds T
   std::string resume;            // --resume FILE: continue the run of this checkpoint (docs/checkpoint.md)

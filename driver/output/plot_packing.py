@@ -62,7 +62,8 @@ def main(h5_path, png_path):
     ax.set_axis_off()
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(png_path)
+    # the text chunk Software marks the picture as jamdem's, which a later run may replace
+    fig.savefig(png_path, metadata={"Software": "jamdem (plot_packing.py)"})
 
 
 if __name__ == "__main__":
