@@ -14,15 +14,6 @@ namespace jamdem {
 
 namespace {
 
-struct Hasher {
-  std::uint64_t h;
-  void word(std::uint64_t w) {
-    h ^= w;
-    h *= 0x100000001b3ull;
-    h ^= h >> 31;
-  }
-};
-
 std::string header_text(std::string_view kind, std::int64_t schema, std::uint64_t bytes, std::uint64_t sum) {
   char b[kSealBytes];
   const int n =
@@ -61,7 +52,7 @@ std::uint64_t hash_after_header(int fd, const std::string& path, std::uint64_t* 
   std::uint64_t n = 0;
   std::size_t have = 0;  // bytes kept from the last chunk (words straddle chunks)
   off_t at = kSealBytes;
-  Hasher hs{0xcbf29ce484222325ull};
+  Hash64 hs;
   for (;;) {
     const ssize_t got = ::pread(fd, buf.data() + have, buf.size() - have, at);
     if (got < 0) throw SealError(path + ": cannot read it (" + errno_text() + ")");
@@ -77,9 +68,7 @@ std::uint64_t hash_after_header(int fd, const std::string& path, std::uint64_t* 
     have = total - whole;
     std::memmove(buf.data(), buf.data() + whole, have);
   }
-  std::uint64_t tail = 0;
-  for (std::size_t b = 0; b < have; ++b) tail |= std::uint64_t{buf[b]} << (8 * b);
-  hs.word(tail);
+  hs.bytes(buf.data(), have);  // fewer than 8 left: the tail word
   *bytes = n;
   return hs.h;
 }
@@ -106,18 +95,16 @@ SealHeader parse_header(const unsigned char* p, std::size_t n, const std::string
 
 }  // namespace
 
-std::uint64_t hash64(const unsigned char* p, std::size_t n, std::uint64_t h) {
-  Hasher hs{h};
+void Hash64::bytes(const unsigned char* p, std::size_t n) {
   std::size_t k = 0;
   for (; k + 8 <= n; k += 8) {
     std::uint64_t w;
     std::memcpy(&w, p + k, 8);
-    hs.word(w);
+    word(w);
   }
   std::uint64_t tail = 0;
   for (std::size_t b = 0; k + b < n; ++b) tail |= std::uint64_t{p[k + b]} << (8 * b);
-  hs.word(tail);
-  return hs.h;
+  word(tail);
 }
 
 void seal_image(std::vector<unsigned char>& image, std::string_view kind, std::int64_t schema) {
@@ -141,23 +128,32 @@ void seal_file(const std::string& path, std::string_view kind, std::int64_t sche
     throw SealError(path + ": cannot write its header (" + errno_text() + ")");
 }
 
-SealHeader read_seal_header(const std::string& path) {
-  off_t size = 0;
-  Fd f{open_regular(path, O_RDONLY, &size)};
+namespace {
+
+// The header of the open file fd of size bytes.
+SealHeader header_of(int fd, off_t size, const std::string& path) {
   if (size < static_cast<off_t>(kSealBytes))
     throw SealError(path + (size < 7 ? ": no jamdem header (not a file jamdem wrote)"
                                      : ": truncated or corrupted: shorter than its jamdem header"));
   unsigned char b[kSealBytes];
-  if (::pread(f.fd, b, sizeof b, 0) != static_cast<ssize_t>(sizeof b))
+  if (::pread(fd, b, sizeof b, 0) != static_cast<ssize_t>(sizeof b))
     throw SealError(path + ": cannot read it (" + errno_text() + ")");
   return parse_header(b, sizeof b, path);
 }
 
-SealHeader verify_sealed(const std::string& path, std::string_view kind) {
-  const SealHeader h = read_seal_header(path);
-  if (h.kind != kind) throw SealError(path + ": a jamdem " + h.kind + " file, not a " + std::string(kind) + " file");
+}  // namespace
+
+SealHeader read_seal_header(const std::string& path) {
   off_t size = 0;
   Fd f{open_regular(path, O_RDONLY, &size)};
+  return header_of(f.fd, size, path);
+}
+
+SealHeader verify_sealed(const std::string& path, std::string_view kind) {
+  off_t size = 0;
+  Fd f{open_regular(path, O_RDONLY, &size)};
+  const SealHeader h = header_of(f.fd, size, path);
+  if (h.kind != kind) throw SealError(path + ": a jamdem " + h.kind + " file, not a " + std::string(kind) + " file");
   const std::uint64_t after = static_cast<std::uint64_t>(size) - kSealBytes;
   if (after != h.bytes)
     throw SealError(path + ": truncated or corrupted: it holds " + std::to_string(after) + " bytes after its header, " +

@@ -1,5 +1,7 @@
 #include "driver/output/checkpoint.hpp"
 
+#include "driver/base/sealed_file.hpp"
+
 #include <fcntl.h>
 #include <hdf5.h>
 #include <unistd.h>
@@ -23,31 +25,15 @@ namespace jamdem {
 // ---- Bag and Archive ----
 
 std::uint64_t Bag::checksum() const {
-  // 64-bit FNV-1a over 8-byte words (then the tail), per entry: path, type, size, bytes.
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  auto word = [&](std::uint64_t w) {
-    h ^= w;
-    h *= 0x100000001b3ull;
-    h ^= h >> 31;
-  };
-  auto bytes = [&](const unsigned char* p, std::size_t n) {
-    std::size_t k = 0;
-    for (; k + 8 <= n; k += 8) {
-      std::uint64_t w;
-      std::memcpy(&w, p + k, 8);
-      word(w);
-    }
-    std::uint64_t tail = 0;
-    for (std::size_t b = 0; k + b < n; ++b) tail |= std::uint64_t{p[k + b]} << (8 * b);
-    word(tail);
-  };
+  // per entry, in path order: its path, type, size and bytes
+  Hash64 hs;
   for (const auto& [path, e] : entries) {
-    bytes(reinterpret_cast<const unsigned char*>(path.data()), path.size());
-    word(static_cast<std::uint64_t>(e.type));
-    word(e.bytes.size());
-    bytes(e.bytes.data(), e.bytes.size());
+    hs.bytes(reinterpret_cast<const unsigned char*>(path.data()), path.size());
+    hs.word(static_cast<std::uint64_t>(e.type));
+    hs.word(e.bytes.size());
+    hs.bytes(e.bytes.data(), e.bytes.size());
   }
-  return h;
+  return hs.h;
 }
 
 void Archive::bad(const std::string& name, const std::string& why) const {

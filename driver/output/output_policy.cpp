@@ -91,7 +91,7 @@ FileLock::FileLock(const std::string& path, const std::string& holder) {
     ::close(fd_);
     fd_ = -1;
     throw std::runtime_error(path + " is being written by " + holder + " (it holds " + lock +
-                             "); wait for it or give another path");
+                             "); wait for it or write elsewhere");
   }
 }
 

@@ -116,7 +116,6 @@ class Archive;
 struct Bag;
 
 // Checkpoint contents (driver/output/checkpoint.hpp): the results of a protocol so far.
-void io(Archive& a, Measurement& m);
 void io(Archive& a, Relaxed& r);
 void io(Archive& a, PhiC& c);
 void io(Archive& a, ProtocolResult& r);

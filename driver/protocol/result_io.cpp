@@ -3,7 +3,6 @@
 // (driver/protocol/relaxed_quantities.hpp, path_quantities.hpp), each under its
 // checkpoint name, so a quantity declared there is checkpointed with no line here.
 #include <algorithm>
-#include <functional>
 
 #include "driver/output/checkpoint.hpp"
 #include "driver/protocol/protocol.hpp"
@@ -11,26 +10,6 @@
 #include "driver/protocol/relaxed_quantities.hpp"
 
 namespace jamdem {
-
-namespace {
-
-// Whether the field of q lies in the Measurement of r (not in its relaxation or its own
-// fields): the Measurement's share of the declarations.
-bool in_measurement(const QuantitySpec<Relaxed>& q, Relaxed& r) {
-  const auto* lo = reinterpret_cast<const unsigned char*>(&r.m);
-  const auto* p = std::visit([](auto* f) { return reinterpret_cast<const unsigned char*>(f); }, q.at(r));
-  return std::greater_equal<>{}(p, lo) && std::less<>{}(p, lo + sizeof r.m);
-}
-
-}  // namespace
-
-void io(Archive& a, Measurement& m) {
-  Relaxed r;
-  r.m = m;
-  for (const auto& q : relaxed_quantities())
-    if (in_measurement(q, r)) io_quantities<Relaxed>(a, {&q, 1}, r);
-  if (a.loading()) m = r.m;
-}
 
 void io(Archive& a, Relaxed& r) { io_quantities(a, relaxed_quantities(), r); }
 

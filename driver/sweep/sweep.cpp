@@ -1,7 +1,5 @@
 #include "driver/sweep/sweep.hpp"
 
-#include <fcntl.h>
-#include <sys/file.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -206,22 +204,11 @@ void WorkerPool::join() {
 
 OutLock::OutLock(const std::string& out) {
   if (out.empty()) return;
-  const std::string lock = out + ".lock";
-  fd_ = ::open(lock.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
-  if (fd_ < 0)
-    throw InputError("cannot write next to the result file " + out + " (" + lock + ": " + std::strerror(errno) + ")");
-  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-    ::close(fd_);
-    fd_ = -1;
-    throw InputError(out + " is being written by another jamdem sweep (it holds " + lock +
-                     "); wait for it or give another --out");
+  try {
+    lock_ = std::make_unique<FileLock>(out, "another jamdem sweep");
+  } catch (const std::runtime_error& e) {
+    throw InputError(std::string(e.what()) + " (--out)");
   }
-}
-
-OutLock::~OutLock() {
-  if (fd_ < 0) return;
-  ::flock(fd_, LOCK_UN);
-  ::close(fd_);
 }
 
 SweepResult initial_result(const SweepPlan& plan, const SweepOptions& opt) {

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <exception>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -14,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "driver/output/output_policy.hpp"
 #include "driver/protocol/path_quantities.hpp"
 #include "driver/protocol/relaxed_quantities.hpp"
 #include "driver/protocol/protocol.hpp"
@@ -229,18 +231,15 @@ class WorkerPool {
   std::mutex error_mu_;
 };
 
-// Holds an exclusive lock (flock) on `out.lock` for as long as it lives, so that two sweeps
-// never write one result file; a second gets InputError naming the file. Nothing with an
-// empty path.
+// Holds the lock of the result file (FileLock, driver/output/output_policy.hpp: flock on
+// `out.lock`) for as long as it lives, so that two sweeps never write one result file; a
+// second gets InputError naming the file. Nothing with an empty path.
 class OutLock {
  public:
   explicit OutLock(const std::string& out);
-  ~OutLock();
-  OutLock(const OutLock&) = delete;
-  OutLock& operator=(const OutLock&) = delete;
 
  private:
-  int fd_ = -1;
+  std::unique_ptr<FileLock> lock_;
 };
 
 // Loads opt.out when it exists and holds this sweep (throws InputError when it holds
