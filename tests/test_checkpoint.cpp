@@ -481,7 +481,7 @@ TEST(CheckpointFiles, OtherSchemaVersionAndOutputFilesAreRefused) {
   EXPECT_EQ(t.resume(&err).status, 2);
   EXPECT_NE(err.find("checkpoint schema version 99"), std::string::npos) << err;
   EXPECT_NE(err.find("reads schema version " + std::to_string(kCheckpointSchema)), std::string::npos) << err;
-  // an output file (schema 2) given as a checkpoint
+  // an output file (schema 3) given as a checkpoint
   RunOptions o = options(t.scene, {"run.steps=10"});
   o.out = (t.d.path() / "out.h5").string();
   ASSERT_EQ(run_scene(o).status, 0);
@@ -489,7 +489,7 @@ TEST(CheckpointFiles, OtherSchemaVersionAndOutputFilesAreRefused) {
     read_checkpoint_file(o.out);
     ADD_FAILURE() << "an output file was read as a checkpoint";
   } catch (const CheckpointError& e) {
-    EXPECT_NE(std::string(e.what()).find("a jamdem output file (schema_version 2), not a checkpoint"),
+    EXPECT_NE(std::string(e.what()).find("a jamdem output file (schema_version 3), not a checkpoint"),
               std::string::npos)
         << e.what();
   }
@@ -532,7 +532,7 @@ TEST(CheckpointFiles, PlotScriptRefusesOtherSchemaAndCheckpoints) {
   EXPECT_NE(err.find("is a jamdem checkpoint, not an output file"), std::string::npos) << err;
   set_schema_version(o.out, 1);
   EXPECT_NE(plot(o.out, &err), 0);
-  EXPECT_NE(err.find("has schema_version 1; this script reads schema_version 2"), std::string::npos) << err;
+  EXPECT_NE(err.find("has schema_version 1; this script reads schema_version 3"), std::string::npos) << err;
 }
 
 // ---- scenes ----

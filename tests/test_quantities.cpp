@@ -1,7 +1,10 @@
 // The declared quantities of a relaxed packing (driver/protocol/relaxed_quantities.hpp):
 // every field of a Measurement is declared, the checkpoint keeps the field names it always
 // had, the printed line and the JSON keys are what they were when written by hand, and
-// every measurement array of the run's HDF5 file carries its unit and description.
+// every measurement array of the run's HDF5 file carries its unit and description. The
+// run's own results (driver/protocol/path_quantities.hpp, run_quantities) go to the HDF5
+// attributes, JSON keys, sweep columns and checkpoint fields their declarations name, and
+// only where the run has them.
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
@@ -12,19 +15,21 @@
 
 #include "bin_util.hpp"
 #include "driver/output/checkpoint.hpp"
+#include "driver/protocol/path_quantities.hpp"
 #include "driver/protocol/protocol_h5.hpp"
 #include "driver/protocol/relaxed_quantities.hpp"
+#include "driver/sweep/sweep_internal.hpp"
 
 using namespace jamdem;
 
 namespace {
 
-// A packing whose every field has a value of its own.
-Relaxed sample_packing() {
-  Relaxed r;
+// A record whose every declared field has a value of its own.
+template <class Record>
+void fill_distinct(std::span<const QuantitySpec<Record>> qs, Record& r) {
   double v = 0.125;
   bool flag = true;
-  for (const auto& q : relaxed_quantities()) {
+  for (const auto& q : qs) {
     v += 1.0;
     std::visit(
         [&](auto* p) {
@@ -38,7 +43,33 @@ Relaxed sample_packing() {
         },
         q.at(r));
   }
+}
+
+Relaxed sample_packing() {
+  Relaxed r;
+  fill_distinct(relaxed_quantities(), r);
   return r;
+}
+
+double attr_value(hid_t f, const std::string& obj, const char* name) {
+  const hid_t a = H5Aopen_by_name(f, obj.c_str(), name, H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0) return std::nan("");
+  double v = std::nan("");
+  H5Aread(a, H5T_NATIVE_DOUBLE, &v);
+  H5Aclose(a);
+  return v;
+}
+
+// A protocol result with `extra` (a probe and a biaxial increment) or without.
+ProtocolResult sample_run(bool extra) {
+  ProtocolResult res;
+  fill_distinct(run_quantities(), res);
+  if (extra) {
+    res.probes.push_back(Probe{.jump = 3, .phi_before_relax = 0.8, .r = sample_packing()});
+    res.biaxial.push_back(BiaxialPoint{
+        .eps_yy = 0, .sigma_xx = 1, .sigma_yy = 1, .eps_xx_interior = 0, .eps_yy_interior = 0, .r = sample_packing()});
+  }
+  return res;
 }
 
 }  // namespace
@@ -159,4 +190,63 @@ TEST(Quantities, MeasurementArraysCarryUnitAndDescription) {
   }
   EXPECT_GT(H5Aexists_by_name(f, "/measurements/stress_virial", "columns", H5P_DEFAULT), 0);
   H5Fclose(f);
+}
+
+TEST(Quantities, RunResultsGoWhereTheirDeclarationsSay) {
+  const test::TempDir d("run_quantities");
+  for (const bool extra : {true, false}) {
+    const ProtocolResult res = sample_run(extra);
+    const std::string path = (d.path() / (extra ? "a.h5" : "b.h5")).string();
+    const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    write_protocol_h5(f, Scene{}, res);
+    std::ostringstream js;
+    json_quantities(js, run_quantities(), res);
+    TaskResult task;
+    sweep_detail::fill_result(res, task);
+    for (const auto& q : run_quantities()) {
+      const bool held = extra || q.held_by(res);
+      const std::string obj = q.group ? std::string("/") + q.group : "/";
+      const std::string key = std::string("\"") + q.json_key() + "\":";
+      SCOPED_TRACE(std::string(q.name) + (extra ? " (with probes and biaxial)" : " (without)"));
+      EXPECT_EQ(held, js.str().find(key) != std::string::npos) << js.str();
+      if (q.in(kRunH5Attr)) {
+        if (held)
+          EXPECT_EQ(attr_value(f, obj, q.name), q.real(res));
+        else
+          EXPECT_TRUE(std::isnan(attr_value(f, obj, q.name)));
+      }
+      if (!q.in(kSweepTask)) continue;
+      if (q.integral())
+        EXPECT_EQ(task.m.integer(q.name), held ? static_cast<std::int64_t>(q.count(res)) : -1);
+      else if (held)
+        EXPECT_EQ(task.m.real(q.name), q.real(res));
+      else
+        EXPECT_TRUE(std::isnan(task.m.real(q.name)));
+    }
+    H5Fclose(f);
+  }
+  // the moduli and the bracket are the ones a run without them lacks
+  const ProtocolResult bare = sample_run(false);
+  std::set<std::string> missing;
+  for (const auto& q : run_quantities())
+    if (!q.held_by(bare)) missing.insert(q.name);
+  EXPECT_EQ(missing, (std::set<std::string>{"E", "nu", "pressure_bracketed"}));
+}
+
+TEST(Quantities, RunResultsCheckpointEveryBit) {
+  ProtocolResult r = sample_run(true);
+  Bag bag;
+  Archive save(bag, false);
+  io(save, r);
+  ProtocolResult back;
+  Archive load(bag, true);
+  io(load, back);
+  for (const auto& q : run_quantities()) {
+    EXPECT_TRUE(bag.entries.count(q.checkpoint_name())) << q.name;
+    if (q.integral())
+      EXPECT_EQ(q.count(back), q.count(r)) << q.name;
+    else
+      EXPECT_EQ(q.real(back), q.real(r)) << q.name;
+  }
 }

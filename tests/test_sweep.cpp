@@ -203,8 +203,8 @@ TEST(SweepRun, WorkersOneAndTwoGiveTheSameDatasets) {
     ASSERT_EQ(back.tasks.size(), r2.tasks.size());
     for (std::size_t t = 0; t < back.tasks.size(); ++t) {
       EXPECT_EQ(back.tasks[t].state_hash, r2.tasks[t].state_hash);
-      EXPECT_EQ(back.tasks[t].steps_total, r2.tasks[t].steps_total);
-      EXPECT_EQ(std::isnan(back.tasks[t].E), std::isnan(r2.tasks[t].E));
+      EXPECT_EQ(back.tasks[t].m.integer("steps_total"), r2.tasks[t].m.integer("steps_total"));
+      EXPECT_EQ(std::isnan(back.tasks[t].m.real("E")), std::isnan(r2.tasks[t].m.real("E")));
       EXPECT_EQ(back.tasks[t].curve.size(), r2.tasks[t].curve.size());
       EXPECT_EQ(back.tasks[t].biaxial.size(), r2.tasks[t].biaxial.size());
       EXPECT_GT(back.tasks[t].wall_seconds, 0.0);
@@ -222,27 +222,27 @@ TEST(SweepRun, RecordsTheProtocolResults) {
     ASSERT_EQ(t.status, TaskStatus::Ok) << t.message;
     EXPECT_EQ(t.n_particles, 60);
     ASSERT_EQ(t.curve.size(), 3u);
-    EXPECT_EQ(t.curve[2].phi_target, 0.82);
+    EXPECT_EQ(t.curve[2].m.real("phi_target"), 0.82);
     EXPECT_GT(t.curve[2].m.real("phi"), t.curve[0].m.real("phi"));  // relaxed: near the target, not above it
     EXPECT_GT(t.curve[2].m.real("pressure"), t.curve[0].m.real("pressure"));
     EXPECT_EQ(t.m.real("phi"), t.curve[2].m.real("phi"));  // the last point is the packing
-    EXPECT_TRUE(std::isnan(t.E));
-    EXPECT_GT(t.steps_total, t.steps);  // forks counted
-    EXPECT_EQ(t.relaxations, 3);
-    EXPECT_EQ(t.relax_guard_hits +
+    EXPECT_TRUE(std::isnan(t.m.real("E")));
+    EXPECT_GT(t.m.integer("steps_total"), t.steps);  // forks counted
+    EXPECT_EQ(t.m.integer("relaxations"), 3);
+    EXPECT_EQ(t.m.integer("relax_guard_hits") +
                   (t.curve[0].m.integer("static") + t.curve[1].m.integer("static") + t.curve[2].m.integer("static")),
               3);
   }
   const SweepResult p = run_sweep(parse_sweep(pressure_sweep(), "p.toml"), opt);
   for (const auto& t : p.tasks) {
     ASSERT_EQ(t.status, TaskStatus::Ok) << t.message;
-    EXPECT_TRUE(std::isfinite(t.E));
-    EXPECT_TRUE(std::isfinite(t.nu));
+    EXPECT_TRUE(std::isfinite(t.m.real("E")));
+    EXPECT_TRUE(std::isfinite(t.m.real("nu")));
     EXPECT_GE(t.m.real("pressure"), 0.002);
     EXPECT_EQ(t.biaxial.size(), 3u);
-    EXPECT_EQ(t.pressure_bracketed, 1);
+    EXPECT_EQ(t.m.integer("pressure_bracketed"), 1);
     EXPECT_TRUE(t.curve.empty());
-    EXPECT_TRUE(std::isnan(t.phi_c_fit));
+    EXPECT_TRUE(std::isnan(t.m.real("phi_c_fit")));
   }
 }
 
@@ -512,7 +512,7 @@ TEST(SweepCheckpoint, AHaltedTaskResumesFromItsCheckpointToTheUninterruptedResul
     EXPECT_EQ(h.resumes, 1);
     EXPECT_GT(h.resumed_from, 0);
     EXPECT_EQ(h.resumed_from % static_cast<std::int64_t>(kCkSteps), 0);
-    EXPECT_LT(h.resumed_from, h.steps_total);
+    EXPECT_LT(h.resumed_from, h.m.integer("steps_total"));
     EXPECT_GT(h.checkpoints, 3);  // the halted run's three and the resumed run's
     const TaskResult& o = back.tasks[1 - halted];
     EXPECT_EQ(o.resumes, 0);

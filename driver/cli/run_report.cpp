@@ -29,22 +29,16 @@ void print_relaxed(const char* label, const Relaxed& r) {
               r.dt_over_limit > 1 ? ": UNSTABLE on it (docs/stability.md)" : "");
 }
 
-// The protocol's own keys of the JSON summary (the packing's come from its declarations).
+// The protocol's keys of the JSON summary: the scene's target, then the run's own results
+// and its phi_c estimate by their declarations (the packing's come from its own).
 void json_protocol(std::ostream& js, const Scene& scene, const ProtocolResult& pres) {
   if (scene.protocol.kind == Scene::Kind::Compact && scene.protocol.pressure_target > 0)
-    js << ",\"pressure_target\":" << json_number(scene.protocol.pressure_target)
-       << ",\"pressure_bracketed\":" << (pres.pressure_bracketed ? "true" : "false");
-  if (!pres.biaxial.empty()) js << ",\"E\":" << json_number(pres.E) << ",\"nu\":" << json_number(pres.nu);
+    js << ",\"pressure_target\":" << json_number(scene.protocol.pressure_target);
   if (!pres.curve.empty()) {
     js << ",\"samples\":" << pres.phi_c_samples.size();
     json_quantities(js, phi_c_quantities(), pres.phi_c);
   }
-  js << ",\"relaxations\":" << pres.relaxations << ",\"relax_guard_hits\":" << pres.relax_guard_hits
-     << ",\"relax_steps_total\":" << pres.relax_steps_total;
-  const StepStats st = step_stats(pres.relax_steps);
-  js << ",\"relax_steps_min\":" << st.min << ",\"relax_steps_median\":" << st.median
-     << ",\"relax_steps_max\":" << st.max << ",\"relax_static_literal\":" << pres.literal_static
-     << ",\"relax_unjammed\":" << pres.unjammed << ",\"dt_over_limit\":" << json_number(pres.dt_over_limit);
+  json_quantities(js, run_quantities(), pres);
 }
 
 }  // namespace
@@ -73,7 +67,7 @@ void print_protocol(const Scene& sc, const ProtocolResult& r) {
   if (!r.biaxial.empty())
     std::printf("  biaxial          eps_yy %g in %d increments (%s stress): E %.4f, nu %.4f\n", sc.biaxial.strain,
                 sc.biaxial.increments, sc.biaxial.virial_stress ? "virial" : "wall", r.E, r.nu);
-  const StepStats st = step_stats(r.relax_steps);
+  const StepStats& st = r.relax_stats;
   std::printf(
       "  relaxations      %llu, %llu steps in all (min %llu, median %llu, max %llu), %llu stopped by the guard,"
       " %llu unjammed; %llu static by the paper's KE criterion too\n",
@@ -99,7 +93,7 @@ std::string run_summary_json(const RunReport& r) {
      << ",\"time\":" << json_number(sys.time()) << ",\"list_builds\":" << sys.nl.builds << ",\"backend\":\""
      << r.backend.name() << "\",\"threads\":" << r.backend.threads() << ",\"kernel\":\"" << sys.variant.name() << "\"";
   if (!r.is_run) {
-    js << ",\"protocol\":\"" << kind_name(r.scene.protocol.kind) << "\",\"steps_total\":" << r.steps_all;
+    js << ",\"protocol\":\"" << kind_name(r.scene.protocol.kind) << "\"";
     if (r.pres.has_final) json_quantities(js, relaxed_quantities(), r.pres.final);
     json_protocol(js, r.scene, r.pres);
   }

@@ -20,7 +20,7 @@ namespace jamdem {
 
 namespace {
 
-constexpr int kSchemaVersion = 2;
+constexpr int kSchemaVersion = 3;
 
 void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeries& ts, const std::string& summary_json,
                     const ExtraGroups& extra) {

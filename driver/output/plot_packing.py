@@ -20,7 +20,7 @@ from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 
-SCHEMA_VERSION = 2  # the layout of docs/hdf5.md this script reads
+SCHEMA_VERSION = 3  # the layout of docs/hdf5.md this script reads
 
 
 def main(h5_path, png_path):

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <optional>
 #include <ostream>
 #include <span>
 #include <string>
@@ -55,8 +56,16 @@ struct QuantitySpec {
   const char* column = nullptr;
   const char* json = nullptr;        // its JSON key where it differs from name
   const char* checkpoint = nullptr;  // its checkpoint field where it differs from name
+  // Whether the record has it (null: always). A quantity it does not have is left out of
+  // the JSON summary and the HDF5 attributes, and is NaN (a count -1) in a sweep column:
+  // the moduli of a run without a biaxial test, say.
+  bool (*has)(const Record&) = nullptr;
+  // kRunH5Attr: the group (below the one the writer is given) it is an attribute of; null:
+  // that group itself.
+  const char* group = nullptr;
 
   bool in(unsigned p) const { return (places & p) != 0; }
+  bool held_by(const Record& r) const { return !has || has(r); }
   const char* json_key() const { return json ? json : name; }
   const char* checkpoint_name() const { return checkpoint ? checkpoint : name; }
   // The writers only read through the reference: the record they are given stays const.
@@ -116,7 +125,7 @@ std::string json_number(double x);
 template <class Record>
 void json_quantities(std::ostream& js, std::span<const QuantitySpec<Record>> qs, const Record& r) {
   for (const auto& q : qs) {
-    if (!q.in(kJson)) continue;
+    if (!q.in(kJson) || !q.held_by(r)) continue;
     js << ",\"" << q.json_key() << "\":";
     std::visit(
         [&](auto* p) {
@@ -177,16 +186,20 @@ void put_quantities(hid_t g, std::span<const QuantitySpec<Record>> qs, const std
   }
 }
 
-// The quantities with place `p` of one record as scalar attributes of g (float64; counts
-// and flags int64, as the run's other integer attributes).
+// The quantities with place `p` that one record has, as scalar attributes of g or of
+// their group below it, which must exist (float64; counts and flags int64, as the run's
+// other integer attributes).
 template <class Record>
 void put_quantity_attrs(hid_t g, std::span<const QuantitySpec<Record>> qs, const Record& r, unsigned p) {
   for (const auto& q : qs) {
-    if (!q.in(p)) continue;
+    if (!q.in(p) || !q.held_by(r)) continue;
+    std::optional<h5::Handle> sub;
+    if (q.group) sub.emplace(H5Gopen2(g, q.group, H5P_DEFAULT), H5Gclose, std::string("open group ") + q.group);
+    const hid_t loc = sub ? static_cast<hid_t>(*sub) : g;
     if (q.integral())
-      h5::put_attr<std::int64_t>(g, q.name, static_cast<std::int64_t>(q.count(r)));
+      h5::put_attr<std::int64_t>(loc, q.name, static_cast<std::int64_t>(q.count(r)));
     else
-      h5::put_attr<double>(g, q.name, q.real(r));
+      h5::put_attr<double>(loc, q.name, q.real(r));
   }
 }
 

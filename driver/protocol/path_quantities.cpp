@@ -151,6 +151,103 @@ constexpr QuantitySpec<PhiC> kPhiC[] = {
      .checkpoint = "threshold_error"},
 };
 
+// The run's own results: attributes of the run's HDF5 groups, JSON keys, /summary columns
+// of a sweep and checkpoint fields. A run has the moduli only after a biaxial test and
+// pressure_bracketed only with a static-pressure stop; the counts of its relaxations
+// always, their steps and dt_over_limit once it has run one.
+bool searched(const ProtocolResult& r) { return !r.probes.empty(); }
+bool tested(const ProtocolResult& r) { return !r.biaxial.empty(); }
+bool relaxed(const ProtocolResult& r) { return r.relaxations > 0; }
+constexpr unsigned kRunTotal = kRunH5Attr | kJson | kSweepTask;
+constexpr QuantitySpec<ProtocolResult> kRun[] = {
+    {.name = "pressure_bracketed",
+     .unit = "1",
+     .meaning = "pressure_target: 1 when a probe below the target was kept, 0: open bracket",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, pressure_bracketed),
+     .has = searched,
+     .group = "probes"},
+    {.name = "E",
+     .unit = "k_n",
+     .meaning = "Young's modulus of the biaxial test",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, E),
+     .has = tested,
+     .group = "biaxial"},
+    {.name = "nu",
+     .unit = "1",
+     .meaning = "Poisson ratio of the biaxial test",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, nu),
+     .has = tested,
+     .group = "biaxial"},
+    {.name = "relaxations",
+     .unit = "1",
+     .meaning = "relaxations run (main path and forks)",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, relaxations),
+     .group = "relaxations"},
+    {.name = "relax_guard_hits",
+     .unit = "1",
+     .meaning = "relaxations stopped by protocol.max_relax_steps",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, relax_guard_hits),
+     .group = "relaxations"},
+    {.name = "relax_steps_total",
+     .unit = "1",
+     .meaning = "steps of every relaxation",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, relax_steps_total),
+     .group = "relaxations"},
+    {.name = "relax_steps_min",
+     .unit = "1",
+     .meaning = "fewest steps of a relaxation",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, relax_stats.min),
+     .has = relaxed,
+     .group = "relaxations"},
+    {.name = "relax_steps_median",
+     .unit = "1",
+     .meaning = "median steps of a relaxation (the lower middle one)",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, relax_stats.median),
+     .has = relaxed,
+     .group = "relaxations"},
+    {.name = "relax_steps_max",
+     .unit = "1",
+     .meaning = "most steps of a relaxation",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, relax_stats.max),
+     .has = relaxed,
+     .group = "relaxations"},
+    {.name = "relax_static_literal",
+     .unit = "1",
+     .meaning = "relaxations that met the paper's criterion too, total KE < ke_threshold",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, literal_static),
+     .checkpoint = "literal_static",
+     .group = "relaxations"},
+    {.name = "relax_unjammed",
+     .unit = "1",
+     .meaning = "relaxations that ended unjammed (no load-bearing network)",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, unjammed),
+     .checkpoint = "unjammed",
+     .group = "relaxations"},
+    {.name = "dt_over_limit",
+     .unit = "1",
+     .meaning = "largest run.dt / dt_crit over the run's measured packings",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, dt_over_limit),
+     .has = relaxed,
+     .group = "relaxations"},
+    {.name = "steps_total",
+     .unit = "1",
+     .meaning = "every step run, main path and forks",
+     .places = kRunTotal,
+     .at = JAMDEM_AT(ProtocolResult, steps_total)},
+};
+
 #undef JAMDEM_AT
 
 }  // namespace
@@ -160,5 +257,6 @@ std::span<const QuantitySpec<Probe>> probe_quantities() { return kProbe; }
 std::span<const QuantitySpec<CurvePoint>> curve_point_quantities() { return kCurvePoint; }
 std::span<const QuantitySpec<BiaxialPoint>> biaxial_point_quantities() { return kBiaxialPoint; }
 std::span<const QuantitySpec<PhiC>> phi_c_quantities() { return kPhiC; }
+std::span<const QuantitySpec<ProtocolResult>> run_quantities() { return kRun; }
 
 }  // namespace jamdem

@@ -2,7 +2,7 @@
 // The quantities of the protocol's paths and of its phi_c estimate, declared once as those
 // of a relaxed packing are (driver/protocol/relaxed_quantities.hpp): a compaction jump, the
 // own fields of a probe, a p(phi) point and a biaxial increment (their packings are
-// Relaxed), and a PhiC. The run's HDF5 groups /compaction, /probes, /pressure_curve and
+// Relaxed), a PhiC, and the run's own results. The run's HDF5 groups /compaction, /probes, /pressure_curve and
 // /biaxial, the checkpoint, the sweep's own columns of these and phi_c's JSON keys are made
 // from them.
 #include <span>
@@ -17,5 +17,8 @@ std::span<const QuantitySpec<Probe>> probe_quantities();
 std::span<const QuantitySpec<CurvePoint>> curve_point_quantities();
 std::span<const QuantitySpec<BiaxialPoint>> biaxial_point_quantities();
 std::span<const QuantitySpec<PhiC>> phi_c_quantities();
+// The run's own results (its moduli, the counts of its relaxations): the attributes of the
+// run's HDF5 groups, the protocol's JSON keys, a sweep task's /summary columns.
+std::span<const QuantitySpec<ProtocolResult>> run_quantities();
 
 }  // namespace jamdem

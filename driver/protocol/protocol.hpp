@@ -82,6 +82,14 @@ struct BiaxialPoint {
   Relaxed r;
 };
 
+// min, median (the lower middle one), max of the steps of the relaxations; zeros when none.
+struct StepStats {
+  std::uint64_t min = 0, median = 0, max = 0;
+};
+
+// What a protocol run found: its packings and paths, and the run's own results (the
+// moduli, the counts of its relaxations), whose writers are made from their declarations
+// (driver/protocol/path_quantities.hpp, run_quantities()).
 struct ProtocolResult {
   bool has_final = false;  // final holds the measurement of the relaxed packing
   Relaxed final;
@@ -99,15 +107,12 @@ struct ProtocolResult {
   std::uint64_t relax_steps_total = 0;     // on the main path and in forks
   std::uint64_t steps_total = 0;           // every step run, main path and forks
   std::vector<std::uint64_t> relax_steps;  // steps of each relaxation, in the order run
+  StepStats relax_stats;                   // of relax_steps, updated with it
   std::uint64_t literal_static = 0;        // relaxations that also met total KE < ke_threshold
   std::uint64_t unjammed = 0;              // relaxations that ended unjammed (not guard hits)
   double dt_over_limit = 0;                // the largest over every measured packing
 };
 
-// min, median (the lower middle one), max of the steps of the relaxations; zeros when none.
-struct StepStats {
-  std::uint64_t min = 0, median = 0, max = 0;
-};
 StepStats step_stats(std::vector<std::uint64_t> steps);
 
 class RunGuard;      // driver/run/run_guard.hpp

@@ -32,14 +32,7 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
   {
     const hid_t g = h5::create_group(f, "relaxations");
     h5::put(g, "steps", r.relax_steps);
-    const StepStats st = step_stats(r.relax_steps);
-    h5::put_attr<std::int64_t>(g, "steps_min", static_cast<std::int64_t>(st.min));
-    h5::put_attr<std::int64_t>(g, "steps_median", static_cast<std::int64_t>(st.median));
-    h5::put_attr<std::int64_t>(g, "steps_max", static_cast<std::int64_t>(st.max));
-    h5::put_attr<std::int64_t>(g, "guard_hits", static_cast<std::int64_t>(r.relax_guard_hits));
-    h5::put_attr<std::int64_t>(g, "static_literal", static_cast<std::int64_t>(r.literal_static));
-    h5::put_attr<std::int64_t>(g, "unjammed", static_cast<std::int64_t>(r.unjammed));
-    h5::put_attr<double>(g, "dt_over_limit", r.dt_over_limit);
+    describe_dataset(g, "steps", "1", "steps of each relaxation, in the order run");
     H5Gclose(g);
   }
   if (r.has_final) {
@@ -69,7 +62,6 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
   if (!r.probes.empty()) {
     const hid_t g = forks("probes", r.probes, probe_quantities());
     h5::put_attr<double>(g, "pressure_target", scene.protocol.pressure_target);
-    h5::put_attr<std::int64_t>(g, "bracketed", r.pressure_bracketed ? 1 : 0);
     H5Gclose(g);
   }
   if (!r.curve.empty()) {
@@ -83,12 +75,12 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
   }
   if (!r.biaxial.empty()) {
     const hid_t g = forks("biaxial", r.biaxial, biaxial_point_quantities());
-    h5::put_attr<double>(g, "E", r.E);
-    h5::put_attr<double>(g, "nu", r.nu);
     h5::put_attr(g, "stress", scene.biaxial.virial_stress ? "virial" : "wall");
     h5::put_attr(g, "strain_measure", scene.biaxial.interior_strain ? "interior" : "box");
     H5Gclose(g);
   }
+  // The run's own results, each an attribute of its group (made above).
+  put_quantity_attrs(f, run_quantities(), r, kRunH5Attr);
 }
 
 }  // namespace jamdem

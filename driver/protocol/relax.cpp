@@ -192,6 +192,7 @@ RelaxResult finish(Context& ctx, System& s, const char* what, const Judgement& l
   ++res.relaxations;
   res.relax_steps_total += r.steps;
   res.relax_steps.push_back(r.steps);
+  res.relax_stats = step_stats(res.relax_steps);
   res.literal_static += r.literal_static;
   if (r.unjammed) ++res.unjammed;
   if (!r.reached && !r.unjammed) {

@@ -1,7 +1,8 @@
 // The checkpoint contents of a protocol's results (docs/checkpoint.md). The fields of a
 // relaxed packing and of the protocol's paths are their declared quantities
-// (driver/protocol/relaxed_quantities.hpp, path_quantities.hpp), each under its
-// checkpoint name, so a quantity declared there is checkpointed with no line here.
+// (driver/protocol/relaxed_quantities.hpp, path_quantities.hpp), as are the run's own
+// results, each under its checkpoint name, so a quantity declared there is checkpointed
+// with no line here.
 #include <algorithm>
 
 #include "driver/output/checkpoint.hpp"
@@ -25,7 +26,6 @@ void io(Archive& a, ProtocolResult& r) {
     io_quantities(a, probe_quantities(), p);
     io(a, p.r);
   });
-  a.val("pressure_bracketed", r.pressure_bracketed);
   a.records("curve", r.curve, [&](CurvePoint& c) {
     io_quantities(a, curve_point_quantities(), c);
     io(a, c.r);
@@ -38,16 +38,8 @@ void io(Archive& a, ProtocolResult& r) {
     io_quantities(a, biaxial_point_quantities(), b);
     io(a, b.r);
   });
-  a.f64("E", r.E);
-  a.f64("nu", r.nu);
-  a.u64("relax_guard_hits", r.relax_guard_hits);
-  a.u64("relaxations", r.relaxations);
-  a.u64("relax_steps_total", r.relax_steps_total);
-  a.u64("steps_total", r.steps_total);
   a.arr("relax_steps", r.relax_steps);
-  a.u64("literal_static", r.literal_static);
-  a.u64("unjammed", r.unjammed);
-  a.f64("dt_over_limit", r.dt_over_limit);
+  io_quantities(a, run_quantities(), r);
 }
 
 StepStats step_stats(std::vector<std::uint64_t> steps) {

@@ -106,8 +106,9 @@ void Coordinator::complete(std::size_t task, TaskResult r) {
     return;
   }
   cost_done_ += plan_.tasks[task].cost;
-  if (r.steps_total > 0 && r.n_particles > 0)
-    particle_steps_ += static_cast<double>(r.steps_total) * static_cast<double>(r.n_particles);
+  const std::int64_t steps_total = r.m.integer("steps_total");
+  if (steps_total > 0 && r.n_particles > 0)
+    particle_steps_ += static_cast<double>(steps_total) * static_cast<double>(r.n_particles);
   res_.tasks[task] = std::move(r);
   ++recorded_;
   write_locked();

@@ -62,14 +62,20 @@ const char* status_name(TaskStatus s);  // "pending", "ok", "failed"
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// The values a sweep keeps of one relaxed packing: those of its declared quantities
-// (driver/protocol/relaxed_quantities.hpp) that go to the table `place` (kSweepTask,
-// kSweepCurve or kSweepBiaxial), in declaration order, reals and integers (counts, 0/1
-// flags) apart; NaN and -1 until recorded. The columns of that table are made from the
-// same declarations, so a quantity declared for it needs no member here.
+// The tables of a sweep result: a task's /summary row, and its curve/ and biaxial/ rows.
+enum class SweepTable { Task, Curve, Biaxial };
+
+// The values a sweep keeps in one row of a table: those of the declared quantities that go
+// to it (driver/protocol/relaxed_quantities.hpp, path_quantities.hpp), in declaration
+// order, reals and integers (counts, 0/1 flags) apart; NaN and -1 until recorded, and
+// where the run has no such result (E without a biaxial test). The table's columns are
+// made from the same declarations, so a quantity declared for it needs no member here.
+//   Task:    the run's own results, its phi_c estimate, its final packing's (kSweepTask)
+//   Curve:   the fork's target and jump, its packing's (kSweepCurve)
+//   Biaxial: the increment's strains and stresses, its packing's (kSweepBiaxial)
 struct Measured {
-  explicit Measured(unsigned place);
-  unsigned place;
+  explicit Measured(SweepTable t);
+  SweepTable table;
   std::vector<double> reals;
   std::vector<std::int64_t> ints;
   // The value of the quantity `name` (std::out_of_range when this table does not keep it).
@@ -78,14 +84,11 @@ struct Measured {
 };
 
 struct CurveRow {  // one relaxed fork of a pressure_curve task
-  double phi_target = kNaN;
-  std::int64_t jump = -1;
-  Measured m{kSweepCurve};
+  Measured m{SweepTable::Curve};
 };
 
 struct BiaxialRow {  // one increment of the biaxial test (row 0: the start)
-  double eps_yy = kNaN, sigma_xx = kNaN, sigma_yy = kNaN, eps_xx_interior = kNaN, eps_yy_interior = kNaN;
-  Measured m{kSweepBiaxial};
+  Measured m{SweepTable::Biaxial};
 };
 
 // What one task recorded (docs/sweep.md, /summary and /tasks/<t>). Pending: NaN and -1.
@@ -93,14 +96,8 @@ struct TaskResult {
   TaskStatus status = TaskStatus::Pending;
   std::string message;  // failed: why
   std::int64_t n_particles = -1;
-  Measured m{kSweepTask};  // the task's final packing (compact, relax; pressure_curve: its last point)
-  std::int64_t pressure_bracketed = -1;
-  double E = kNaN, nu = kNaN;
-  double phi_c_fit = kNaN, phi_c_fit_error = kNaN, phi_c_threshold = kNaN, phi_c_threshold_error = kNaN;
-  std::int64_t phi_c_fit_points = -1;
-  std::int64_t relaxations = -1, relax_guard_hits = -1, relax_steps_total = -1, steps = -1, steps_total = -1;
-  std::int64_t relax_unjammed = -1, relax_steps_median = -1, relax_steps_max = -1;
-  double dt_over_limit = kNaN;  // the largest over the task's measured packings
+  std::int64_t steps = -1;       // main-path steps
+  Measured m{SweepTable::Task};  // the protocol's results and the final packing's (pressure_curve: its last point)
   std::string state_hash;
   std::vector<CurveRow> curve;
   std::vector<BiaxialRow> biaxial;

@@ -1,6 +1,6 @@
 #pragma once
-// Shared by sweep.cpp, sweep_h5.cpp and sweep_mpi.cpp: the columns of a task result (one
-// table, so that the HDF5 writer, its reader and the MPI messages cannot disagree) and the
+// Shared by sweep.cpp, sweep_h5.cpp and sweep_mpi.cpp: the columns of a task result (made
+// once, so that the HDF5 writer, its reader and the MPI messages cannot disagree) and the
 // coordinator that hands out tasks and records results.
 #include <atomic>
 #include <chrono>
@@ -23,95 +23,47 @@
 
 namespace jamdem::sweep_detail {
 
-// A column a row type holds as its own member (the measured quantities of a relaxed
-// packing are declared in driver/protocol/relaxed_quantities.hpp and kept in Measured).
-// A column that is a declared field (driver/protocol/path_quantities.hpp: of a curve
-// point, a biaxial increment, phi_c) takes its unit and meaning from there (null here).
-template <class S>
-struct RealField {
-  const char* name;
-  double S::*p;
-  const char* unit = nullptr;
-  const char* meaning = nullptr;  // the dataset's `description`
-};
+// A column a row type holds as its own member: a fact of the task (its size, its steps),
+// not a measured quantity (those are declared in driver/protocol/*_quantities.hpp and kept
+// in the row's Measured).
 template <class S>
 struct IntField {
   const char* name;
   std::int64_t S::*p;
-  const char* unit = nullptr;
-  const char* meaning = nullptr;
-};
-
-// /summary columns of the protocol's own results (docs/sweep.md); the packing's come from
-// TaskResult::m.
-inline constexpr RealField<TaskResult> kTaskReals[] = {
-    {"E", &TaskResult::E, "k_n", "Young's modulus of the biaxial test; NaN without it"},
-    {"nu", &TaskResult::nu, "1", "Poisson ratio of the biaxial test; NaN without it"},
-    {"phi_c_fit", &TaskResult::phi_c_fit},
-    {"phi_c_fit_error", &TaskResult::phi_c_fit_error},
-    {"phi_c_threshold", &TaskResult::phi_c_threshold},
-    {"phi_c_threshold_error", &TaskResult::phi_c_threshold_error},
-    {"dt_over_limit", &TaskResult::dt_over_limit, "1", "largest run.dt / dt_crit over the task's measured packings"},
-};
-inline constexpr IntField<TaskResult> kTaskInts[] = {
-    {"n_particles", &TaskResult::n_particles, "1", "disks in the task's system"},
-    {"pressure_bracketed", &TaskResult::pressure_bracketed, "1",
-     "pressure_target: 1 when a probe below the target was kept (-1: no pressure_target)"},
-    {"phi_c_fit_points", &TaskResult::phi_c_fit_points},
-    {"relaxations", &TaskResult::relaxations, "1", "relaxations run (main path and forks)"},
-    {"relax_guard_hits", &TaskResult::relax_guard_hits, "1", "relaxations stopped by protocol.max_relax_steps"},
-    {"relax_steps_total", &TaskResult::relax_steps_total, "1", "steps of every relaxation"},
-    {"relax_unjammed", &TaskResult::relax_unjammed, "1", "relaxations that ended unjammed"},
-    {"relax_steps_median", &TaskResult::relax_steps_median, "1", "median steps of a relaxation"},
-    {"relax_steps_max", &TaskResult::relax_steps_max, "1", "most steps of a relaxation"},
-    {"steps", &TaskResult::steps, "1", "main-path steps"},
-    {"steps_total", &TaskResult::steps_total, "1", "every step run, forks included"},
-};
-inline constexpr RealField<CurveRow> kCurveReals[] = {{"phi_target", &CurveRow::phi_target}};
-inline constexpr IntField<CurveRow> kCurveInts[] = {{"jump", &CurveRow::jump}};
-inline constexpr RealField<BiaxialRow> kBiaxialReals[] = {
-    {"eps_yy", &BiaxialRow::eps_yy},
-    {"sigma_xx", &BiaxialRow::sigma_xx},
-    {"sigma_yy", &BiaxialRow::sigma_yy},
-    {"eps_xx_interior", &BiaxialRow::eps_xx_interior},
-    {"eps_yy_interior", &BiaxialRow::eps_yy_interior},
+  const char* unit;
+  const char* meaning;  // the dataset's `description`
 };
 
 // The own columns of each row type, for the writer, the reader and the byte form.
 template <class Row>
-struct OwnColumns;
+struct OwnColumns {
+  static constexpr std::span<const IntField<Row>> ints = {};
+};
+inline constexpr IntField<TaskResult> kTaskInts[] = {
+    {"n_particles", &TaskResult::n_particles, "1", "disks in the task's system"},
+    {"steps", &TaskResult::steps, "1", "main-path steps"},
+};
 template <>
 struct OwnColumns<TaskResult> {
-  static constexpr std::span<const RealField<TaskResult>> reals = kTaskReals;
   static constexpr std::span<const IntField<TaskResult>> ints = kTaskInts;
-  static std::span<const QuantitySpec<PhiC>> declared() { return phi_c_quantities(); }
-};
-template <>
-struct OwnColumns<CurveRow> {
-  static constexpr std::span<const RealField<CurveRow>> reals = kCurveReals;
-  static constexpr std::span<const IntField<CurveRow>> ints = kCurveInts;
-  static std::span<const QuantitySpec<CurvePoint>> declared() { return curve_point_quantities(); }
-};
-template <>
-struct OwnColumns<BiaxialRow> {
-  static constexpr std::span<const RealField<BiaxialRow>> reals = kBiaxialReals;
-  static constexpr std::span<const IntField<BiaxialRow>> ints = {};
-  static std::span<const QuantitySpec<BiaxialPoint>> declared() { return biaxial_point_quantities(); }
 };
 
-// The declared quantities a Measured of `place` keeps, reals and integers apart, in
+// A column of a table made from a declared quantity.
+struct ColumnDecl {
+  const char* name;
+  const char* unit;
+  const char* meaning;
+};
+// The declared quantities a Measured of table t keeps, reals and integers apart, in
 // declaration order: Measured::reals[k] is the value of reals[k].
 struct MeasuredColumns {
-  std::vector<const QuantitySpec<Relaxed>*> reals, ints;
+  std::vector<ColumnDecl> reals, ints;
 };
-const MeasuredColumns& measured_columns(unsigned place);
+const MeasuredColumns& measured_columns(SweepTable t);
 
-// The values of r that a Measured of m.place keeps, into m.
-void record(const Relaxed& r, Measured& m);
-
-// What a finished protocol run gives a task's result: its final packing, the protocol's
-// own results, and a row per curve point and biaxial increment.
-void fill_result(const Scene& sc, const ProtocolResult& pres, TaskResult& r);
+// What a finished protocol run gives a task's result: the run's own results, its phi_c
+// estimate and final packing, and a row per curve point and biaxial increment.
+void fill_result(const ProtocolResult& pres, TaskResult& r);
 
 // One column of a row type: its own member, or the k-th real or integer of its Measured.
 template <class Row>
@@ -120,57 +72,33 @@ struct Column {
   const char* unit;
   const char* meaning;
   bool integral;
-  double Row::*own_real = nullptr;
   std::int64_t Row::*own_int = nullptr;
   std::size_t k = 0;
-  double& real(Row& r) const { return own_real ? r.*own_real : r.m.reals[k]; }
+  double& real(Row& r) const { return r.m.reals[k]; }
   std::int64_t& integer(Row& r) const { return own_int ? r.*own_int : r.m.ints[k]; }
   double real(const Row& r) const { return real(const_cast<Row&>(r)); }
   std::int64_t integer(const Row& r) const { return integer(const_cast<Row&>(r)); }
 };
 
 // Every column of a row type, in the order of the file and of the byte form: its own
-// reals and integers, then its measured reals and integers.
+// integers, then its measured reals and integers.
 template <class Row>
 const std::vector<Column<Row>>& columns() {
   static const std::vector<Column<Row>> cols = [] {
     std::vector<Column<Row>> c;
-    for (const auto& f : OwnColumns<Row>::reals) c.push_back({f.name, f.unit, f.meaning, false, f.p});
-    for (const auto& f : OwnColumns<Row>::ints) c.push_back({f.name, f.unit, f.meaning, true, nullptr, f.p});
-    if constexpr (requires { OwnColumns<Row>::declared(); })
-      for (auto& col : c)
-        for (const auto& q : OwnColumns<Row>::declared())
-          if (std::string_view(q.name) == col.name) {
-            col.unit = q.unit;
-            col.meaning = q.meaning;
-          }
-    for (const auto& col : c)
-      if (!col.unit || !col.meaning)
-        throw std::logic_error(std::string("sweep column without a declaration: ") + col.name);
-    const MeasuredColumns& m = measured_columns(Row{}.m.place);
+    for (const auto& f : OwnColumns<Row>::ints) c.push_back({f.name, f.unit, f.meaning, true, f.p});
+    const MeasuredColumns& m = measured_columns(Row{}.m.table);
     for (std::size_t k = 0; k < m.reals.size(); ++k)
-      c.push_back({m.reals[k]->name, m.reals[k]->unit, m.reals[k]->meaning, false, nullptr, nullptr, k});
+      c.push_back({m.reals[k].name, m.reals[k].unit, m.reals[k].meaning, false, nullptr, k});
     for (std::size_t k = 0; k < m.ints.size(); ++k)
-      c.push_back({m.ints[k]->name, m.ints[k]->unit, m.ints[k]->meaning, true, nullptr, nullptr, k});
+      c.push_back({m.ints[k].name, m.ints[k].unit, m.ints[k].meaning, true, nullptr, k});
+    for (std::size_t i = 0; i < c.size(); ++i)
+      for (std::size_t j = 0; j < i; ++j)
+        if (std::string_view(c[i].name) == c[j].name)
+          throw std::logic_error(std::string("two sweep columns named ") + c[i].name);
     return c;
   }();
   return cols;
-}
-
-// The own columns of a row from the declared fields of the same name of p (a curve point,
-// a biaxial increment, the task's phi_c).
-template <class Row, class Point>
-void copy_own(const Point& p, Row& row) {
-  for (const auto& c : columns<Row>()) {
-    if (!c.own_real && !c.own_int) continue;
-    for (const auto& q : OwnColumns<Row>::declared()) {
-      if (std::string_view(q.name) != c.name) continue;
-      if (c.integral)
-        c.integer(row) = static_cast<std::int64_t>(q.count(p));
-      else
-        c.real(row) = q.real(p);
-    }
-  }
 }
 
 // Hands out the pending tasks (slowest first) and records finished ones: into the result,

@@ -213,9 +213,8 @@ TaskResult run_task_once(const TaskInfo& task, const std::string& backend_name, 
     RunGuard guard(guards, sc.sample_interval(), sc.steps);
     const ProtocolResult pres = run_steps(sc, sys, ts, *backend, guard, cp.get(), resumed ? &bag : nullptr);
     if (auto f = check_guards(sys, guards)) throw GuardStop(*f);
-    fill_result(sc, pres, r);
+    fill_result(pres, r);
     r.steps = static_cast<std::int64_t>(sys.step);
-    r.steps_total = static_cast<std::int64_t>(pres.steps_total);
     r.state_hash = hash_hex(state_hash(sys));
     r.status = TaskStatus::Ok;
   } catch (...) {
