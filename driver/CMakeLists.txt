@@ -6,6 +6,7 @@ add_library(jamdem_driver
   base/h5_image.cpp
   base/sealed_file.cpp
   base/spawn.cpp
+  base/toml_text.cpp
   scene/check.cpp
   scene/default_scene.cpp
   scene/scene.cpp

@@ -98,7 +98,12 @@ bool mode_stable(const Method& me, double dt, const ModeModel& mo) {
   const double rho = spectral_radius(me, dt, mo);
   if (!std::isfinite(rho)) return false;
   if (rho <= 1.0) return true;
-  const double periods = 2.0 * std::numbers::pi / mo.omega0() / dt;  // steps per period
+  // Steps per period of the mode's fastest motion: 2 pi / omega_0, or for an overdamped mode
+  // 2 pi m / c. Its slow branch decays by k dt / c per step, below rounding once c/m is
+  // far above omega_0; a rounding-size excess of rho over 1 times the 1e10 steps of an
+  // undamped period of omega_0 would make every step look unstable.
+  const double rate = mo.damping_ratio() > 1.0 ? mo.c_over_m : mo.omega0();
+  const double periods = 2.0 * std::numbers::pi / rate / dt;
   return std::log(rho) * periods <= std::log1p(1e-6);
 }
 
@@ -107,14 +112,19 @@ double critical_dt(const Method& me, const ModeModel& mo) {
   // No motion to resolve (an infinitely heavy disk, a mode without stiffness or damping):
   // no limit. Stiffer than any step this arithmetic can hold: no stable step.
   if (!(w > 0.0)) return std::numeric_limits<double>::infinity();
-  if (!std::isfinite(w)) return 0.0;
-  double dt = 1e-4 / w;
+  // The scan starts below the mode's fastest rate: omega_0, or c/m when the mode is
+  // heavily overdamped, where the dashpot sets the limit (2 m / c for Verlet), far below
+  // 1e-4 / omega_0 once c/m > 2e4 omega_0.
+  const double rate = std::max(w, mo.c_over_m);
+  if (!std::isfinite(w) || !std::isfinite(rate)) return 0.0;
+  double dt = 1e-4 / rate;
   if (!(dt > 0.0) || !std::isfinite(dt) || !mode_stable(me, dt, mo)) return 0.0;
-  // Geometric scan (at most log(1e10) / log(1.05), about 472, steps), then bisection
-  // (about 30 halvings to 1e-9; bounded for subnormal or rounding-stuck ends).
+  // Geometric scan (log(1e10 rate / w) / log(1.05) steps: 472 for an underdamped mode, at
+  // most 3000), then bisection (about 30 halvings to 1e-9; bounded for subnormal or
+  // rounding-stuck ends).
   for (int k = 0; mode_stable(me, dt * 1.05, mo); ++k) {
     dt *= 1.05;
-    if (dt > 1e6 / w || k > 1000) return dt;  // never unstable (not met by these methods)
+    if (dt > 1e6 / w || k > 3000) return dt;  // never unstable (not met by these methods)
   }
   double lo = dt, hi = dt * 1.05;
   for (int k = 0; k < 200 && hi - lo > 1e-9 * lo; ++k) {

@@ -12,7 +12,8 @@
 //   Adams PEC m   (s or u, v, m stored derivatives of (s, v)): AB_m predict, evaluate, AM_{m+1} correct
 // Its spectral radius rho(dt) says whether errors grow. The critical time step is the
 // smallest dt at which the amplitude of the mode would grow by more than 1e-6 per natural
-// period T0 = 2 pi / omega0, i.e. rho^(T0/dt) > 1 + 1e-6. For a damped mode this is
+// period T0 = 2 pi / omega0 (an overdamped mode: 2 pi m / c, the period of its fastest
+// motion), i.e. rho^(T0/dt) > 1 + 1e-6. For a damped mode this is
 // (to a part in 1e6) the rho = 1 boundary; for an undamped mode it also catches methods
 // whose stability region misses the imaginary axis near 0 (Adams m = 1 and m = 4 amplify
 // an undamped oscillation at every dt, slowly at small dt).
@@ -45,8 +46,8 @@ double spectral_radius(const Method& method, double dt, const ModeModel& mode);
 bool mode_stable(const Method& method, double dt, const ModeModel& mode);
 
 // The smallest dt at which mode_stable fails, found by a geometric scan from
-// 1e-4 / omega_0 upward (factor 1.05) and bisection (relative accuracy 1e-9). 0 when even
-// the smallest dt scanned is unstable.
+// 1e-4 / max(omega_0, c/m) upward (factor 1.05) and bisection (relative accuracy 1e-9). 0
+// when even the smallest dt scanned is unstable (a mode stiffer than doubles can hold).
 double critical_dt(const Method& method, const ModeModel& mode);
 
 // Collective modes of a packing. A disk with several contacts has modes stiffer than any

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "backends/backend.hpp"
+#include "driver/base/toml_text.hpp"
 #include "driver/scene/scene.hpp"
 #include "driver/scene/setup.hpp"
 #include "bin_util.hpp"
@@ -173,6 +174,30 @@ TEST(InputScene, InconsistentSpecies) {
 TEST(InputScene, TomlSyntaxErrorNamesTheFile) {
   const auto m = scene_error("[run]\ndt = = 3\n");
   expect_all(m, {"bad.toml", "syntax"});
+}
+
+TEST(InputScene, NestingIsBoundedBeforeParsing) {
+  const auto nested = [](int n) { return "[run]\nsteps = " + std::string(n, '[') + std::string(n, ']') + "\n"; };
+  EXPECT_NO_THROW(check_toml_nesting(nested(32), "a.toml"));
+  try {
+    check_toml_nesting(nested(33), "a.toml");
+    ADD_FAILURE() << "33 levels accepted";
+  } catch (const InputError& e) {
+    expect_all(e.what(), {"a.toml:2:", "nested more than 32 deep"});
+  }
+  // Brackets in strings (basic, literal, multi-line, with escaped quotes) and comments are
+  // not nesting, and the line counts them.
+  const std::string quiet = "# [[[[ {{{{ " + std::string(40, '[') + "\n[output]\nhdf5 = \"a\\\"" +
+                            std::string(40, '[') + ".h5\"\npng = '" + std::string(40, '{') + ".png'\nx = \"\"\"\n" +
+                            std::string(40, '[') + "\n\"\"\"\ny = '''" + std::string(40, '[') + "'''\n";
+  EXPECT_NO_THROW(check_toml_nesting(quiet, "q.toml"));
+  EXPECT_NO_THROW(parse_toml_text(quiet, "q.toml"));
+  try {
+    check_toml_nesting(quiet + "z = " + std::string(40, '{'), "q.toml");
+    ADD_FAILURE() << "40 open inline tables after the strings accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("q.toml:9:"), std::string::npos) << e.what();
+  }
 }
 
 TEST(InputScene, MissingSceneFile) {

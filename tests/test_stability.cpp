@@ -584,3 +584,30 @@ TEST(StabilityAnalysis, CriticalDtTerminatesOverTheWholeAcceptedRange) {
   for (double k : {1e-6, 1e-2, 1e8, 1e12})
     EXPECT_NEAR(critical_dt(methods[0], {k, 0.0, false}) * std::sqrt(k), 2.0, 1e-6) << "k/m " << k;
 }
+
+TEST(StabilityAnalysis, OverdampedModesHaveTheirDashpotLimit) {
+  // A heavily overdamped contact (eta = 1e6) is limited by its dashpot, not its spring: for
+  // Verlet the half-kicked velocity is multiplied by 1 - (c/m) dt each step, so the limit
+  // tends to 2 m / c as c/m outgrows omega_0 (the scan used to start at 1e-4 / omega_0,
+  // already unstable there, and answered "no stable step").
+  const Method verlet{IntegratorKind::Verlet, 1};
+  for (double k : {1e-6, 1.0, 1e4})
+    for (double c : {1e5, 1e6, 1e9}) {
+      if (k > 1e-6 * c * c) continue;
+      EXPECT_NEAR(critical_dt(verlet, {k, c, false}) * c, 2.0, 1e-4) << "k/m " << k << " c/m " << c;
+    }
+  // Every method, from underdamped to overdamped: a positive step, on the scale of the
+  // mode's fastest rate, stable below it and not above.
+  std::vector<Method> methods{verlet};
+  for (int m = 1; m <= 5; ++m) methods.push_back({IntegratorKind::Adams, m});
+  for (const Method& me : methods)
+    for (double zeta : {0.01, 0.5, 1.0, 3.0, 1e2, 1e4, 1e6})
+      for (bool spring : {false, true}) {
+        const ModeModel mode{1.0, 2.0 * zeta, spring};
+        const double dc = critical_dt(me, mode), rate = std::max(1.0, 2.0 * zeta);
+        EXPECT_GT(dc * rate, 1e-3) << me.name() << " zeta " << zeta << (spring ? " tangential" : "");
+        EXPECT_LT(dc * rate, 10.0) << me.name() << " zeta " << zeta << (spring ? " tangential" : "");
+        EXPECT_TRUE(mode_stable(me, 0.999 * dc, mode)) << me.name() << " zeta " << zeta;
+        EXPECT_FALSE(mode_stable(me, 1.001 * dc, mode)) << me.name() << " zeta " << zeta;
+      }
+}

@@ -34,4 +34,10 @@ class Error : public std::runtime_error {
   Exit status_;
 };
 
+// Bad input: the message names the file, line, key and the allowed range.
+class InputError : public Error {
+ public:
+  explicit InputError(const std::string& what) : Error(what, Exit::BadInput) {}
+};
+
 }  // namespace jamdem

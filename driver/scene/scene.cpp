@@ -95,7 +95,8 @@ void check_keys(const toml::value& root) {
 
 void apply_override(toml::value& root, const std::string& ov) {
   const auto eq = ov.find('=');
-  const std::string name = "--set " + ov;
+  // A long value (a pasted file, a hostile one) is named by its start.
+  const std::string name = "--set " + (ov.size() > 80 ? ov.substr(0, 72) + "..." : ov);
   if (eq == std::string::npos) throw InputError(name + ": expected section.key=value");
   std::string path = ov.substr(0, eq);
   const std::string value = ov.substr(eq + 1);
@@ -108,6 +109,7 @@ void apply_override(toml::value& root, const std::string& ov) {
   if (dot == std::string::npos || dot == 0 || dot + 1 == path.size() || path.find('.', dot + 1) != std::string::npos)
     throw InputError(name + ": expected section.key=value (one dot)");
   const std::string sec = path.substr(0, dot), key = path.substr(dot + 1);
+  check_toml_nesting(value, name);
   std::istringstream is("value = " + value + "\n");
   toml::value parsed;
   try {
@@ -125,17 +127,6 @@ void apply_override(toml::value& root, const std::string& ov) {
 }  // namespace
 
 }  // namespace scene_toml
-
-toml::value parse_toml_text(const std::string& text, const std::string& name) {
-  try {
-    std::istringstream is(text);
-    return toml::parse(is, name);
-  } catch (const toml::syntax_error& e) {
-    throw InputError(name + ": TOML syntax error:\n" + e.what());
-  } catch (const std::exception& e) {
-    throw InputError(name + ": " + e.what());
-  }
-}
 
 Scene parse_scene(const std::string& text, const std::string& name, const std::vector<std::string>& overrides,
                   const std::string& base_dir) {

@@ -13,12 +13,6 @@
 
 namespace jamdem {
 
-// Bad input: the message names the file, line, key and the allowed range.
-class InputError : public Error {
- public:
-  explicit InputError(const std::string& what) : Error(what, Exit::BadInput) {}
-};
-
 // The whole text of an input file (scene, particle CSV), read only if it is a regular file
 // (a directory, a device or a FIFO is refused by name: reading /dev/zero would never end)
 // of at most max_bytes; a UTF-8 byte-order mark at the start is dropped. `what` names the
