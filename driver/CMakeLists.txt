@@ -3,12 +3,14 @@
 # includes only itself and the folders before it (checked by the DriverLayers test).
 add_library(jamdem_driver
   base/atomic_file.cpp
+  base/errors.cpp
   base/h5_image.cpp
   base/sealed_file.cpp
   base/spawn.cpp
   base/toml_text.cpp
   scene/check.cpp
   scene/default_scene.cpp
+  scene/memory.cpp
   scene/scene.cpp
   scene/scene_protocol.cpp
   scene/scene_reader.cpp

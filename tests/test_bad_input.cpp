@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "driver/base/errors.hpp"
 #include "tests/bin_util.hpp"
 
 namespace {
@@ -61,6 +62,13 @@ TEST(BadInput, EveryCaseOfTheCorpusIsRefusedWithItsStatusAndMessage) {
     EXPECT_NE(r.err.find(c.fragment), std::string::npos) << c.name << ": '" << c.fragment << "' not in:\n" << r.err;
     EXPECT_FALSE(r.err.empty()) << c.name;
     EXPECT_EQ(r.err.find("179769313486231570"), std::string::npos) << c.name << ": DBL_MAX printed in full";
+    // nothing a terminal would act on: input quoted in a message is escaped
+    for (const char ch : r.err) {
+      const auto b = static_cast<unsigned char>(ch);
+      EXPECT_FALSE((b < 0x20 && b != '\n' && b != '\t') || b == 0x7f)
+          << c.name << ": control character " << static_cast<int>(b) << " in:\n"
+          << jamdem::printable(r.err);
+    }
   }
 }
 

@@ -55,3 +55,21 @@ TEST(Errors, TheTableIsTheReadmes) {
     EXPECT_NE(readme.find("| " + std::to_string(c) + " | "), std::string::npos) << "status " << c;
   EXPECT_EQ(readme.find("| 6 | "), std::string::npos);
 }
+
+TEST(Errors, MessagesQuoteInputWithoutControlCharacters) {
+  // ESC, BEL, NUL, DEL, the C1 CSI (U+009B) and bytes that are not UTF-8 are written out;
+  // newlines, tabs and UTF-8 text (a path in another script) stay as they are.
+  EXPECT_EQ(printable(std::string("a\x1b[31mb\x07"
+                                  "c\0d\x7f",
+                                  12)),
+            "a\\x1b[31mb\\x07c\\x00d\\x7f");
+  EXPECT_EQ(printable("x\xc2\x9by"), "x\\xc2\\x9by");
+  EXPECT_EQ(printable("\xff\xfe\xc0\xaf\xed\xa0\x80"), "\\xff\\xfe\\xc0\\xaf\\xed\\xa0\\x80");  // overlong, surrogate
+  EXPECT_EQ(printable("line 1\n\tline 2"), "line 1\n\tline 2");
+  EXPECT_EQ(printable("caf\xc3\xa9 \xe6\x97\xa5\xe6\x9c\xac \xf0\x9f\x98\x80 \xc2\xa0"),
+            "caf\xc3\xa9 \xe6\x97\xa5\xe6\x9c\xac \xf0\x9f\x98\x80 \xc2\xa0");
+  EXPECT_EQ(printable("cut \xe6\x97"), "cut \\xe6\\x97");  // a sequence cut short
+  // every error carries it
+  const InputError e("scene: bad \x1b]0;title\x07");
+  EXPECT_STREQ(e.what(), "scene: bad \\x1b]0;title\\x07");
+}

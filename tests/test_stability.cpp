@@ -282,8 +282,14 @@ TEST(Extreme, SizeRatio1To10) {
   const double dt = paper_fraction() * st.scene.dt_crit;
   const CollisionResult ll = head_on(law, kAdams3, dt, 1.0, 1.0, 0.5);
   EXPECT_NEAR(ll.restitution / closed_e(law, 1.0, 1.0), 1.0, 0.01);
-  const CollisionResult r = head_on(law, kAdams3, dt, 1.0, 0.1, 0.5);
+  // At relative speed 0.25 the captured pair drifts at 0.12 and stays clear of the walls for
+  // the 60 time units head_on follows it (at speed 1 it reaches the right wall, which
+  // squeezes the small disk into the large one whatever dt). The overlap of the capture is
+  // the one a 16 times smaller step gives.
+  const CollisionResult r = head_on(law, kAdams3, dt, 1.0, 0.1, 0.5, "scalar", 0.25);
+  const CollisionResult fine = head_on(law, kAdams3, dt / 16, 1.0, 0.1, 0.5, "scalar", 0.25);
   EXPECT_GT(r.max_overlap, 0.0);
+  EXPECT_NEAR(r.max_overlap, fine.max_overlap, 1e-3 * fine.max_overlap);
   EXPECT_LT(r.max_overlap, 0.1) << "captured, not swallowed";
   System s = from_scene("[particles]\ncount = 200\nphi = 0.3\ndiameters = [1.0, 0.1]\nspeed = 0.5\n",
                         {"run.dt=" + std::to_string(dt)});

@@ -25,9 +25,15 @@ enum class Exit : int {
 };
 constexpr int code(Exit e) { return static_cast<int>(e); }
 
+// The text with what a terminal would act on written out: control characters other than
+// newline and tab, DEL, the C1 controls and bytes that are not UTF-8 become \xNN. Messages
+// quote input (a line of a file, a value, a path) that may hold them.
+std::string printable(const std::string& s);
+
+// Its message is printable() (it may quote any input).
 class Error : public std::runtime_error {
  public:
-  Error(const std::string& what, Exit status) : std::runtime_error(what), status_(status) {}
+  Error(const std::string& what, Exit status) : std::runtime_error(printable(what)), status_(status) {}
   Exit status() const { return status_; }
 
  private:

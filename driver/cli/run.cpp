@@ -1,3 +1,4 @@
+#include "driver/scene/memory.hpp"
 #include "driver/cli/run.hpp"
 
 #include <chrono>
@@ -164,6 +165,8 @@ void prepare(const RunOptions& opt, Start& st) {
   BackendOptions bo;
   bo.parallel_min = opt.parallel_min;
   st.backend = make_backend(opt.backend, opt.threads, bo);
+  // With checkpoints, the image of every state held is built in memory as well.
+  check_memory(st.scene, !opt.checkpoint.path.empty() || st.resuming);
   if (!st.resuming) build_system(st.scene, st.sys);
 }
 

@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 
 #include "backends/backend.hpp"
+#include "driver/scene/memory.hpp"
 #include "driver/scene/setup.hpp"
 
 namespace jamdem {
@@ -352,6 +353,11 @@ void print_projection(const CheckOptions& opt, const Scene& scene, const System&
     std::printf(", %.3g s at %.3g particle-steps/s (%s)\n", ps / rate, rate, how.c_str());
   else
     std::printf("\n");
+  const MemoryNeed plain = memory_need(scene, false), ck = memory_need(scene, true);
+  const MemoryAvailable have = memory_available();
+  std::printf("  memory      about %s (%s), %s with checkpoints; %s available (%s)\n",
+              format_bytes(plain.bytes()).c_str(), plain.describe().c_str(), format_bytes(ck.bytes()).c_str(),
+              format_bytes(have.bytes).c_str(), have.source.c_str());
 }
 
 }  // namespace

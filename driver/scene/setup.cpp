@@ -11,6 +11,7 @@
 #include <unordered_set>
 
 #include "driver/base/rng.hpp"
+#include "driver/scene/memory.hpp"
 #include "kernels/contact_history.hpp"
 
 namespace jamdem {
@@ -283,6 +284,7 @@ std::vector<CsvParticle> read_particle_csv(const std::string& path) {
 }
 
 void build_system(const Scene& sc, System& s) {
+  check_memory(sc, false);  // before the first array of sc.count disks is allocated
   if (sc.file.empty())
     generate(sc, s);
   else

@@ -1,3 +1,4 @@
+#include "driver/scene/memory.hpp"
 #include "driver/sweep/sweep.hpp"
 
 #include <time.h>
@@ -306,6 +307,11 @@ SweepResult run_sweep(const SweepSpec& spec, const SweepOptions& opt) {
   choose_workers(plan, pending, opt, workers, threads);
   make_backend(opt.backend, threads);  // a bad backend or thread count: an error now, not per task
   TaskCheckpoints ck = task_checkpoints(plan, opt);
+  // The largest task, run by every worker at once, must fit before any starts.
+  const TaskInfo* largest = nullptr;
+  for (const TaskInfo& t : plan.tasks)
+    if (!largest || memory_need(t.scene, true).bytes() > memory_need(largest->scene, true).bytes()) largest = &t;
+  if (largest) check_memory(largest->scene, !ck.dir.empty(), workers);
   Coordinator coord(std::move(plan), std::move(res), opt, std::move(ck));
   WorkerPool pool(coord, workers, threads, opt, "thread");
   while (pool.running()) {
