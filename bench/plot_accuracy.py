@@ -4,6 +4,11 @@ curve per integrator, one PNG per problem; and the trajectory horizon.
 
 Usage: /usr/bin/python3 bench/plot_accuracy.py DIR   (DIR holds the CSV tables)
 Needs Debian's python3-matplotlib (import under /usr/bin/python3).
+
+The tables begin with a comment line (`# written by jamdem accuracy ...`), which is skipped.
+Each PNG is written at a temporary name beside it and renamed over the old one, with the
+text chunk Software naming jamdem, so that `jamdem accuracy` replaces it on a later call and
+leaves another program's picture alone (docs/reliability.md).
 """
 import csv
 import math
@@ -25,9 +30,27 @@ PROBLEMS = [
 ]
 
 
+WRITER = "jamdem accuracy (bench/plot_accuracy.py)"  # the PNGs' text chunk Software
+
+
 def rows(path):
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
+
+
+def save(fig, out):
+    """fig as the PNG out: written at out.partial, flushed, renamed over out."""
+    tmp = out + ".partial"
+    try:
+        with open(tmp, "wb") as f:
+            fig.savefig(f, format="png", dpi=120, metadata={"Software": WRITER})
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    plt.close(fig)
 
 
 def finite(x):
@@ -77,8 +100,7 @@ def plot_problem(d, name, col, ylabel, title):
     ax.legend(fontsize=8)
     out = os.path.join(d, name.replace(".csv", ".png"))
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    save(fig, out)
     return out
 
 
@@ -99,8 +121,7 @@ def plot_horizon(d):
     ax.legend(fontsize=8)
     out = os.path.join(d, "horizon.png")
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    save(fig, out)
     return out
 
 

@@ -205,6 +205,8 @@ TEST(Accuracy, QuickCollisionsTableConverges) {
   ASSERT_EQ(r.rc, 0) << r.err;
   std::ifstream in(d.path() / "acc" / "collisions.csv");
   std::string line;
+  std::getline(in, line);  // jamdem's first line: a comment to the tools that read the table
+  EXPECT_EQ(line.rfind("# written by jamdem accuracy", 0), 0u) << line;
   std::getline(in, line);
   EXPECT_EQ(line, "method,dt,dt_label,dt_over_limit,e_err_max,e_err_mean,tc_err_max,seconds,status");
   std::map<std::string, std::vector<std::pair<double, double>>> err;  // method -> (dt, e_err_mean)

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "driver/output/output_policy.hpp"
 #include "driver/studies/figures.hpp"
 #include "tests/bin_util.hpp"
 
@@ -218,6 +219,22 @@ TEST(Figures, SmokeProfileDrawsEveryFigureAndReusesItsResults) {
     for (const char* ext : {".png", ".svg"}) EXPECT_GT(fs::file_size(out / (std::string(f) + ext)), 1000u) << f << ext;
   for (const char* f : {"curves_mu0.h5", "curves_mu04.h5", "moduli.h5", "results.csv", "results.md"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
+  // every file written is one the output policy checks, and says it is jamdem's, so the
+  // call below may replace it
+  FiguresOptions opt;
+  opt.profile = "smoke";
+  opt.out = out.string();
+  std::set<std::string> listed;
+  for (const OutputPath& o : figures_outputs(opt)) {
+    listed.insert(fs::path(o.path).filename().string());
+    EXPECT_TRUE(jamdem_file(o.path, o.kind)) << o.path << " is not jamdem's " << o.kind;
+  }
+  for (const auto& e : fs::directory_iterator(out)) {
+    const std::string f = e.path().filename().string();
+    if (!f.ends_with(".lock") && !f.ends_with(".tasks")) {
+      EXPECT_TRUE(listed.count(f)) << f << " is not checked";
+    }
+  }
   const std::string md = slurp(out / "results.md");
   const double phi_c0 = table_value(md, "phi_c(mu = 0), every rate pooled", "mu=0");
   EXPECT_GT(phi_c0, 0.6) << md;

@@ -71,6 +71,12 @@ TEST(OutputPolicy, PathsAreCheckedBeforeTheRunAndLockedWhileItWrites) {
   auto r = test::run_bin(d, "run s.toml --quiet --out no/such/folder/r.h5");
   EXPECT_EQ(r.rc, 2) << r.err;
   EXPECT_NE(r.err.find("does not exist or is not writable"), std::string::npos) << r.err;
+  // a folder at an output path is not replaced, not even with --overwrite
+  std::filesystem::create_directories(d.path() / "adir");
+  r = test::run_bin(d, "run s.toml --quiet --out adir --overwrite");
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("--out adir: a folder is there, which jamdem never replaces"), std::string::npos) << r.err;
+  EXPECT_TRUE(std::filesystem::is_directory(d.path() / "adir"));
   r = test::run_bin(d, "run s.toml --quiet --out " + std::string(300, 'n') + ".h5");
   EXPECT_EQ(r.rc, 2) << r.err;
   EXPECT_NE(r.err.find("longer than the file system allows"), std::string::npos) << r.err;

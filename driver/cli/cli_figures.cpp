@@ -30,6 +30,11 @@ void add_figures_cli(CLI::App& app) {
   fig->add_flag("--quiet", fo->quiet, "No sweep progress on stderr");
   fig->add_flag("--dry-run", fo->dry_run, "Write the scenes and sweeps, print the projected run time, run nothing");
   fig->add_flag("--plot-only", fo->plot_only, "Only draw and tabulate the result files already in --out");
+  fig->add_flag("--overwrite", fo->overwrite,
+                "Replace whatever is at the names figures writes in --out: without it jamdem replaces only its own "
+                "files there (sealed result files, its pictures and tables, the scenes it wrote), never another "
+                "program's file or a non-regular file; its own result files are resumed either way "
+                "(docs/reliability.md)");
   fig->final_callback([fo] {
     const int rc = figures_command(*fo);
     if (rc == 0) throw CLI::Success();

@@ -75,6 +75,9 @@ void add_stability_cli(CLI::App& app, CLI::App& run, RunOptions& ro) {
   acc->add_option("--only", ao->only, "Run one problem only: collisions, trajectory or pressure")
       ->check(CLI::IsMember({"collisions", "trajectory", "pressure"}));
   acc->add_flag("--no-plot", ao->no_plot, "Write the tables only (no call to /usr/bin/python3)");
+  acc->add_flag("--overwrite", ao->overwrite,
+                "Replace whatever is at the names accuracy writes in --out: without it jamdem replaces only its own "
+                "tables and plots there, never another program's file or a non-regular file (docs/reliability.md)");
   acc->final_callback([ao] { finish(accuracy_command(*ao)); });
 }
 

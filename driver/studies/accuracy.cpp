@@ -9,10 +9,12 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <memory>
 #include <sstream>
 
 #include "backends/backend.hpp"
 #include "driver/base/atomic_file.hpp"
+#include "driver/base/errors.hpp"
 #include "driver/base/spawn.hpp"
 #include "driver/studies/accuracy_internal.hpp"
 
@@ -81,6 +83,28 @@ void recommend(const std::vector<Criterion>& cs, std::ostream& md) {
 
 }  // namespace
 
+std::vector<OutputPath> accuracy_outputs(const AccuracyOptions& opt) {
+  namespace fs = std::filesystem;
+  const bool all = opt.only.empty();
+  const fs::path dir = opt.out;
+  std::vector<OutputPath> out;
+  auto add = [&](const std::string& name, const char* kind) { out.push_back({(dir / name).string(), kind, "--out"}); };
+  // the tables of each problem (its Table::write) and the plot bench/plot_accuracy.py draws of each
+  const std::pair<const char*, bool> tables[] = {{"collisions", all || opt.only == "collisions"},
+                                                 {"trajectory", all || opt.only == "trajectory"},
+                                                 {"horizon", all || opt.only == "trajectory"},
+                                                 {"pressure", all || opt.only == "pressure"}};
+  for (const auto& [name, runs] : tables)
+    if (runs) add(std::string(name) + ".csv", "csv");
+  add("accuracy.md", "md");
+  if (!opt.no_plot)
+    for (const auto& [name, runs] : tables) {
+      std::error_code ec;
+      if (runs || fs::exists(dir / (std::string(name) + ".csv"), ec)) add(std::string(name) + ".png", "png");
+    }
+  return out;
+}
+
 int accuracy_command(const AccuracyOptions& opt) {
   try {
     make_backend(opt.backend, 1);
@@ -88,15 +112,17 @@ int accuracy_command(const AccuracyOptions& opt) {
     std::cerr << "jamdem: error: " << e.what() << "\n";
     return 2;
   }
-  std::error_code ec;
-  std::filesystem::create_directories(opt.out, ec);
-  if (ec || !std::filesystem::is_directory(opt.out)) {
-    std::cerr << "jamdem: error: --out " << opt.out << ": cannot create the directory\n";
-    return 2;
+  // every file this call writes is checked, and the folder locked, before anything runs
+  std::unique_ptr<FileLock> lock;
+  try {
+    lock = claim_output_folder(opt.out, accuracy_outputs(opt), opt.overwrite, "another jamdem figures or accuracy");
+  } catch (const Error& e) {
+    std::cerr << "jamdem: error: " << e.what() << "\n";
+    return code(e.status());
   }
   const auto t0 = Clock::now();
   std::ostringstream md;
-  md << "# jamdem accuracy" << (opt.quick ? " --quick" : "")
+  md << text_marker("md", "accuracy (docs/accuracy.md)") << "# jamdem accuracy" << (opt.quick ? " --quick" : "")
      << "\n\nWork-precision study (docs/accuracy.md): "
         "error against run time (backend "
      << opt.backend

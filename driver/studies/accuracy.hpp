@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "driver/output/output_policy.hpp"
 #include "kernels/stability.hpp"
 #include "kernels/system.hpp"
 
@@ -20,7 +21,14 @@ struct AccuracyOptions {
   std::string backend = "scalar";
   std::string only;  // collisions | trajectory | pressure; empty: all three
   bool no_plot = false;
+  bool overwrite = false;  // replace another program's file at an output name (docs/reliability.md)
 };
+
+// Every file a call with these options writes into opt.out, with its kind for the output
+// policy (driver/output/output_policy.hpp): the tables of the problems it runs,
+// accuracy.md and, unless --no-plot, the PNG of every table the plot script will find
+// there (it draws each table in the folder, also those of an earlier call).
+std::vector<OutputPath> accuracy_outputs(const AccuracyOptions& opt);
 
 int accuracy_command(const AccuracyOptions& opt);
 

@@ -9,6 +9,7 @@
 
 #include "backends/backend.hpp"
 #include "driver/base/atomic_file.hpp"
+#include "driver/output/output_policy.hpp"
 #include "driver/scene/check.hpp"
 #include "driver/scene/scene.hpp"
 #include "driver/scene/setup.hpp"
@@ -77,6 +78,7 @@ std::vector<DtPoint> dt_grid(int k_lo, int k_hi, double limit) {
 
 void Table::write(const std::filesystem::path& csv, std::ostream& md, const std::string& title) const {
   std::ostringstream c;
+  c << text_marker("csv", "accuracy (docs/accuracy.md)");  // a comment line to the tools that read it
   for (std::size_t k = 0; k < header.size(); ++k) c << (k ? "," : "") << header[k];
   c << "\n";
   for (const auto& r : rows) {

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -17,9 +18,11 @@
 
 #include "backends/backend.hpp"
 #include "driver/base/atomic_file.hpp"
+#include "driver/base/errors.hpp"
 #include "driver/scene/check.hpp"
 #include "driver/protocol/protocol.hpp"
 #include "driver/base/spawn.hpp"
+#include "driver/output/output_policy.hpp"
 #include "driver/scene/scene.hpp"
 #include "driver/scene/setup.hpp"
 #include "driver/sweep/sweep.hpp"
@@ -96,7 +99,7 @@ struct SweepFile {
 // The two base scenes and three sweeps of a profile (written into the output folder, so
 // the runs can be repeated with `jamdem sweep` alone).
 std::vector<std::pair<std::string, std::string>> scene_files(const FiguresProfile& p) {
-  const std::string head = "# jamdem figures, profile " + p.name + " (docs/results.md)\n";
+  const std::string head = text_marker("toml", "figures, profile " + p.name + " (docs/results.md)");
   std::string curves =
       head + "# p(phi): one compaction; at each target a relaxed fork (Figs. 2, 3)\n" + disks(p) +
       "[protocol]\nkind = \"pressure_curve\"\nstrain_rate = 1.42e-3\nphi_targets = " + list(p.phi_targets) +
@@ -111,7 +114,7 @@ std::vector<std::pair<std::string, std::string>> scene_files(const FiguresProfil
 }
 
 std::vector<SweepFile> sweep_files(const FiguresProfile& p) {
-  const std::string head = "# jamdem figures, profile " + p.name + " (docs/results.md)\n";
+  const std::string head = text_marker("toml", "figures, profile " + p.name + " (docs/results.md)");
   const std::string rates = "\"protocol.strain_rate\" = " + list(p.rates) + "\n";
   const std::string slips = "\"contact.slip\" = [\"literal\", \"truncate\"]\n";
   auto sweep = [&](const char* scene, int samples) {
@@ -175,7 +178,44 @@ fs::path plot_script() {
 
 }  // namespace
 
+std::vector<OutputPath> figures_outputs(const FiguresOptions& opt) {
+  const FiguresProfile prof = figures_profile(opt.profile);
+  const fs::path dir = opt.out;
+  std::vector<OutputPath> out;
+  auto add = [&](const std::string& name, const char* kind) { out.push_back({(dir / name).string(), kind, "--out"}); };
+  if (!opt.plot_only) {
+    for (const auto& sc : scene_files(prof)) add(sc.first, "toml");
+    for (const auto& sw : sweep_files(prof)) add(sw.name + ".toml", "toml");
+  }
+  if (!opt.plot_only && !opt.dry_run)
+    for (const auto& sw : sweep_files(prof)) add(sw.name + ".h5", "sweep");
+  if (!opt.dry_run) {
+    // what figures.py draws and tabulates (its save() and Table.write)
+    for (const char* fig : {"fig2_p_phi", "fig3_phi_c", "fig4_moduli", "fig5_psi6", "error_vs_time"}) {
+      add(std::string(fig) + ".png", "png");
+      add(std::string(fig) + ".svg", "svg");
+    }
+    add("results.csv", "csv");
+    add("results.md", "md");
+  }
+  return out;
+}
+
 namespace {
+
+// With --overwrite, another program's file at a sweep's result name is removed before the
+// sweeps start: a sweep resumes from the file at its name and refuses one it did not write.
+// jamdem's own result files stay, to be resumed; every other output is renamed over when
+// it is written.
+void remove_foreign_results(const std::vector<OutputPath>& outs) {
+  for (const OutputPath& o : outs) {
+    std::error_code ec;
+    const auto st = fs::symlink_status(o.path, ec);
+    if (o.kind != "sweep" || !fs::exists(st) || fs::is_directory(st) || jamdem_file(o.path, o.kind)) continue;
+    fs::remove(o.path, ec);
+    if (ec) throw Error("--out " + o.path + ": cannot remove it (--overwrite): " + ec.message(), Exit::BadInput);
+  }
+}
 
 // Writes the profile's scenes and sweeps into dir and parses the sweeps as `jamdem sweep`
 // would; nothing on an error (printed).
@@ -302,11 +342,15 @@ int figures_command(const FiguresOptions& opt) {
     return 2;
   }
   const fs::path dir = opt.out;
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "jamdem: error: --out %s: %s\n", dir.c_str(), ec.message().c_str());
-    return 2;
+  // every file this call writes is checked, and the folder locked, before anything runs
+  std::unique_ptr<FileLock> lock;
+  try {
+    const auto outs = figures_outputs(opt);
+    lock = claim_output_folder(opt.out, outs, opt.overwrite, "another jamdem figures or accuracy");
+    if (opt.overwrite && !opt.plot_only && !opt.dry_run) remove_foreign_results(outs);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "jamdem: error: %s\n", e.what());
+    return code(e.status());
   }
   const auto sweeps = sweep_files(prof);
   int status = 0;

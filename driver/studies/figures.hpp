@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "driver/output/output_policy.hpp"
+
 namespace jamdem {
 
 // A profile: what the sweeps run. quick: minutes on two cores, each figure's trend;
@@ -29,10 +31,18 @@ struct FiguresOptions {
   bool quiet = false;
   bool dry_run = false;    // write the sweeps and print the projection only
   bool plot_only = false;  // draw from the result files already there
+  bool overwrite = false;  // replace another program's file at an output name (docs/reliability.md)
 };
 
-// Exit status: 0 done, 2 bad input or refused resume, 3 a task failed (figures drawn from
-// the rest), 4 the plot script failed.
+// Every file a call with these options writes into opt.out, with its kind for the output
+// policy (driver/output/output_policy.hpp): the scenes and sweep files (not with
+// --plot-only), the sweeps' result files (when they run), the figures and tables of
+// figures.py (not with --dry-run). Throws std::invalid_argument for an unknown profile.
+std::vector<OutputPath> figures_outputs(const FiguresOptions& opt);
+
+// Exit status: 0 done, 2 bad input, a refused resume or an output that may not be written
+// (every one checked before anything runs), 3 a task failed (figures drawn from the rest),
+// 5 the plot script failed.
 int figures_command(const FiguresOptions& opt);
 
 }  // namespace jamdem

@@ -11,6 +11,12 @@ and gets, beside them:
   fig2_p_phi, fig3_phi_c, fig4_moduli, fig5_psi6, error_vs_time (.png and .svg),
   results.csv (every point and fitted constant), results.md (the same as tables).
 
+Every file is written at a temporary name beside it and renamed over the old one, and
+each says it is jamdem's (the PNG text chunk Software, the SVG creator, a first line
+`# written by jamdem figures` in the CSV, an HTML comment in the Markdown), so that
+`jamdem figures` replaces it on a later call and leaves another program's file alone
+(docs/reliability.md).
+
 Every point is a mean over samples with its standard error (sample SD / sqrt(n)); every
 fitted constant has its standard error. Each estimate carries the CPU time (core-seconds)
 of the tasks behind it. phi_c is the low-pressure linear-branch estimate (phi_c_fit).
@@ -36,8 +42,27 @@ TARGET_PHI_C_SE = 1e-3     # the paper quotes phi_c = 0.842: a resolution of 1e-
 TARGET_E_REL_SE = 0.02     # 2 % of E: resolves the 1.54 ratio of Fig. 4 in 1 % steps
 
 
+WRITER = "jamdem figures (docs/results.md)"  # who the files say wrote them
+
+
 def fail(msg):
     sys.exit("figures.py: " + msg)
+
+
+def put_file(path, write, binary=False):
+    """Writes path with write(file) at path.partial, flushed, then renamed over path: the
+    file at path is the old one or the whole new one, and a link or a FIFO there is
+    replaced, never written through."""
+    tmp = path + ".partial"
+    try:
+        with open(tmp, "wb" if binary else "w", **({} if binary else {"newline": ""})) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
 
 
 # ---------------------------------------------------------------- reading
@@ -185,24 +210,29 @@ class Table:
                               value=value, se=se, n=n, cpu_seconds=cpu, note=note))
 
     def write(self, d):
-        with open(os.path.join(d, "results.csv"), "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(self.rows[0].keys()))
+        def write_csv(f):
+            f.write(f"# written by {WRITER}\n")  # a comment line: csv readers skip it with comment="#"
+            w = csv.DictWriter(f, fieldnames=list(self.rows[0].keys()), lineterminator="\n")
             w.writeheader()
             for r in self.rows:
                 w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-        with open(os.path.join(d, "results.md"), "w") as f:
-            f.write("# jamdem figures: every number\n\n"
-                    "Mean over samples, its standard error (SE), the number of samples n and "
-                    "the CPU time (core-seconds) of the tasks behind it. Made by "
-                    "`figures.py` from the sweep files in this folder.\n")
-            for fig in sorted({r["figure"] for r in self.rows}):
-                f.write(f"\n## {fig}\n\n| quantity | series | strain rate | value | SE | n | CPU s | note |\n"
-                        "|---|---|---|---|---|---|---|---|\n")
-                for r in self.rows:
-                    if r["figure"] != fig:
-                        continue
-                    f.write(f"| {r['quantity']} | {r['series']} | {r['rate']} | {fmt(r['value'])} | "
-                            f"{fmt(r['se'])} | {r['n']} | {fmt(r['cpu_seconds'], 3)} | {r['note']} |\n")
+        put_file(os.path.join(d, "results.csv"), write_csv)
+        put_file(os.path.join(d, "results.md"), self.write_md)
+
+    def write_md(self, f):
+        f.write(f"<!-- written by {WRITER} -->\n"
+                "# jamdem figures: every number\n\n"
+                "Mean over samples, its standard error (SE), the number of samples n and "
+                "the CPU time (core-seconds) of the tasks behind it. Made by "
+                "`figures.py` from the sweep files in this folder.\n")
+        for fig in sorted({r["figure"] for r in self.rows}):
+            f.write(f"\n## {fig}\n\n| quantity | series | strain rate | value | SE | n | CPU s | note |\n"
+                    "|---|---|---|---|---|---|---|---|\n")
+            for r in self.rows:
+                if r["figure"] != fig:
+                    continue
+                f.write(f"| {r['quantity']} | {r['series']} | {r['rate']} | {fmt(r['value'])} | "
+                        f"{fmt(r['se'])} | {r['n']} | {fmt(r['cpu_seconds'], 3)} | {r['note']} |\n")
 
 
 def fmt(v, digits=5):
@@ -214,8 +244,11 @@ def fmt(v, digits=5):
 
 
 def save(fig, d, name):
+    # the PNG text chunk Software and the SVG creator mark the picture as jamdem's
+    marks = {"png": {"Software": WRITER}, "svg": {"Creator": WRITER}}
     for ext in ("png", "svg"):
-        fig.savefig(os.path.join(d, f"{name}.{ext}"), dpi=130)
+        put_file(os.path.join(d, f"{name}.{ext}"),
+                 lambda f: fig.savefig(f, format=ext, dpi=130, metadata=marks[ext]), binary=True)
     plt.close(fig)
 
 
