@@ -5,7 +5,7 @@
 # says whether they agree (exit 1 if not). Needs build/bin/jamdem (.ci/setup).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=build/bin/jamdem
+bin=${JAMDEM:-build/bin/jamdem}
 args=("$@")
 if [ ${#args[@]} -eq 0 ] || [[ ${args[0]} == --* ]]; then args=(driver/scenes/gas.toml "${args[@]}"); fi
 configs=("scalar 1" "omp 1" "omp 2" "omp 3" "simd:avx2 1" "simd:avx512 1"

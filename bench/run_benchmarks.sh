@@ -2,7 +2,7 @@
 # Runs jamdem_bench the way docs/performance.md reports it, then prints the machine and the
 # tables of that page from the results.
 #   bench/run_benchmarks.sh [results.json]      (default build/bench_results.json)
-# Environment: REPS (repetitions, default 5), FILTER (a --benchmark_filter regex),
+# Environment: JAMDEM_BENCH (the binary, default build/bin/jamdem_bench), REPS (repetitions, default 5), FILTER (a --benchmark_filter regex),
 #   STAT (min | median: the aggregate the tables use, default min),
 #   RUN=0 (skip the benchmark run, format an existing results file),
 #   PROFILE=1 (also sample scalar/step with perf at each N: the share of each function).
@@ -15,20 +15,22 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-build/bench_results.json}
 reps=${REPS:-5}
+bench_bin=${JAMDEM_BENCH:-build/bin/jamdem_bench}  # its build folder is two levels up
+build=$(dirname "$(dirname "$bench_bin")")
 
 if [ "${RUN:-1}" = 1 ] || [ "${PROFILE:-0}" = 1 ]; then
-  grep -q "CMAKE_BUILD_TYPE:STRING=Release" build/CMakeCache.txt ||
-    { echo "run_benchmarks: build/ is not a Release build" >&2; exit 1; }
+  grep -q "CMAKE_BUILD_TYPE:STRING=Release" "$build/CMakeCache.txt" ||
+    { echo "run_benchmarks: $build is not a Release build" >&2; exit 1; }
   echo "## machine"
   echo "date: $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
   lscpu | grep -E "^(Model name|CPU\(s\)|Thread\(s\) per core|Core\(s\) per socket|Socket\(s\)|L1d cache|L2 cache|L3 cache)"
   echo "compiler: $(c++ --version | head -1)"
-  echo "flags: $(grep -E "^CMAKE_CXX_FLAGS_RELEASE:" build/CMakeCache.txt | cut -d= -f2- || true) (+ -ffp-contract=off -fno-fast-math)"
+  echo "flags: $(grep -E "^CMAKE_CXX_FLAGS_RELEASE:" "$build/CMakeCache.txt" | cut -d= -f2- || true) (+ -ffp-contract=off -fno-fast-math)"
   echo "engine: commit $(git rev-parse --short HEAD 2>/dev/null || echo '?'), local changes in" \
     "kernels/ backends/ driver/: $(git status --porcelain -- kernels backends driver 2>/dev/null | wc -l) files"
   bin=$(mktemp /tmp/jamdem_bench.XXXXXX)
   trap 'rm -f "$bin" "$bin.perf" "$bin.txt"' EXIT
-  cp build/bin/jamdem_bench "$bin"
+  cp "$bench_bin" "$bin"
   chmod u+x "$bin"
 fi
 
@@ -55,7 +57,7 @@ if [ "${PROFILE:-0}" = 1 ]; then
 fi
 
 [ -f "$out" ] || exit 0
-python3 - "$out" "${STAT:-min}" <<'EOF'
+/usr/bin/python3 - "$out" "${STAT:-min}" <<'EOF'
 import json, sys, re
 from collections import defaultdict
 
