@@ -142,7 +142,16 @@ struct Phases : Backend {
   static void run_verlet_second(Backend& b, System& s) { (b.*(&Phases::verlet_second))(s); }
 };
 
-enum class Phase { StepAdams, StepVerlet, Rebuild, Forces, AdamsPredictCorrect, VerletKicks, MaxDisplacement };
+enum class Phase {
+  StepAdams,
+  StepVerlet,
+  StepDefault,
+  Rebuild,
+  Forces,
+  AdamsPredictCorrect,
+  VerletKicks,
+  MaxDisplacement
+};
 
 void BM_backend(benchmark::State& st, std::string name, int threads, Phase phase) {
   const auto n = static_cast<std::size_t>(st.range(0));
@@ -162,6 +171,17 @@ void BM_backend(benchmark::State& st, std::string name, int threads, Phase phase
       b->step(s);
       for (auto _ : st) b->step(s);
       break;
+    case Phase::StepDefault: {
+      // The same state integrated as the default scene integrates (the default job's step:
+      // Adams of its order, adams-1 today); one untimed step restarts the history.
+      const Scene def = load_scene_or_default("", {});
+      s.integ.kind = def.integrator;
+      s.integ.order = def.adams_order;
+      s.integ.resize(s.p.n);
+      b->step(s);
+      for (auto _ : st) b->step(s);
+      break;
+    }
     case Phase::Rebuild:
       // One untimed build first: the backends keep their buffers between builds, and the
       // first one pays for allocating and paging them in (at N = 1e6, most of a 1 s call).
@@ -193,7 +213,7 @@ void BM_backend(benchmark::State& st, std::string name, int threads, Phase phase
       break;
   }
   report(st, s, static_cast<std::int64_t>(n));
-  if (phase == Phase::StepAdams || phase == Phase::StepVerlet)
+  if (phase == Phase::StepAdams || phase == Phase::StepVerlet || phase == Phase::StepDefault)
     st.counters["list_builds_per_step"] =
         static_cast<double>(s.nl.builds - builds0) / static_cast<double>(st.iterations());
 }
@@ -207,6 +227,7 @@ void register_backend(const std::string& name, int threads) {
   } phases[] = {
       {"step", Phase::StepAdams},
       {"step_verlet", Phase::StepVerlet},
+      {"step_default", Phase::StepDefault},
       {"rebuild", Phase::Rebuild},
       {"forces", Phase::Forces},
       {"adams_predict_correct", Phase::AdamsPredictCorrect},
