@@ -2,7 +2,7 @@
 # Runs one bench script at a tiny size and checks what it printed, so that a script the
 # tests never ran cannot break unseen (ctest label `bench`; the sizes and times of
 # docs/performance.md come from the full runs, not from these).
-#   bench/smoke.sh CASE WORKDIR      CASE: determinism | benchmarks | lammps | packing
+#   bench/smoke.sh CASE WORKDIR      CASE: determinism | benchmarks | lammps | packing | projection
 # Environment: JAMDEM, JAMDEM_BENCH (the binaries; default build/bin/...).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -53,6 +53,12 @@ case "$case_" in
       fail "run refused the packing scene"
     grep -q '"n_particles":60' "$work/run.json" || fail "the packing scene lost disks"
     ;;
-  *) fail "unknown case (determinism | benchmarks | lammps | packing)" ;;
+  projection)
+    # one task per sweep and strain rate of the smoke profile, timed, and the projection
+    $py bench/paper_projection.py --profile smoke --jamdem "$JAMDEM" --work "$work/run" >"$work/out.md"
+    [ "$(grep -c '^| \(curves_mu0\|curves_mu04\|moduli\) |' "$work/out.md")" -eq 12 ] || fail "not 12 task rows"
+    grep -q "^profile smoke: .* on 2 workers at least" "$work/out.md" || fail "no projection line"
+    ;;
+  *) fail "unknown case (determinism | benchmarks | lammps | packing | projection)" ;;
 esac
 echo "bench smoke $case_: ok"
