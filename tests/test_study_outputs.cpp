@@ -54,6 +54,19 @@ void expect_only_own_outputs(const fs::path& dir, const std::vector<OutputPath>&
     }
 }
 
+// What the test put at an output name is still there, as it was.
+void expect_untouched(const std::string& kind, const fs::path& at) {
+  if (kind == "file") {
+    EXPECT_EQ(slurp(at), kForeign);
+  } else if (kind == "png") {
+    EXPECT_EQ(slurp(at), kForeignPng);
+  } else if (kind == "dir") {
+    EXPECT_TRUE(fs::exists(at / "inside"));
+  } else if (kind == "fifo") {
+    EXPECT_TRUE(fifo_at(at));
+  }
+}
+
 }  // namespace
 
 // One foreign thing at a time at one of the names figures writes: the call is refused
@@ -93,18 +106,7 @@ TEST(StudyOutputs, FiguresRefusesAForeignFileBeforeRunningAnything) {
     if (kind != "dir") expect_has(r.err, "--overwrite");
     EXPECT_EQ(r.out, "") << "nothing is measured or projected";
     EXPECT_FALSE(fs::exists(d.path() / "out" / "scene_curves.toml")) << "nothing is written";
-    if (kind == "file") {
-      EXPECT_EQ(slurp(at), kForeign);
-    }
-    if (kind == "png") {
-      EXPECT_EQ(slurp(at), kForeignPng);
-    }
-    if (kind == "dir") {
-      EXPECT_TRUE(fs::exists(at / "inside"));
-    }
-    if (kind == "fifo") {
-      EXPECT_TRUE(fifo_at(at));
-    }
+    expect_untouched(kind, at);
   }
   // --plot-only writes only the figures and tables, which are checked the same way
   const TempDir d("study_fig_plot_only");
@@ -152,18 +154,7 @@ TEST(StudyOutputs, AccuracyRefusesAForeignFileBeforeRunningAnything) {
       if (f != std::string(c.name)) {
         EXPECT_FALSE(fs::exists(d.path() / "acc" / f)) << f;
       }
-    if (kind == "file") {
-      EXPECT_EQ(slurp(at), kForeign);
-    }
-    if (kind == "png") {
-      EXPECT_EQ(slurp(at), kForeignPng);
-    }
-    if (kind == "dir") {
-      EXPECT_TRUE(fs::exists(at / "inside"));
-    }
-    if (kind == "fifo") {
-      EXPECT_TRUE(fifo_at(at));
-    }
+    expect_untouched(kind, at);
   }
   // a table of another problem is no output of --only collisions (without plots): not checked
   const TempDir d("study_acc_other");
