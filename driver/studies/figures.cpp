@@ -140,7 +140,10 @@ void write_file(const fs::path& path, const std::string& text) { write_file_atom
 // after its 10,000-step window. A compaction to a static pressure relaxes about 3 probes
 // before the biaxial increments (2 to 5 measured on the moduli scene from 1e-2 to 3.56e-4,
 // docs/scenes.md); a p(phi) fork is below jamming under phi 0.80 (mu > 0) or 0.84 (mu = 0).
-double projected_particle_steps(const Scene& sc) {
+struct ProjectedSteps {
+  double compaction = 0, relaxation = 0;  // particle-steps
+};
+ProjectedSteps projected_particle_steps(const Scene& sc) {
   constexpr double kJammed = 75000, kUnjammed = 10100;
   const auto& pr = sc.protocol;
   const double phi0 = sc.phi > 0 ? sc.phi : 0.5;
@@ -154,20 +157,31 @@ double projected_particle_steps(const Scene& sc) {
     relax_steps = (3.0 + (sc.biaxial.enabled ? sc.biaxial.increments : 0)) * std::min(cap, kJammed);
   }
   const double compaction = std::max(0.0, 1.0 - std::sqrt(phi0 / goal)) / (pr.strain_rate * sc.dt);
-  return static_cast<double>(sc.count) * (compaction + relax_steps);
+  const double n = static_cast<double>(sc.count);
+  return {n * compaction, n * relax_steps};
 }
 
-// Particle-steps per second of one task's backend on a dense packing of the profile's
-// disks (phi 0.84 on a lattice, overlaps allowed): about 0.5 s of stepping.
-double measure_throughput(const FiguresProfile& p, const std::string& backend) {
-  std::string text = disks(p);
-  const auto at = text.find("phi = 0.5\n");
-  text.replace(at, 10, "phi = 0.84\nplacement = \"lattice\"\nallow_overlap = true\n");
-  text += "steps = 1000000\n";
-  System s;
-  build_system(parse_scene(text, "<figures throughput>", {}), s);
-  auto b = make_backend(backend, 1);
-  return measure_throughput(*b, s, 50, ~std::uint64_t{0}, 0.5).rate;
+// Particle-steps per second of one task's backend on the profile's disks: on a dense
+// packing (phi 0.84 on a lattice, overlaps allowed), where relaxations step, and on the
+// scene's own start (the gas at phi 0.5), where a compaction begins; about 0.5 s each.
+struct Throughputs {
+  double dense = 0, sparse = 0;
+  // A compaction's steps are spread evenly over the box width, from the gas to the dense
+  // packing: its time per step is taken as the mean of the two ends' (the trapezoid rule).
+  double compaction() const { return 2.0 / (1.0 / dense + 1.0 / sparse); }
+};
+Throughputs measure_throughput(const FiguresProfile& p, const std::string& backend) {
+  auto rate = [&](std::string text) {
+    text += "steps = 1000000\n";
+    System s;
+    build_system(parse_scene(text, "<figures throughput>", {}), s);
+    auto b = make_backend(backend, 1);
+    return measure_throughput(*b, s, 50, ~std::uint64_t{0}, 0.5).rate;
+  };
+  std::string dense = disks(p);
+  const auto at = dense.find("phi = 0.5\n");
+  dense.replace(at, 10, "phi = 0.84\nplacement = \"lattice\"\nallow_overlap = true\n");
+  return {rate(dense), rate(disks(p))};
 }
 
 fs::path plot_script() {
@@ -241,14 +255,14 @@ std::optional<double> project(const FiguresProfile& prof, const std::vector<Swee
                               const std::vector<SweepFile>& sweeps, const fs::path& dir, const FiguresOptions& opt) {
   const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const int workers = opt.workers > 0 ? opt.workers : cores;
-  double rate = 0;
+  Throughputs rate;
   try {
     rate = measure_throughput(prof, opt.backend);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "jamdem: error: %s\n", e.what());
     return std::nullopt;
   }
-  double total_ps = 0;
+  double total_ps = 0, total_s = 0;  // particle-steps, and their seconds on one task's core
   std::size_t pending = 0, all = 0;
   std::printf(
       "jamdem figures, profile %s: %d disks, strain rates %s, %d samples (p(phi)) and %d (moduli), "
@@ -266,7 +280,11 @@ std::optional<double> project(const FiguresProfile& prof, const std::vector<Swee
       return std::nullopt;
     }
     double ps = 0;
-    for (auto t : todo) ps += projected_particle_steps(plan.tasks[t].scene);
+    for (auto t : todo) {
+      const ProjectedSteps st = projected_particle_steps(plan.tasks[t].scene);
+      ps += st.compaction + st.relaxation;
+      total_s += st.compaction / rate.compaction() + st.relaxation / rate.dense;
+    }
     std::printf("  %-12s %4zu tasks, %4zu to run, %.3g particle-steps\n", sweeps[k].name.c_str(), plan.tasks.size(),
                 todo.size(), ps);
     total_ps += ps;
@@ -275,11 +293,12 @@ std::optional<double> project(const FiguresProfile& prof, const std::vector<Swee
   }
   const double eff =
       static_cast<double>(std::min<std::size_t>(static_cast<std::size_t>(workers), std::max<std::size_t>(pending, 1)));
-  const double projected = total_ps / (rate * eff);
+  const double projected = total_s / eff;
   std::printf(
-      "  projected run time %s: %.3g particle-steps at %.3g particle-steps/s per task (measured, "
-      "backend %s) x %d tasks at once\n",
-      fmt_seconds(projected).c_str(), total_ps, rate, opt.backend.c_str(), static_cast<int>(eff));
+      "  projected run time %s: %.3g particle-steps at %.3g particle-steps/s per task (measured, backend %s: "
+      "%.3g dense, %.3g in the gas a compaction starts from) x %d tasks at once\n",
+      fmt_seconds(projected).c_str(), total_ps, total_s > 0 ? total_ps / total_s : 0.0, opt.backend.c_str(), rate.dense,
+      rate.sparse, static_cast<int>(eff));
   std::fflush(stdout);
   return projected;
 }
