@@ -6,17 +6,12 @@
 #include <numeric>
 
 #include "kernels/system.hpp"
+#include "kernels/word_hash.hpp"
 
 namespace jamdem {
 
 namespace {
-struct Hasher {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  void word(std::uint64_t w) {
-    h ^= w;
-    h *= 0x100000001b3ull;
-    h ^= h >> 29;
-  }
+struct Hasher : WordHash<29> {
   void real(double d) { word(std::bit_cast<std::uint64_t>(d)); }
   std::uint64_t final() const {
     std::uint64_t k = h;

@@ -16,20 +16,15 @@
 #include <vector>
 
 #include "driver/base/errors.hpp"
+#include "kernels/word_hash.hpp"
 
 namespace jamdem {
 
 inline constexpr std::size_t kSealBytes = 512;  // the HDF5 user block (a power of two >= 512)
 
-// 64-bit FNV-1a over 8-byte little-endian words, each step followed by a shift-xor: the
-// checksum of a sealed file and of a checkpoint's contents (Bag::checksum).
-struct Hash64 {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  void word(std::uint64_t w) {
-    h ^= w;
-    h *= 0x100000001b3ull;
-    h ^= h >> 31;
-  }
+// The checksum of a sealed file and of a checkpoint's contents (Bag::checksum): the word
+// hash of kernels/word_hash.hpp over 8-byte little-endian words.
+struct Hash64 : WordHash<31> {
   // The whole 8-byte words of p, then the tail (zero-padded) as one more word.
   void bytes(const unsigned char* p, std::size_t n);
 };
