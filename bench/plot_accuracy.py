@@ -20,6 +20,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "driver", "studies"))
+from jamdem_files import put_file  # noqa: E402
+
 PROBLEMS = [
     ("collisions.csv", "e_err_max", "worst relative error of the restitution",
      "(a) binary collisions vs closed form"),
@@ -40,16 +43,7 @@ def rows(path):
 
 def save(fig, out):
     """fig as the PNG out: written at out.partial, flushed, renamed over out."""
-    tmp = out + ".partial"
-    try:
-        with open(tmp, "wb") as f:
-            fig.savefig(f, format="png", dpi=120, metadata={"Software": WRITER})
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    put_file(out, lambda f: fig.savefig(f, format="png", dpi=120, metadata={"Software": WRITER}), binary=True)
     plt.close(fig)
 
 

@@ -34,6 +34,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from jamdem_files import put_file  # noqa: E402  (beside this script)
+
 RATE = "protocol.strain_rate"
 SLIP = "contact.slip"
 SLIPS = ["literal", "truncate"]
@@ -47,22 +49,6 @@ WRITER = "jamdem figures (docs/results.md)"  # who the files say wrote them
 
 def fail(msg):
     sys.exit("figures.py: " + msg)
-
-
-def put_file(path, write, binary=False):
-    """Writes path with write(file) at path.partial, flushed, then renamed over path: the
-    file at path is the old one or the whole new one, and a link or a FIFO there is
-    replaced, never written through."""
-    tmp = path + ".partial"
-    try:
-        with open(tmp, "wb" if binary else "w", **({} if binary else {"newline": ""})) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 # ---------------------------------------------------------------- reading
