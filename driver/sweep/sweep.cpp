@@ -309,8 +309,12 @@ SweepResult run_sweep(const SweepSpec& spec, const SweepOptions& opt) {
   TaskCheckpoints ck = task_checkpoints(plan, opt);
   // The largest task, run by every worker at once, must fit before any starts.
   const TaskInfo* largest = nullptr;
+  double most = -1;
   for (const TaskInfo& t : plan.tasks)
-    if (!largest || memory_need(t.scene, true).bytes() > memory_need(largest->scene, true).bytes()) largest = &t;
+    if (const double b = memory_need(t.scene, true).bytes(); b > most) {
+      most = b;
+      largest = &t;
+    }
   if (largest) check_memory(largest->scene, !ck.dir.empty(), workers);
   Coordinator coord(std::move(plan), std::move(res), opt, std::move(ck));
   WorkerPool pool(coord, workers, threads, opt, "thread");
