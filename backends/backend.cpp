@@ -2,7 +2,11 @@
 
 #include "backends/lanes/lane_kernels.hpp"
 
+#include <cstdlib>
+#include <cstring>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 namespace jamdem {
 
@@ -11,6 +15,7 @@ std::unique_ptr<Backend> make_parallel_backend(const std::string& name, const La
                                                const BackendOptions& options);
 
 void Backend::rebuild(System& s) {
+  s.integ.drop_prediction();  // storage may be reordered
   if (s.p.n == 0) {
     s.nl.i.clear();
     s.nl.j.clear();
@@ -47,6 +52,75 @@ const char* phase_name(StepPhase p) {
   return "?";
 }
 
+namespace {
+
+AlignedVector<double>& quantity_array(Particles& p, int q) {
+  AlignedVector<double>* a[kNumQuantities] = {&p.x, &p.y, &p.theta, &p.vx, &p.vy, &p.omega};
+  return *a[q];
+}
+bool integrated(const System& s, int q) { return s.variant.rotation || !kQuantityArrays[q].rotational; }
+
+// JAMDEM_VERIFY_PREDICTION set: every prediction a step takes over from the last one is
+// first compared, bit for bit, with the predictor pass's result (the test suite runs the
+// protocols so, to catch a writer of the state that does not drop the prediction).
+bool& prediction_check() {
+  static bool on = std::getenv("JAMDEM_VERIFY_PREDICTION") != nullptr;
+  return on;
+}
+bool verify_predictions() { return prediction_check(); }
+void check_prediction(System& s, int m) {
+  const IntegratorState& in = s.integ;
+  for (int q = 0; q < kNumQuantities; ++q) {
+    if (!integrated(s, q)) continue;
+    const AlignedVector<double>& y = quantity_array(s.p, q);
+    for (std::size_t i = 0; i < s.p.n; ++i) {
+      double f[kMaxAdamsOrder] = {};
+      for (int j = 0; j < m; ++j) f[j] = in.hist[q][in.ring_slot(j)][i];
+      const double want = adams_predict(m, in.dt, y[i], f);
+      if (std::memcmp(&want, &in.pred[q][i], sizeof want) != 0)
+        throw std::logic_error("stale Adams prediction at step " + std::to_string(s.step) + " (quantity " +
+                               std::to_string(q) + ", slot " + std::to_string(i) +
+                               "): the state was written between steps without IntegratorState::drop_prediction()");
+    }
+  }
+}
+
+// The prediction the last step made is this step's: nothing has dropped it, the step,
+// dt and order are the ones it was made for, and its buffers can change places with the
+// state's.
+bool prediction_holds(System& s, int m) {
+  const IntegratorState& in = s.integ;
+  if (!in.pred_valid || in.pred_step != s.step || in.pred_dt != in.dt || in.pred_order != m || m != in.order)
+    return false;
+  for (int q = 0; q < kNumQuantities; ++q) {
+    const std::size_t size = quantity_array(s.p, q).size();
+    if (integrated(s, q) && (in.y0[q].size() != size || in.pred[q].size() != size)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void set_prediction_check(bool on) { prediction_check() = on; }
+
+void Backend::predict(System& s, int m) {
+  IntegratorState& in = s.integ;
+  if (prediction_holds(s, m)) {
+    if (verify_predictions()) check_prediction(s, m);
+    // y0 <- y_n, y <- y_p: the buffers change places (the third one is free until the next
+    // correction writes the prediction after this step).
+    for (int q = 0; q < kNumQuantities; ++q) {
+      if (!integrated(s, q)) continue;
+      AlignedVector<double>& y = quantity_array(s.p, q);
+      std::swap(in.y0[q], y);
+      std::swap(y, in.pred[q]);
+    }
+  } else {
+    adams_predict(s, m);
+  }
+  in.drop_prediction();
+}
+
 void Backend::step(System& s) { step(s, nullptr); }
 
 void Backend::step(System& s, StepObserver* observer) {
@@ -68,6 +142,7 @@ void Backend::step(System& s, StepObserver* observer) {
     seen(StepPhase::Start);
   }
   if (in.kind == IntegratorKind::Verlet) {
+    in.drop_prediction();
     verlet_first(s);
     seen(StepPhase::KickDrift);
     ensure_list(s);
@@ -78,16 +153,32 @@ void Backend::step(System& s, StepObserver* observer) {
     seen(StepPhase::Kick);
   } else {
     const int m = in.count < in.order ? in.count : in.order;
-    adams_predict(s, m);
+    predict(s, m);
     seen(StepPhase::Predict);
     ensure_list(s);
     seen(StepPhase::List);
     forces(s, true);
     seen(StepPhase::Forces);
     const int new_slot = (in.head + 1) % in.order;
-    adams_correct(s, m, new_slot);
+    // At the full order the next step predicts with the same m from this ring: the corrector
+    // makes that prediction too. Not with an observer, which may change the state after
+    // this phase.
+    const bool ahead = observer == nullptr && m == in.order;
+    if (ahead) {
+      for (int q = 0; q < kNumQuantities; ++q)  // sized at the first use (a loaded state has none)
+        if (in.pred[q].size() != in.y0[q].size()) in.pred[q].assign(in.y0[q].size(), 0.0);
+      adams_correct_predict(s, m, new_slot);
+    } else {
+      adams_correct(s, m, new_slot);
+    }
     in.head = new_slot;
     if (in.count < in.order) ++in.count;
+    if (ahead) {
+      in.pred_valid = true;
+      in.pred_step = s.step + 1;
+      in.pred_dt = in.dt;
+      in.pred_order = m;
+    }
     seen(StepPhase::Correct);
   }
   ++s.step;

@@ -68,10 +68,21 @@ class Backend {
   virtual void adams_store(System& s, int slot) = 0;
   virtual void adams_predict(System& s, int m) = 0;
   virtual void adams_correct(System& s, int m, int new_slot) = 0;
+  // adams_correct, and the next step's prediction into s.integ.pred.
+  virtual void adams_correct_predict(System& s, int m, int new_slot) = 0;
 
  private:
   void ensure_list(System& s);
+  // Adams: the predictor phase, from the prediction the last step made when it holds.
+  void predict(System& s, int m);
 };
+
+// Whether a step that begins from the prediction the last step made ahead first compares it
+// bit for bit with the predictor pass (IntegratorState::pred); throws std::logic_error on a
+// difference, which means the state was written between steps without drop_prediction().
+// On when JAMDEM_VERIFY_PREDICTION is set in the environment (the test suite runs the
+// protocols so).
+void set_prediction_check(bool on);
 
 struct BackendInfo {
   std::string name;

@@ -265,6 +265,10 @@ class ParallelBackend final : public Backend {
     const StepView v = make_view(s);
     for_blocks(lane_end(s), [&](std::size_t b, std::size_t e) { k_.adams_correct(v, b, e, m, new_slot); });
   }
+  void adams_correct_predict(System& s, int m, int new_slot) override {
+    const StepView v = make_view(s);
+    for_blocks(lane_end(s), [&](std::size_t b, std::size_t e) { k_.adams_correct_predict(v, b, e, m, new_slot); });
+  }
 
  private:
   std::string name_;

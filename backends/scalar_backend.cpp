@@ -45,6 +45,9 @@ class ScalarBackend final : public Backend {
   void adams_correct(System& s, int m, int new_slot) override {
     kernels::adams_correct_range(s, 0, s.p.n, m, new_slot);
   }
+  void adams_correct_predict(System& s, int m, int new_slot) override {
+    kernels::ScalarLoops::adams_correct_predict(make_view(s), 0, s.p.n, m, new_slot);
+  }
 };
 
 }  // namespace

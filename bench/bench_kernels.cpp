@@ -138,6 +138,9 @@ struct Phases : Backend {
   static double run_max_displacement2(Backend& b, const System& s) { return (b.*(&Phases::max_displacement2))(s); }
   static void run_adams_predict(Backend& b, System& s, int m) { (b.*(&Phases::adams_predict))(s, m); }
   static void run_adams_correct(Backend& b, System& s, int m, int slot) { (b.*(&Phases::adams_correct))(s, m, slot); }
+  static void run_adams_correct_predict(Backend& b, System& s, int m, int slot) {
+    (b.*(&Phases::adams_correct_predict))(s, m, slot);
+  }
   static void run_verlet_first(Backend& b, System& s) { (b.*(&Phases::verlet_first))(s); }
   static void run_verlet_second(Backend& b, System& s) { (b.*(&Phases::verlet_second))(s); }
 };
@@ -149,6 +152,7 @@ enum class Phase {
   Rebuild,
   Forces,
   AdamsPredictCorrect,
+  AdamsAhead,
   VerletKicks,
   MaxDisplacement
 };
@@ -202,6 +206,17 @@ void BM_backend(benchmark::State& st, std::string name, int threads, Phase phase
       }
       break;
     }
+    case Phase::AdamsAhead: {
+      // What a step of Adams at its full order costs in the integrator: the corrector that
+      // also predicts the next step (the next step's predictor phase exchanges buffers).
+      const int m = s.integ.order;
+      for (auto _ : st) {
+        const int new_slot = (s.integ.head + 1) % s.integ.order;
+        Phases::run_adams_correct_predict(*b, s, m, new_slot);
+        s.integ.head = new_slot;
+      }
+      break;
+    }
     case Phase::VerletKicks:
       for (auto _ : st) {
         Phases::run_verlet_first(*b, s);
@@ -231,6 +246,7 @@ void register_backend(const std::string& name, int threads) {
       {"rebuild", Phase::Rebuild},
       {"forces", Phase::Forces},
       {"adams_predict_correct", Phase::AdamsPredictCorrect},
+      {"adams_ahead", Phase::AdamsAhead},
       {"verlet_kicks", Phase::VerletKicks},
       {"max_displacement", Phase::MaxDisplacement},
   };
@@ -523,6 +539,7 @@ void BM_variant(benchmark::State& st, std::string backend, int threads, std::str
   if (scene != "mono") {
     s.law.mu = 0.0;
     for (std::size_t i = 0; i < s.p.n; ++i) s.p.omega[i] = 0.0;
+    s.integ.drop_prediction();  // the spins were written between steps
   }
   if (scene.ends_with("eta0")) s.law.eta_n = 0.0;
   apply_variant(s, variant_named(s, mode));

@@ -158,21 +158,40 @@ struct ElementLoops {
   // in the order x, y, theta, vx, vy, omega, so the velocities that are the derivatives of
   // the positions are read before they are corrected.
   static void adams_correct(const StepView& v, std::size_t i0, std::size_t i1, int m, int new_slot) {
+    correct_pass<false>(v, i0, i1, m, new_slot);
+  }
+
+  // adams_correct at the full order m (the ring already holds m derivatives), then the next
+  // step's AB_m prediction from the corrected y and the ring as it now stands (f_p, then the
+  // m - 1 newest of the old ring), into v.pred: the same operations on the same values as
+  // adams_predict in the next step, without reading y and the ring again.
+  static void adams_correct_predict(const StepView& v, std::size_t i0, std::size_t i1, int m, int new_slot) {
+    correct_pass<true>(v, i0, i1, m, new_slot);
+  }
+
+  template <bool Ahead>
+  static void correct_pass(const StepView& v, std::size_t i0, std::size_t i1, int m, int new_slot) {
     with_order(m, [&]<int M>() {
       for (int q = 0; q < kNumQuantities; ++q) {
         if (!integrated(v, q)) continue;
         const Arrays a = arrays(v, q);
         double* y = a.value;
+        double* yp = v.pred[q];
         const double* y0 = v.y0[q];
         const double* h[M];
         for (int j = 0; j < M; ++j) h[j] = v.hist[q][ring_slot(v, j)];
         double* hn = v.hist[q][new_slot];
         for (std::size_t i = i0; i < i1; i += W) {
           const T fp = derivative(a, i);
-          T f[M];
-          for (int j = 0; j < M; ++j) f[j] = L::load(h[j] + i);
-          L::store(y + i, jamdem::adams_correct(M, v.dt, L::load(y0 + i), fp, f));
+          T f[M + 1];  // f[1..M]: the ring before this step; f[0..M-1]: the ring after it
+          for (int j = 0; j < M; ++j) f[j + 1] = L::load(h[j] + i);
+          const T yc = jamdem::adams_correct(M, v.dt, L::load(y0 + i), fp, f + 1);
+          L::store(y + i, yc);
           L::store(hn + i, fp);
+          if constexpr (Ahead) {
+            f[0] = fp;
+            L::store(yp + i, jamdem::adams_predict(M, v.dt, yc, f));
+          }
         }
       }
     });

@@ -33,6 +33,7 @@ struct StepView {
   double dt;
   int order, head;
   double* y0[6];
+  double* pred[6];  // the next step's prediction (adams_correct_predict)
   double* hist[6][kMaxAdamsOrder];
 };
 

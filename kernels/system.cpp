@@ -70,6 +70,7 @@ KernelVariant choose_variant(const System& s, bool force_general) {
 
 void apply_variant(System& s, KernelVariant v) {
   s.variant = v;
+  s.integ.drop_prediction();  // made for the integrated quantities of the old variant
   if (v.friction) {
     if (s.wall.ut[0].size() < padded_size(s.p.n))
       for (auto& a : s.wall.ut) a.assign(padded_size(s.p.n), 0.0);
@@ -184,6 +185,7 @@ StepView make_view(System& s) {
   v.head = s.integ.head;
   for (int q = 0; q < kNumQuantities; ++q) {
     v.y0[q] = s.integ.y0[q].data();
+    v.pred[q] = s.integ.pred[q].data();
     for (int k = 0; k < kMaxAdamsOrder; ++k) v.hist[q][k] = s.integ.hist[q][k].data();
   }
   return v;

@@ -25,6 +25,18 @@ struct IntegratorState {
   bool needs_start = true;                               // next step begins with an evaluation at the current state
   std::array<AlignedVector<double>, kNumQuantities> y0;  // y_n during a step
   std::array<std::array<AlignedVector<double>, kMaxAdamsOrder>, kNumQuantities> hist;
+  // Adams at its full order: the corrector of a step also makes the next step's prediction
+  // y_p (the same operations as the predictor pass, on values already in registers), so the
+  // next step begins by exchanging buffers instead of a pass over memory (Backend::step).
+  // The prediction holds only while nothing but Backend::step touches the state: anything
+  // that writes positions, velocities, spins, the derivative history, dt or the order
+  // between steps calls drop_prediction() (restart() does). dt, order and step are kept
+  // with it and compared before it is used.
+  std::array<AlignedVector<double>, kNumQuantities> pred;
+  bool pred_valid = false;
+  double pred_dt = 0.0;
+  int pred_order = 0;
+  std::uint64_t pred_step = 0;  // System::step at which it is the next step's prediction
 
   void resize(std::size_t n);
   // Forget the multistep history (after positions jump); the next step restarts.
@@ -32,7 +44,9 @@ struct IntegratorState {
     count = 0;
     head = 0;
     needs_start = true;
+    drop_prediction();
   }
+  void drop_prediction() { pred_valid = false; }
   int ring_slot(int j) const { return ((head - j) % order + order) % order; }  // f_{n-j}
   std::vector<AlignedVector<double>*> arrays();
 };

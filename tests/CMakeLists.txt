@@ -26,6 +26,16 @@ if(JAMDEM_LONG_TEST_SOURCES)
   gtest_discover_tests(jamdem_long_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 3600 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 endif()
 
+# Adams predicts the next step inside the corrector (kernels/system.hpp, IntegratorState::
+# pred); a writer of the state between steps must drop that prediction. These protocol,
+# checkpoint, sweep and study tests run with every taken-over prediction compared bit for
+# bit with the predictor pass (JAMDEM_VERIFY_PREDICTION): a writer that forgets to drop it
+# fails here with "stale Adams prediction".
+add_test(NAME PredictionCheckedInProtocols COMMAND jamdem_tests
+         "--gtest_filter=Protocol.*:Protocols.*:CliProtocol.*:Interrupt.*:Checkpoint*:SweepCheckpoint.*:SweepRun.*:Extreme.*:Check.*:Accuracy*:Divergence.*")
+set_tests_properties(PredictionCheckedInProtocols PROPERTIES TIMEOUT 900
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;JAMDEM_VERIFY_PREDICTION=1")
+
 # Kill-and-resume trials (docs/checkpoint.md): SIGKILL at random moments, resume, compare
 # the final state_hash with the uninterrupted run's. A few in the default suite, 20 in
 # the long set.

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstring>
 #include <map>
 #include <ostream>
 #include <string>
@@ -83,6 +84,40 @@ TEST_P(BackendBitIdentity, DenseLatticeWithWallsAndClamp) {
 
 TEST_P(BackendBitIdentity, LargeSystem100kDisks200Steps) { expect_same(gas_scene(100000, 0.4, "adams", 200)); }
 
+// Adams at its full order predicts the next step inside the corrector (Backend::step). A
+// step with an observer does not: it runs the predictor pass. Both give the same bits, on
+// every backend, from the start-up through list rebuilds and reorders.
+class Watching final : public StepObserver {
+ public:
+  void after(StepPhase, System&) override { ++phases; }
+  std::uint64_t phases = 0;
+};
+
+TEST_P(BackendBitIdentity, PredictionMadeAheadGivesThePredictorPassBits) {
+  for (const int order : {1, 3}) {
+    const std::string text = gas_scene(1000, 0.4, "adams", 3000) + "adams_order = " + std::to_string(order) + "\n";
+    const Scene sc = parse_scene(text, "<test scene>", {});
+    System ahead, pass;
+    build_system(sc, ahead);
+    build_system(sc, pass);
+    auto b = test::backend_for({GetParam().backend, GetParam().threads});
+    Watching w;
+    std::uint64_t taken = 0;  // steps that began from the prediction made ahead
+    for (std::uint64_t k = 0; k < sc.steps; ++k) {
+      taken += ahead.integ.pred_valid;
+      b->step(ahead);
+      b->step(pass, &w);
+      ASSERT_FALSE(pass.integ.pred_valid);
+    }
+    EXPECT_EQ(hash_hex(state_hash(ahead)), hash_hex(state_hash(pass))) << "order " << order;
+    for (int q = 0; q < kNumQuantities; ++q)
+      EXPECT_EQ(0, std::memcmp(ahead.integ.y0[q].data(), pass.integ.y0[q].data(), 8 * ahead.p.n)) << q;
+    EXPECT_GT(ahead.nl.builds, 10u);
+    EXPECT_EQ(taken, sc.steps - static_cast<std::uint64_t>(order));  // all but the start-up steps
+    EXPECT_EQ(w.phases, 4 * sc.steps + 1);  // start, then predict, list, forces, correct
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(AllBackends, BackendBitIdentity, testing::ValuesIn(test::backend_configs({1, 2, 3}, true)),
                          config_name);
 
@@ -101,6 +136,36 @@ TEST(BackendBitIdentityOracle, OneUlpChangesTheHash) {
     bb->step(b);
   }
   EXPECT_NE(state_hash(a), state_hash(b));
+}
+
+// A write into the state between steps must drop the prediction made ahead; with the
+// check on (JAMDEM_VERIFY_PREDICTION, set_prediction_check) a write that does not is
+// caught at the next step, and one that does gives the predictor pass's bits.
+TEST(PredictionAhead, AWriteBetweenStepsWithoutDropIsCaught) {
+  const Scene sc = parse_scene(gas_scene(200, 0.4, "adams", 50), "<test scene>", {});
+  System a, b;
+  build_system(sc, a);
+  build_system(sc, b);
+  auto ba = make_backend("scalar", 1), bb = make_backend("scalar", 1);
+  for (int k = 0; k < 20; ++k) {
+    ba->step(a);
+    bb->step(b);
+  }
+  ASSERT_TRUE(a.integ.pred_valid);
+  a.p.vx[3] += 1e-3;
+  b.p.vx[3] += 1e-3;
+  b.integ.drop_prediction();
+  set_prediction_check(true);
+  EXPECT_THROW(ba->step(a), std::logic_error);
+  EXPECT_NO_THROW(bb->step(b));
+  set_prediction_check(false);
+  System c;  // the same write, stepped without any prediction made ahead
+  build_system(sc, c);
+  Watching w;
+  for (int k = 0; k < 20; ++k) ba->step(c, &w);
+  c.p.vx[3] += 1e-3;
+  ba->step(c, &w);
+  EXPECT_EQ(hash_hex(state_hash(b)), hash_hex(state_hash(c)));
 }
 
 }  // namespace

@@ -27,6 +27,8 @@ struct LaneKernels {
   void (*adams_store)(const StepView&, std::size_t i0, std::size_t i1, int slot);
   void (*adams_predict)(const StepView&, std::size_t i0, std::size_t i1, int m);
   void (*adams_correct)(const StepView&, std::size_t i0, std::size_t i1, int m, int new_slot);
+  // adams_correct, and the next step's prediction into the view's pred arrays.
+  void (*adams_correct_predict)(const StepView&, std::size_t i0, std::size_t i1, int m, int new_slot);
 };
 
 const LaneKernels& lane_kernels_scalar();

@@ -459,7 +459,8 @@ struct Impl {
                        &Loops::verlet_kick,
                        &Loops::adams_store,
                        &Loops::adams_predict,
-                       &Loops::adams_correct};
+                       &Loops::adams_correct,
+                       &Loops::adams_correct_predict};
   }
 };
 

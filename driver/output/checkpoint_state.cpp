@@ -18,11 +18,11 @@ namespace jamdem {
   static_assert(sizeof(T) == (n), #T                                    \
                 " changed: add the new state to io(Archive&, System&) " \
                 "in driver/output/checkpoint_state.cpp, then update this size")
-JAMDEM_STATE_SIZE(System, 1840);
+JAMDEM_STATE_SIZE(System, 2016);
 JAMDEM_STATE_SIZE(Particles, 320);
 JAMDEM_STATE_SIZE(Box, 32);
 JAMDEM_STATE_SIZE(ContactParams, 48);
-JAMDEM_STATE_SIZE(IntegratorState, 896);
+JAMDEM_STATE_SIZE(IntegratorState, 1072);
 JAMDEM_STATE_SIZE(NeighborList, 160);
 JAMDEM_STATE_SIZE(WallHistory, 192);
 JAMDEM_STATE_SIZE(KernelVariant, 16);
@@ -84,6 +84,9 @@ void io(Archive& a, IntegratorState& in) {
     for (int k = 0; k < kMaxAdamsOrder; ++k)
       a.arr("hist_" + std::to_string(q) + "_" + std::to_string(k), in.hist[q][k]);
   }
+  // The prediction made ahead (pred) is not kept: it is the predictor's result from what is
+  // kept, which the resumed run's first step computes again, bit for bit.
+  if (a.loading()) in.drop_prediction();
   a.pop();
 }
 

@@ -17,12 +17,12 @@ namespace jamdem {
 namespace {
 
 // Bytes per disk that do not depend on the list: 12 float64 arrays and the id of
-// Particles, the integrator's y_n and its stored derivatives (6 quantities each), the
-// u^t and flags of four walls, the list's reference positions, the cell grid's two indices
-// and a cell, the permutation and scratch of a reorder.
+// Particles, the integrator's y_n, its prediction made ahead and its stored derivatives
+// (6 quantities each), the u^t and flags of four walls, the list's reference positions, the
+// cell grid's two indices and a cell, the permutation and scratch of a reorder.
 double per_disk_bytes(const Scene& sc) {
   const double particles = 12 * 8 + 4 + 2 * 8;
-  const double integrator = 6 * 8 * (1.0 + static_cast<double>(sc.adams_order));
+  const double integrator = 6 * 8 * (2.0 + static_cast<double>(sc.adams_order));
   const double walls = 4 * (8 + 1);
   const double grid = 3 * 4;
   const double reorder = 4 + 8;
