@@ -28,6 +28,11 @@ struct Traits<double> : Lanes<double> {
   // entries of room; the other entries written are garbage).
   static void compress(double v, unsigned, double* dst) { *dst = v; }
   static void compress_index(Index i, unsigned, std::int64_t* dst) { *dst = i; }
+  // The inverse of compress: src[0..popcount) to the lanes set in `bits`, in lane order;
+  // 0 in the other lanes. Stored to the first cnt lanes of dst.
+  static void expand_store(const double* src, unsigned bits, std::size_t, double* dst) {
+    *dst = (bits & 1u) ? *src : 0.0;
+  }
   static Index iota_index(std::size_t k) { return static_cast<Index>(k); }  // k, k+1, ...
   static Index load_index64(const std::int64_t* p) { return static_cast<Index>(*p); }
   static constexpr std::int64_t kWindow = 0;  // no window loads (see xsimd_traits.hpp)
@@ -121,6 +126,10 @@ struct Impl {
     alignas(64) std::int64_t k[kChunk + 8], i[kChunk + 8], j[kChunk + 8];
     alignas(64) double dx[kChunk + 8], dy[kChunk + 8], di[kChunk + 8], dj[kChunk + 8], r2[kChunk + 8];
     alignas(64) double fx[kChunk + 8], fy[kChunk + 8], ti[kChunk + 8], tj[kChunk + 8], u[kChunk + 8];
+    // Per vector of pass 1 (W list pairs from list position k0 + b W): its touch bits and
+    // where its touching pairs begin in the stage; u^t goes back to the list through these.
+    unsigned touch[kChunk];
+    std::uint32_t first[kChunk];
   };
 
   // Diameters of the lanes' slots: loaded, or the variant's one diameter.
@@ -160,20 +169,10 @@ struct Impl {
       const auto c = pair_reach(dx, dy, di, dj);
       const Mask touch = tail ? L::both(c.touching, L::first_lanes(cnt)) : c.touching;
       const unsigned tb = L::bits(touch);
-      if (advance) {
-        store_bits<W>(v.active + k, tb, cnt);
-        if constexpr (F::friction) {
-          // the contact ended (or never began): its history is removed; touching pairs are
-          // written in pass 2.
-          if (!tail) {
-            using ops::select;
-            L::store(v.ut + k, select(touch, L::load(v.ut + k), T(0.0)));
-          } else {
-            for (std::size_t l = 0; l < cnt; ++l)
-              if (!((tb >> l) & 1u)) v.ut[k + l] = 0.0;
-          }
-        }
-      }
+      if (advance) store_bits<W>(v.active + k, tb, cnt);
+      // u^t of these W pairs is written back after pass 2 (store_ut)
+      st.touch[(k - k0) / W] = tb;
+      st.first[(k - k0) / W] = static_cast<std::uint32_t>(ns);
       if (tb == 0) continue;
       L::compress_index(L::iota_index(k), tb, st.k + ns);
       L::compress_index(ii, tb, st.i + ns);
@@ -235,6 +234,16 @@ struct Impl {
     }
   }
 
+  // u^t of the pairs [k0, k1) back into the list, W pairs at a time: the new u^t of the
+  // touching ones (pass 2, in stage order), 0 for the others (the contact ended or never
+  // began: its history is removed).
+  static void store_ut(const StepView& v, std::size_t k0, std::size_t k1, const Stage& st) {
+    for (std::size_t k = k0; k < k1; k += W) {
+      const std::size_t b = (k - k0) / W;
+      L::expand_store(st.u + st.first[b], st.touch[b], std::min<std::size_t>(W, k1 - k), v.ut + k);
+    }
+  }
+
   // Adds (fx, fy, tq) to slot i, or records it in side when i is a boundary slot. Without
   // Tq (no friction: torques are +-0) tq is not touched.
   template <bool Tq = true>
@@ -267,9 +276,12 @@ struct Impl {
                             const std::uint8_t* boundary, SideBuffer* side) {
     Stage st;
     for (std::size_t c = k0; c < k1; c += kChunk) {
-      const std::size_t ns = stage_touching<F>(v, advance, c, std::min(c + kChunk, k1), st);
-      if (ns == 0) continue;  // nothing staged: the stage holds no pair of this chunk
-      law_staged<F>(v, advance, ns, st);
+      const std::size_t end = std::min(c + kChunk, k1);
+      const std::size_t ns = stage_touching<F>(v, advance, c, end, st);
+      if (ns > 0) law_staged<F>(v, advance, ns, st);
+      if constexpr (F::friction)
+        if (advance) store_ut(v, c, end, st);
+      if (ns == 0) continue;         // nothing staged: the stage holds no pair of this chunk
       if constexpr (!F::friction) {  // no torques (they are +-0), no u^t
         for (std::size_t q = 0; q < ns; ++q) {
           add_to<false>(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.fx[q], st.fy[q], 0.0);
@@ -299,7 +311,6 @@ struct Impl {
           v.fx[j] -= st.fx[q];
           v.fy[j] -= st.fy[q];
           v.tq[j] += st.tj[q];
-          if (advance) v.ut[static_cast<std::size_t>(st.k[q])] = st.u[q];
         }
         v.fx[ci] = ax;
         v.fy[ci] = ay;
@@ -308,7 +319,6 @@ struct Impl {
         for (std::size_t q = 0; q < ns; ++q) {
           add_to(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.fx[q], st.fy[q], st.ti[q]);
           add_to(v, boundary, side, static_cast<std::size_t>(st.j[q]), -st.fx[q], -st.fy[q], st.tj[q]);
-          if (advance) v.ut[static_cast<std::size_t>(st.k[q])] = st.u[q];
         }
       }
     }

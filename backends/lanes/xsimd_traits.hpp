@@ -77,6 +77,26 @@ struct Traits<xsimd::batch<double, A>> {
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), _mm256_permutevar8x32_epi32(static_cast<__m256i>(i), perm));
     }
   }
+  // The inverse of compress: src[0..popcount) to the lanes set in `bits`, in lane order, 0
+  // in the others; the first cnt lanes stored to dst.
+  [[gnu::always_inline]] static void expand_store(const double* src, unsigned bits, std::size_t cnt, double* dst) {
+    if constexpr (W == 8) {
+      const __m512d e =
+          bits == 0 ? _mm512_setzero_pd() : _mm512_maskz_expand_pd(static_cast<__mmask8>(bits), _mm512_loadu_pd(src));
+      if (cnt == 8)
+        _mm512_storeu_pd(dst, e);
+      else
+        _mm512_mask_storeu_pd(dst, static_cast<__mmask8>((1u << cnt) - 1u), e);
+    } else {
+      alignas(32) double e[4];
+      unsigned o = 0;
+      for (unsigned l = 0; l < 4; ++l) e[l] = (bits >> l) & 1u ? src[o++] : 0.0;
+      if (cnt == 4)
+        _mm256_storeu_pd(dst, _mm256_load_pd(e));
+      else
+        for (std::size_t l = 0; l < cnt; ++l) dst[l] = e[l];
+    }
+  }
   [[gnu::always_inline]] static Index iota_index(std::size_t k) {
     if constexpr (W == 8) {
       return Index(
