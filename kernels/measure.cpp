@@ -325,6 +325,52 @@ NetworkBalance network_balance(const System& s, const MeasureOptions& opt) {
   return nb;
 }
 
+NetworkKinetics network_kinetics(const System& s, const MeasureOptions& opt) {
+  const Particles& p = s.p;
+  NetworkKinetics nk;
+  // Contacts and wall pressures as measure_all finds them: a pair touches where eval_pair's
+  // geometry says so (pair_reach is that test, without the normal), a wall where eval_wall
+  // evaluates the law; the wall forces are summed in the same order.
+  std::vector<int> contacts(p.n, 0);
+  std::vector<std::uint32_t> ca, cb;
+  LawResult<double> r;
+  double mean = 0;
+  with_variant(s.variant, [&]<class F>() {
+    for (int wl = 0; wl < kNumWalls; ++wl) {
+      double force = 0;
+      for (std::size_t i = 0; i < p.n; ++i) {
+        if (!kernels::eval_wall<false, F>(s, i, wl, 0.0, r)) continue;
+        force += -r.fn;
+        ++contacts[i];
+      }
+      mean += kernels::wall_pressure(s.box, wl, force);
+    }
+    for (std::size_t k = 0; k < s.nl.size(); ++k) {
+      const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
+      const double di = kernels::diameter_of<F>(s, i), dj = kernels::diameter_of<F>(s, j);
+      if (!pair_reach(p.x[i] - p.x[j], p.y[i] - p.y[j], di, dj).touching) continue;
+      ca.push_back(i);
+      cb.push_back(j);
+    }
+  });
+  nk.pressure_wall = 0.25 * mean;
+  for (std::size_t k = 0; k < ca.size(); ++k) {
+    ++contacts[ca[k]];
+    ++contacts[cb[k]];
+  }
+  const std::vector<std::uint8_t> rattler = find_rattlers(p.n, ca, cb, contacts, opt.rattler_min_contacts);
+  for (std::size_t i = 0; i < p.n; ++i) {
+    const double ke = kernels::kinetic_translational(p, i) + kernels::kinetic_rotational(p, i);
+    if (rattler[i]) {
+      nk.ke_rattlers += ke;
+      ++nk.rattlers;
+    } else {
+      nk.ke_network += ke;
+    }
+  }
+  return nk;
+}
+
 std::vector<std::uint8_t> rattler_flags(const System& s, const MeasureOptions& opt) {
   std::vector<std::uint8_t> flags;
   measure_all(s, opt, false, nullptr, &flags);

@@ -106,4 +106,17 @@ struct NetworkBalance {
 };
 NetworkBalance network_balance(const System& s, const MeasureOptions& opt = {});
 
+// What the network balance and measure() find without evaluating a contact force, with
+// the same bits: the rattlers (contacts found by their geometry alone), the kinetic energy
+// of the network and of the rattlers, the mean wall pressure (pressure_wall of measure();
+// the law runs for the wall contacts only). A relaxation is judged static only when the
+// network's kinetic energy is below its threshold, so while it is not the pair forces need
+// not be evaluated (driver/protocol/relax.cpp).
+struct NetworkKinetics {
+  std::size_t rattlers = 0;
+  double ke_network = 0, ke_rattlers = 0;
+  double pressure_wall = 0;
+};
+NetworkKinetics network_kinetics(const System& s, const MeasureOptions& opt = {});
+
 }  // namespace jamdem

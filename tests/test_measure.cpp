@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "backends/backend.hpp"
 #include "kernels/measure.hpp"
 #include "test_util.hpp"
 
@@ -130,6 +131,43 @@ TEST(Measure, RattlersAreRemovedIteratively) {
   m = measure(s, {.window = 2.0, .rattler_min_contacts = 1});
   EXPECT_DOUBLE_EQ(m.rattler_fraction, 0.25);  // only the isolated disk
   EXPECT_DOUBLE_EQ(m.z_no_rattlers, 2.0 * 2 / 3);
+}
+
+// network_kinetics has the bits of network_balance (rattlers, network and rattler KE) and of
+// measure (mean wall pressure) along a frictional run of a jittered, overlapping bidisperse
+// lattice pressed against the walls (with rattlers and a network).
+TEST(Measure, NetworkKineticsHasTheBitsOfTheBalance) {
+  std::vector<test::Disk> disks;
+  std::uint64_t h = 7;
+  auto rnd = [&] {
+    h = h * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(h >> 11) / 9007199254740992.0 - 0.5;
+  };
+  const int side = 12;
+  const double a = 0.84;
+  for (int r = 0; r < side; ++r)
+    for (int c = 0; c < side; ++c) {
+      const auto id = static_cast<std::uint32_t>(r * side + c);
+      disks.push_back({id, (c + 0.5) * a + 0.05 * rnd(), (r + 0.5) * a + 0.05 * rnd(), 0.02 * rnd(), 0.02 * rnd(),
+                       0.05 * rnd(), id % 3 ? 1.0 : 1.0 / 1.4});
+    }
+  System s;
+  test::make_system(s, disks, {.width = side * a});
+  auto b = make_backend("scalar", 1);
+  bool network = false, rattlers = false;
+  for (int k = 0; k < 6; ++k) {
+    for (int j = 0; j < 40; ++j) b->step(s);
+    const NetworkKinetics nk = network_kinetics(s);
+    const NetworkBalance nb = network_balance(s);
+    EXPECT_EQ(nk.rattlers, nb.rattlers) << k;
+    EXPECT_EQ(nk.ke_network, nb.ke_network) << k;
+    EXPECT_EQ(nk.ke_rattlers, nb.ke_rattlers) << k;
+    EXPECT_EQ(nk.pressure_wall, measure(s, {}, false).pressure_wall) << k;
+    network |= nb.rattlers < s.p.n && nb.ke_network > 0;
+    rattlers |= nb.rattlers > 0 && nb.ke_rattlers > 0;
+  }
+  EXPECT_TRUE(network);
+  EXPECT_TRUE(rattlers);
 }
 
 }  // namespace

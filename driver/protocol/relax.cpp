@@ -63,16 +63,36 @@ double relax_ke(const Context& ctx, const System& s) {
 struct Judgement {
   bool is_static = false;
   bool unjammed = false;  // no network for kUnjammedWindow steps
+  bool forces = false;    // nb holds the balance; else only its rattlers and kinetic energies
   NetworkBalance nb;
   double drift = std::numeric_limits<double>::quiet_NaN();
 };
 
-// The network criterion on s after `steps` steps of relaxation; records the pressure.
-Judgement judge(Context& ctx, const System& s, std::uint64_t steps) {
+// The network criterion on s after `steps` steps of relaxation; records the pressure. The
+// contact forces are evaluated (measure()) when they can decide: for a jammed state whose
+// network KE and pressure drift are below their limits; otherwise the state is not static
+// whatever the balance, and only the geometry's part (network_kinetics, the same bits) is
+// taken. With forces (a relaxation's first and last judgement, and with the virial pressure,
+// which needs them) they always are.
+Judgement judge(Context& ctx, const System& s, std::uint64_t steps, bool forces) {
   RelaxState& rs = ctx.st.relax;
   const Scene::Protocol& pr = ctx.pr;
   Judgement j;
-  const double p = ctx.judged(measure(s, ctx.sc.measure, false, &j.nb));
+  auto measure_forces = [&] {
+    j.forces = true;
+    return ctx.judged(measure(s, ctx.sc.measure, false, &j.nb));
+  };
+  double p;
+  if (forces || pr.pressure_virial) {
+    p = measure_forces();
+  } else {
+    const NetworkKinetics nk = network_kinetics(s, ctx.sc.measure);
+    p = nk.pressure_wall;
+    j.nb.rattlers = nk.rattlers;
+    j.nb.ke_network = nk.ke_network;
+    j.nb.ke_rattlers = nk.ke_rattlers;
+    j.nb.force_imbalance = j.nb.torque_imbalance = std::numeric_limits<double>::quiet_NaN();
+  }
   if (!std::isfinite(p) || !std::isfinite(j.nb.ke_network + j.nb.ke_rattlers)) ctx.loop.nonfinite(s);
   if (rs.judged_at != steps) {  // a resumed relaxation judges its first state again without recording it twice
     rs.p_hist.push_back(p);
@@ -87,6 +107,7 @@ Judgement judge(Context& ctx, const System& s, std::uint64_t steps) {
     return j;
   }
   rs.unjammed_since = kNever;
+  if (!j.forces && j.nb.ke_network < pr.ke_threshold && j.drift < pr.drift_tolerance) measure_forces();
   j.is_static = j.nb.force_imbalance < pr.force_tolerance && j.nb.torque_imbalance < pr.force_tolerance &&
                 j.nb.ke_network < pr.ke_threshold && j.drift < pr.drift_tolerance;
   return j;
@@ -116,6 +137,12 @@ void report(Context& ctx, const System& s, const char* what, const Judgement* la
   const Scene::Protocol& pr = ctx.pr;
   const RelaxState& rs = ctx.st.relax;
   const double ke = relax_ke(ctx, s);
+  Judgement shown;
+  if (last && !last->forces) {  // the balance of this state instead (nothing is recorded)
+    shown = *last;
+    measure(s, ctx.sc.measure, false, &shown.nb);
+    last = &shown;
+  }
   const double now = pr.static_network && last ? progress_measure(ctx, *last) : ke / pr.ke_threshold;
   const double then = pr.static_network ? rs.measure_start : rs.ke_start / pr.ke_threshold;
   const double rate = (std::log(then) - std::log(now)) / static_cast<double>(rs.steps);
@@ -215,7 +242,7 @@ RelaxResult relax(Context& ctx, System& s, const char* what, bool main) {
   auto done = [&]() {
     const bool due = rs.steps % kJudgeEvery == 0 || rs.steps == pr.max_relax_steps;
     if (due) {
-      last = judge(ctx, s, rs.steps);
+      last = judge(ctx, s, rs.steps, rs.steps == 0 || rs.steps == pr.max_relax_steps);
       have_last = true;
       if (rs.steps == 0) rs.measure_start = progress_measure(ctx, last);
     }
@@ -236,7 +263,9 @@ RelaxResult relax(Context& ctx, System& s, const char* what, bool main) {
       report(ctx, s, what, have_last ? &last : nullptr, per_step);
     }
   }
-  if (!have_last || rs.judged_at != rs.steps) last = judge(ctx, s, rs.steps);
+  // the result reports the balance: the last judgement with forces (of this state again if
+  // the one made here had none; the pressure is not recorded twice)
+  if (!have_last || rs.judged_at != rs.steps || !last.forces) last = judge(ctx, s, rs.steps, true);
   return finish(ctx, s, what, last);
 }
 
