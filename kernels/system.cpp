@@ -81,6 +81,23 @@ void apply_variant(System& s, KernelVariant v) {
   s.history.release();
 }
 
+void copy_without_history(System& to, const System& from) {
+  // Every member by name: a member added to System without being added here fails to compile.
+  const auto& [p, box, law, integ, nl, wall, grid, history, variant, reorder_every, max_diameter, step] = from;
+  (void)history;
+  to.p = p;
+  to.box = box;
+  to.law = law;
+  to.integ = integ;
+  to.nl = nl;
+  to.wall = wall;
+  to.grid = grid;
+  to.variant = variant;
+  to.reorder_every = reorder_every;
+  to.max_diameter = max_diameter;
+  to.step = step;
+}
+
 void collect_history(System& s) {
   if (!s.variant.friction) return;  // no tangential history in this variant
   std::size_t live = 0;

@@ -66,6 +66,12 @@ struct System {
   double list_cutoff() const { return max_diameter + nl.skin; }
 };
 
+// to becomes a copy of from except for the contact-history hash, which keeps what it held.
+// The hash is the list build's scratch: every build clears it and refills it from the list
+// before it reads it, so nothing read between builds (the forces, the state hash, an output
+// file) depends on its entries, and copying them (a re-insert each) is most of a copy's cost.
+void copy_without_history(System& to, const System& from);
+
 // The leanest variant that gives the same bits as the general kernels for this system
 // (kernels/variant.hpp); general when force_general. Frees what the variant does not use
 // (tangential history: list and wall u^t, the hash).

@@ -23,7 +23,7 @@ int refuse_unstable_dt(const Scene& scene, const System& s, bool force) {
 
 void RunGuard::keep(const System& s) {
   if (!lim_.enabled) return;
-  good_ = s;
+  copy_without_history(good_, s);  // an aborted file holds no history hash (the list's u^t)
   have_good_ = true;
 }
 
