@@ -186,7 +186,8 @@ constexpr std::uint64_t kExponent = 0x7ff0000000000000ull;
     const double ri = 0.5 * d[i], rj = 0.5 * d[j];
     const double reach = ri + rj - fr * (ri < rj ? ri : rj);
     const double dx = x[i] - x[j], dy = y[i] - y[j];
-    bad |= static_cast<std::uint64_t>(reach > 0.0 && dx * dx + dy * dy < reach * reach);
+    // & rather than &&: both tests are computed, so the loop has no branch to vectorise around
+    bad |= static_cast<std::uint64_t>((reach > 0.0) & (dx * dx + dy * dy < reach * reach));
   }
   const double* vx = p.vx.data();
   const double* vy = p.vy.data();
@@ -209,6 +210,51 @@ bool any_failure(const System& s, const GuardLimits& lim) {
 
 }  // namespace
 
+namespace {
+
+// One quantity of the watch, by slot: a sign flip that keeps at least 99 % of the magnitude
+// extends the slot's run, anything else ends it; the count of runs that reached
+// kOscillationSteps. Branch-free over contiguous arrays of one width, so that it vectorises,
+// compiled like any_failure_impl (only comparisons, so every version decides alike).
+[[gnu::target_clones("avx512f", "avx2", "default")]] std::size_t count_flips(const double* v, double* prev,
+                                                                             std::uint64_t* run, std::size_t n) {
+  std::size_t flipping = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = v[i], y = prev[i];
+    const auto flip = static_cast<std::uint64_t>((x * y < 0) & (std::fabs(x) >= 0.99 * std::fabs(y)));
+    const std::uint64_t r = (run[i] + 1) * flip;
+    run[i] = r;
+    prev[i] = x;
+    flipping += r >= kOscillationSteps;
+  }
+  return flipping;
+}
+
+}  // namespace
+
+bool OscillationWatch::follow_permutation(const Particles& p) {
+  const std::size_t n = p.n;
+  if (std::equal(ids_.begin(), ids_.end(), p.id.begin())) return true;
+  std::uint32_t max_id = 0;
+  for (std::size_t i = 0; i < n; ++i) max_id = std::max(max_id, std::max(ids_[i], p.id[i]));
+  slot_of_.assign(static_cast<std::size_t>(max_id) + 1, kNoId);
+  for (std::size_t i = 0; i < n; ++i) slot_of_[ids_[i]] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = 0; i < n; ++i)
+    if (slot_of_[p.id[i]] == kNoId) return false;  // not a permutation of the same particles
+  for (int q = 0; q < 3; ++q) {
+    moved_d_.resize(n);
+    moved_u_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      moved_d_[i] = prev_[q][slot_of_[p.id[i]]];
+      moved_u_[i] = run_[q][slot_of_[p.id[i]]];
+    }
+    prev_[q].swap(moved_d_);
+    run_[q].swap(moved_u_);
+  }
+  ids_.assign(p.id.begin(), p.id.begin() + static_cast<std::ptrdiff_t>(n));
+  return true;
+}
+
 std::optional<GuardFailure> OscillationWatch::observe(const System& s) {
   const std::uint64_t phase = s.step % kOscillationEvery;
   if (phase >= kOscillationWindow) {
@@ -216,34 +262,31 @@ std::optional<GuardFailure> OscillationWatch::observe(const System& s) {
     return std::nullopt;
   }
   const Particles& p = s.p;
-  const bool fresh = sys_ != &s || s.step != last_step_ + 1 || phase == 0;
+  const std::size_t n = p.n;
+  bool fresh = sys_ != &s || s.step != last_step_ + 1 || phase == 0 || ids_.size() != n;
   sys_ = &s;
   last_step_ = s.step;
-  std::uint32_t max_id = 0;
-  for (std::size_t i = 0; i < p.n; ++i) max_id = std::max(max_id, p.id[i]);
-  const std::size_t need = 3 * (static_cast<std::size_t>(max_id) + 1);
-  if (fresh || prev_.size() != need) {
-    prev_.assign(need, 0.0);
-    run_.assign(need, 0);
+  if (!fresh) fresh = !follow_permutation(p);
+  if (fresh) {
+    ids_.assign(p.id.begin(), p.id.begin() + static_cast<std::ptrdiff_t>(n));
+    for (int q = 0; q < 3; ++q) {
+      prev_[q].assign(n, 0.0);
+      run_[q].assign(n, 0);
+    }
   }
-  const double* q[3] = {p.vx.data(), p.vy.data(), p.omega.data()};
+  const double* v[3] = {p.vx.data(), p.vy.data(), p.omega.data()};
   std::size_t flipping = 0;
+  for (int q = 0; q < 3; ++q) flipping += count_flips(v[q], prev_[q].data(), run_[q].data(), n);
+  if (flipping == 0) return std::nullopt;
+  // The first by id, and of its quantities the first in the order vx, vy, omega.
   std::uint32_t first = kNoId;
   int first_q = 0;
-  for (std::size_t i = 0; i < p.n; ++i)
-    for (int k = 0; k < 3; ++k) {
-      const std::size_t at = 3 * static_cast<std::size_t>(p.id[i]) + static_cast<std::size_t>(k);
-      const double v = q[k][i], pv = prev_[at];
-      run_[at] = (v * pv < 0 && std::fabs(v) >= 0.99 * std::fabs(pv)) ? run_[at] + 1 : 0;
-      prev_[at] = v;
-      if (run_[at] >= kOscillationSteps) {
-        ++flipping;
-        if (p.id[i] < first) {
-          first = p.id[i];
-          first_q = k;
-        }
+  for (std::size_t i = 0; i < n; ++i)
+    for (int q = 0; q < 3; ++q)
+      if (run_[q][i] >= kOscillationSteps && (p.id[i] < first || (p.id[i] == first && q < first_q))) {
+        first = p.id[i];
+        first_q = q;
       }
-    }
   if (flipping == 0) return std::nullopt;
   static const char* const names[] = {"vx", "vy", "omega"};
   GuardFailure f;

@@ -24,6 +24,7 @@
 //               row without decaying by more than 1% per step. A stable integrator damps
 //               every mode near the Nyquist frequency; one past its limit on the stiffest
 //               mode of the contact network grows or keeps it there (docs/stability.md).
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -69,10 +70,18 @@ class OscillationWatch {
   std::optional<GuardFailure> observe(const System& s);
 
  private:
+  // The storage was permuted since the last step (a list build reorders by cell): the
+  // counts move with the particles; false when the particles are not the same ones.
+  bool follow_permutation(const Particles& p);
+
   const System* sys_ = nullptr;
   std::uint64_t last_step_ = 0;
-  std::vector<double> prev_;        // by particle id: vx, vy, omega at the last step
-  std::vector<std::uint32_t> run_;  // consecutive undamped sign flips, same layout
+  std::vector<std::uint32_t> ids_;                 // the particle id of each slot at the last step
+  std::array<std::vector<double>, 3> prev_;        // by slot: vx, vy, omega at the last step
+  std::array<std::vector<std::uint64_t>, 3> run_;  // consecutive undamped sign flips, by slot
+  std::vector<std::uint32_t> slot_of_;             // scratch of follow_permutation
+  std::vector<std::uint64_t> moved_u_;
+  std::vector<double> moved_d_;
 };
 
 }  // namespace jamdem

@@ -617,3 +617,38 @@ TEST(StabilityAnalysis, OverdampedModesHaveTheirDashpotLimit) {
         EXPECT_FALSE(mode_stable(me, 1.001 * dc, mode)) << me.name() << " zeta " << zeta;
       }
 }
+
+// The oscillation guard follows the particles when the storage is permuted inside its
+// window (a list build reorders by cell): disk 2's vx and disk 1's vy flip sign at every step
+// without decaying, disk 0's vx flips but decays by 2 % a step. Both runs stop at the same
+// step and name disk 1's vy, and two components flip.
+TEST(Guards, OscillationWatchFollowsAPermutedStorage) {
+  auto run = [](bool permute) {
+    System s;
+    test::make_system(s, {{0, 2, 2, 0, 0, 0, 1}, {1, 5, 5, 0, 0, 0, 1}, {2, 8, 8, 0, 0, 0, 1}}, {.width = 10.0});
+    OscillationWatch w;
+    for (std::uint64_t k = 1; k < kOscillationWindow; ++k) {
+      if (permute && k == 20) s.p.permute({2, 0, 1});
+      if (permute && k == 33) s.p.permute({1, 2, 0});
+      s.step = 3 * kOscillationEvery + k;
+      const double sign = k % 2 ? 1.0 : -1.0;
+      for (std::size_t i = 0; i < s.p.n; ++i) {
+        const std::uint32_t id = s.p.id[i];
+        s.p.vx[i] = id == 2 ? 0.1 * sign : id == 0 ? 0.3 * sign * std::pow(0.98, static_cast<double>(k)) : 0.0;
+        s.p.vy[i] = id == 1 ? 0.2 * sign : 0.0;
+      }
+      if (auto f = w.observe(s)) return *f;
+    }
+    return GuardFailure{};
+  };
+  const GuardFailure plain = run(false), permuted = run(true);
+  EXPECT_EQ(plain.kind, "oscillation");
+  EXPECT_EQ(plain.step, 3 * kOscillationEvery + kOscillationSteps + 1);
+  EXPECT_EQ(plain.id, 1);
+  EXPECT_EQ(plain.quantity, "vy");
+  EXPECT_NE(plain.message.find(": 2 velocity components"), std::string::npos) << plain.message;
+  EXPECT_EQ(permuted.step, plain.step);
+  EXPECT_EQ(permuted.id, plain.id);
+  EXPECT_EQ(permuted.quantity, plain.quantity);
+  EXPECT_EQ(permuted.message, plain.message);
+}
