@@ -1,6 +1,9 @@
 # Google Benchmark timings of the step, its phases and the kernels (docs/performance.md).
-add_executable(jamdem_bench bench_kernels.cpp)
+add_executable(jamdem_bench bench_kernels.cpp bench_machine.cpp machine_avx512.cpp)
 target_link_libraries(jamdem_bench PRIVATE jamdem_driver benchmark::benchmark)
+# The machine peaks (bench_machine.cpp) run on 512-bit vectors: only their loops' file gets
+# the AVX-512 flags (as backends/lanes/lanes_avx512.cpp); bench_machine.cpp checks the CPU.
+set_source_files_properties(machine_avx512.cpp PROPERTIES COMPILE_OPTIONS "-mavx512f;-mavx512dq")
 
 # Smoke test: every N = 1000 benchmark once, briefly (the trailing / keeps N:10000 out).
 # Google Benchmark 1.7: --benchmark_min_time is a plain number of seconds.
