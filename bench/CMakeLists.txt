@@ -17,9 +17,10 @@ add_executable(jamdem_divergence divergence_main.cpp)
 target_link_libraries(jamdem_divergence PRIVATE jamdem_driver CLI11::CLI11)
 
 # Every bench script at a tiny size (bench/smoke.sh): a script no test runs breaks unseen.
-foreach(case determinism benchmarks lammps packing projection)
+foreach(case determinism benchmarks lammps packing projection roofline)
   add_test(NAME bench_script_${case}
     COMMAND ${CMAKE_SOURCE_DIR}/bench/smoke.sh ${case} ${CMAKE_CURRENT_BINARY_DIR}/smoke_${case})
   set_tests_properties(bench_script_${case} PROPERTIES TIMEOUT 300 LABELS bench
     ENVIRONMENT "JAMDEM=$<TARGET_FILE:jamdem>;JAMDEM_BENCH=$<TARGET_FILE:jamdem_bench>")
 endforeach()
+set_tests_properties(bench_script_roofline PROPERTIES SKIP_RETURN_CODE 77)  # a CPU without AVX-512

@@ -3,6 +3,7 @@
 # tests never ran cannot break unseen (ctest label `bench`; the sizes and times of
 # docs/performance.md come from the full runs, not from these).
 #   bench/smoke.sh CASE WORKDIR      CASE: determinism | benchmarks | lammps | packing | projection
+#                                          | roofline
 # Environment: JAMDEM, JAMDEM_BENCH (the binaries; default build/bin/...).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -59,6 +60,20 @@ case "$case_" in
     [ "$(grep -c '^| \(curves_mu0\|curves_mu04\|moduli\) |' "$work/out.md")" -eq 12 ] || fail "not 12 task rows"
     grep -q "^profile smoke: .* on 2 workers at least" "$work/out.md" || fail "no projection line"
     ;;
-  *) fail "unknown case (determinism | benchmarks | lammps | packing | projection)" ;;
+  roofline)
+    # the machine peaks and the simd:avx512 kernels at N = 1000, briefly, and the table
+    grep -q avx512f /proc/cpuinfo || { echo "bench smoke $case_: skipped (no AVX-512F)"; exit 77; }
+    kernels="forces|adams_predict_correct|max_displacement|step_default"
+    "$bench_bin" --benchmark_filter="^machine/|^simd:avx512/t1/($kernels)/N:1000/" \
+      --benchmark_min_time=0.01 --benchmark_format=json --benchmark_out="$work/roof.json" \
+      >/dev/null 2>"$work/state.txt"
+    $py bench/roofline.py "$work/roof.json" --state-log "$work/state.txt" | tee "$work/roof.md"
+    [ "$(grep -c '^| \(L1\|L2\|L3\|DRAM\) | [0-9]* KB |' "$work/roof.md")" -eq 4 ] ||
+      fail "not 4 bandwidth rows"
+    for k in forces "Adams predict" "list check" step_default; do
+      grep -q "^| $k.* | 1e+03 | [0-9]" "$work/roof.md" || fail "no row for $k"
+    done
+    ;;
+  *) fail "unknown case (determinism | benchmarks | lammps | packing | projection | roofline)" ;;
 esac
 echo "bench smoke $case_: ok"
