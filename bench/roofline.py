@@ -137,18 +137,24 @@ def add(*ps):
     return tot
 
 
-def load_runs(path):
-    """Per run_name: the individual repetitions (or, where only aggregates were kept, the
-    min aggregate for time and the max for rates)."""
-    data = json.load(open(path))
-    runs, aggs = defaultdict(list), defaultdict(dict)
+def load_runs(paths):
+    """Per run_name, over all the files: the individual repetitions (or, where only
+    aggregates were kept, the min aggregate for time and the max for rates)."""
+    runs, aggs, context = defaultdict(list), defaultdict(dict), {}
+    for path in paths:
+        data = json.load(open(path))
+        context = context or data.get("context", {})
+        add_runs(data, runs, aggs)
+    return context, runs, aggs
+
+
+def add_runs(data, runs, aggs):
     for b in data["benchmarks"]:
         name = b["run_name"].removesuffix("/real_time")  # (UseRealTime adds it)
         if b.get("run_type") == "aggregate":
             aggs[name][b["aggregate_name"]] = b
         elif not b.get("error_occurred"):
             runs[name].append(b)
-    return data.get("context", {}), runs, aggs
 
 
 def fastest(runs, aggs, name):
@@ -221,8 +227,13 @@ def bound(frac, ipc):
     return f"no peak: {name} at {f:.2f}; {ipc:.1f} instructions/cycle"
 
 
-def row(kernel, n, b, pk, walls, clock_ghz):
-    units = {"particle": 1.0, "pair": b["list_pairs"] / n, "contact": b["contacts"] / n, "wall": walls / n}
+def units_of(b, n, walls):
+    """Units per particle: list pairs and contacts (the benchmark's counters), wall contacts."""
+    return {"particle": 1.0, "pair": b["list_pairs"] / n, "contact": b["contacts"] / n, "wall": walls / n}
+
+
+def row(kernel, n, b, pk, walls, clock_ghz, t_forces=None):
+    units = units_of(b, n, walls)
     c = kernel_counts(kernel, units)
     t = seconds(b) / n  # seconds per particle-step
     cycles = t * clock_ghz * 1e9
@@ -239,13 +250,29 @@ def row(kernel, n, b, pk, walls, clock_ghz):
              f"{pk['fp'] / 1e9:.1f} / {level} {pk[level] / 1e9:.1f} / L1 {pk['L1'] / 1e9:.0f}",
              " / ".join(f"{frac[k]:.3f}" for k in ("FP", f"{level} bandwidth", "L1 bandwidth"))
              + (f" / {frac['sqrt+div']:.2f}" if "sqrt+div" in frac else ""),
-             f"{c['instr']:.0f} ({ipc:.1f}/cycle)", bound(frac, ipc)]
+             f"{c['instr']:.0f} ({ipc:.1f}/cycle)",
+             f"its kernels; forces {t_forces / seconds(b):.0%} of the time" if t_forces else bound(frac, ipc)]
     return "| " + " | ".join(cells) + " |"
+
+
+def parts_table(runs, aggs, backend, sizes, walls):
+    """The pair and wall kernels' parts, per particle-step, from the forces benchmark."""
+    found = [(n, b) for n in sizes if (b := fastest(runs, aggs, f"{backend}/forces/N:{n}"))]
+    print("| part of forces | " + " | ".join(f"N = {n:.0e}: flops / bytes issued / instructions" for n, _ in found)
+          + " |")
+    print("|---" * (1 + len(found)) + "|")
+    for name, (unit, p) in PAIR.items():
+        cells = []
+        for n, b in found:
+            u = units_of(b, n, walls.get(n, 0))
+            cells.append(f"{p['flops'] * u[unit]:.0f} / {(p['issued'] + p['stage']) * u[unit]:.0f} / "
+                         f"{p['instr'] * u[unit]:.0f}")
+        print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("json")
+    ap.add_argument("json", nargs="+", help="benchmark results (several: peaks and kernels from separate runs)")
     ap.add_argument("--state-log", help="jamdem_bench's stderr (the dense states' wall contacts)")
     ap.add_argument("--backend", default="simd:avx512/t1")
     a = ap.parse_args()
@@ -276,11 +303,14 @@ def main():
     for n in sizes:
         for kernel in ("forces", "adams_predict_correct", "max_displacement", "step_default"):
             b = fastest(runs, aggs, f"{a.backend}/{kernel}/N:{n}")
+            f = fastest(runs, aggs, f"{a.backend}/forces/N:{n}") if kernel == "step_default" else None
             if b:
-                print(row(kernel, n, b, pk, walls.get(n, 0), clock_ghz))
+                print(row(kernel, n, b, pk, walls.get(n, 0), clock_ghz, seconds(f) if f else None))
                 rows += 1
     if rows == 0:
-        sys.exit(f"roofline.py: no {a.backend} kernel benchmark in {a.json}")
+        sys.exit(f"roofline.py: no {a.backend} kernel benchmark in {' '.join(a.json)}")
+    print()
+    parts_table(runs, aggs, a.backend, sizes, walls)
     print()
     for n in sizes:  # the list builds inside step_default: timed in the step, not counted above
         s = fastest(runs, aggs, f"{a.backend}/step_default/N:{n}")
