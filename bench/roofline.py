@@ -222,7 +222,7 @@ LABEL = {"forces": "forces (zero, pairs, walls)", "adams_predict_correct": "Adam
 
 def bound(frac, ipc):
     name, f = max(frac.items(), key=lambda kv: kv[1])
-    if f >= 0.7:
+    if f >= 0.5:  # a stream of a dozen arrays reaches about 0.6 to 0.85 of a 2- or 3-stream peak
         return f"{name} ({f:.2f} of peak)"
     return f"no peak: {name} at {f:.2f}; {ipc:.1f} instructions/cycle"
 
