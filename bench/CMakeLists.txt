@@ -3,7 +3,9 @@ add_executable(jamdem_bench bench_kernels.cpp bench_machine.cpp machine_avx512.c
 target_link_libraries(jamdem_bench PRIVATE jamdem_driver benchmark::benchmark)
 # The machine peaks (bench_machine.cpp) run on 512-bit vectors: only their loops' file gets
 # the AVX-512 flags (as backends/lanes/lanes_avx512.cpp); bench_machine.cpp checks the CPU.
-set_source_files_properties(machine_avx512.cpp PROPERTIES COMPILE_OPTIONS "-mavx512f;-mavx512dq")
+# (GCC 12's _mm512_sqrt_pd passes _mm512_undefined_pd () as a source, which it then warns of)
+set_source_files_properties(machine_avx512.cpp PROPERTIES COMPILE_OPTIONS
+  "-mavx512f;-mavx512dq;-Wno-maybe-uninitialized")
 
 # Smoke test: every N = 1000 benchmark once, briefly (the trailing / keeps N:10000 out).
 # Google Benchmark 1.7: --benchmark_min_time is a plain number of seconds.
