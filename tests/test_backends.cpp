@@ -114,7 +114,7 @@ TEST_P(BackendBitIdentity, PredictionMadeAheadGivesThePredictorPassBits) {
       EXPECT_EQ(0, std::memcmp(ahead.integ.y0[q].data(), pass.integ.y0[q].data(), 8 * ahead.p.n)) << q;
     EXPECT_GT(ahead.nl.builds, 10u);
     EXPECT_EQ(taken, sc.steps - static_cast<std::uint64_t>(order));  // all but the start-up steps
-    EXPECT_EQ(w.phases, 4 * sc.steps + 1);  // start, then predict, list, forces, correct
+    EXPECT_EQ(w.phases, 4 * sc.steps + 1);                           // start, then predict, list, forces, correct
   }
 }
 
