@@ -199,7 +199,39 @@ class ParallelBackend final : public Backend {
       for (std::size_t k = share_[t]; k < share_[t + 1]; ++k) cap += boundary_[s.nl.i[k]] + boundary_[s.nl.j[k]];
       side_[t].slot.resize(cap);
       side_[t].f.resize(3 * cap);
+      cut_segments(s, t);
     }
+  }
+
+  // A share's pairs in segments (starting on multiples of kPadLanes): those that touch a
+  // boundary slot go through the kernel that checks every slot, the others through the one
+  // that writes directly and sums a first member's run in registers (as one thread does).
+  // Both add in list order, so only the speed differs. Cell-sorted storage puts the
+  // boundary slots' pairs at the two ends of a share. A direct stretch shorter than
+  // kMinDirect stays with the checking kernel.
+  static constexpr std::size_t kMinDirect = 256;
+  void cut_segments(const System& s, std::size_t t) {
+    std::vector<Segment>& segs = side_[t].segments;
+    segs.clear();
+    const std::size_t k0 = share_[t], k1 = share_[t + 1];
+    auto add = [&](std::size_t b, std::size_t e, bool checked) {
+      if (b == e) return;
+      if (!segs.empty() && segs.back().checked == checked)
+        segs.back().end = e;
+      else
+        segs.push_back(Segment{b, e, checked});
+    };
+    std::size_t direct_from = k0;  // start of the current run of blocks touching no boundary slot
+    for (std::size_t b = k0; b < k1; b += kPadLanes) {
+      const std::size_t e = std::min(k1, b + kPadLanes);
+      bool touches = false;
+      for (std::size_t k = b; k < e; ++k) touches |= (boundary_[s.nl.i[k]] | boundary_[s.nl.j[k]]) != 0;
+      if (!touches) continue;
+      add(direct_from, b, b - direct_from < kMinDirect);
+      add(b, e, true);
+      direct_from = e;
+    }
+    add(direct_from, k1, k1 - direct_from < kMinDirect);
   }
 
   void forces(System& s, bool advance) override {
@@ -223,7 +255,8 @@ class ParallelBackend final : public Backend {
         Side& sd = side_[static_cast<std::size_t>(t)];
         const std::size_t cap = sd.slot.size();
         SideBuffer buf{sd.slot.data(), sd.f.data(), sd.f.data() + cap, sd.f.data() + 2 * cap, 0};
-        k_.pair_forces(v, advance, share_[t], share_[t + 1], boundary_.data(), &buf);
+        for (const Segment& g : sd.segments)
+          k_.pair_forces(v, advance, g.begin, g.end, g.checked ? boundary_.data() : nullptr, &buf);
         sd.used = buf.n;
       }
       for (const Side& sd : side_) {  // replay in share order: list order per slot
@@ -275,10 +308,15 @@ class ParallelBackend final : public Backend {
   const LaneKernels& k_;
   int nt_;
   std::size_t min_parallel_;
+  struct Segment {
+    std::size_t begin, end;
+    bool checked;  // touches a boundary slot: the kernel checks each slot
+  };
   struct Side {
     std::vector<std::uint32_t> slot;
     std::vector<double> f;  // fx, fy, tq blocks of slot.size() each
     std::size_t used = 0;
+    std::vector<Segment> segments;  // the share's pairs, in order
   };
   std::vector<std::size_t> share_;
   std::vector<std::uint16_t> share_first_, share_last_;
