@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Roofline table of the step's kernels (docs/performance.md, "Roofline").
 
-usage: K='forces|adams_predict_correct|max_displacement|step_default|rebuild'
+usage: K='forces|adams_predict_correct|adams_ahead|max_displacement|step_default|rebuild'
        build/bin/jamdem_bench --benchmark_filter="^machine/|^simd:avx512/t1/($K)/N:(1000|100000)/" \
            --benchmark_repetitions=5 --benchmark_format=json --benchmark_out=roof.json 2>state.txt
        /usr/bin/python3 bench/roofline.py roof.json [--state-log state.txt] [--backend simd:avx512/t1]
@@ -116,6 +116,19 @@ def adams(m):
     return part(flops=pred_f + corr_f, compulsory=pred_b + corr_b, issued=pred_b + corr_b, instr=vec)
 
 
+def adams_ahead(m):
+    """Adams at its full order as a step runs it: the corrector that also predicts the next
+    step (kernels/element_loops.hpp, correct_pass<true>; the next step's predictor phase
+    only exchanges buffers, backends/backend.cpp Backend::predict). Per quantity: the
+    corrector's flops and bytes as in adams(m), then the AB sum on the values in registers
+    (2m+1 flops) and one store of y_p (8 B); no y0 store, no second read of y and the ring."""
+    pred_f = 6 * (2 * m + 1)
+    corr_f = 6 * (2 * m + 3) + 3
+    b = 6 * 8 * (1 + m + 1 + 2) + 3 * 8 + 6 * 8
+    vec = (pred_f + corr_f + b / 8 + 2 * 6) / 8
+    return part(flops=pred_f + corr_f, compulsory=b, issued=b, instr=vec)
+
+
 # max_disp2 (kernels/element_loops.hpp l. 51-74): loads x, y, x_ref, y_ref (32 B), 2 sub,
 # 2 mul, 1 add (5 flops), 2 compares and 1 select; 13 instructions per 8 particles.
 MAX_DISP = part(flops=5, other=3, compulsory=32, issued=32, instr=13 / 8)
@@ -212,11 +225,13 @@ def kernel_counts(kernel, units):
     forces = per_particle(PAIR.values(), units)
     return {"forces": forces,
             "adams_predict_correct": adams(3),
+            "adams_ahead": adams_ahead(3),
             "max_displacement": MAX_DISP,
-            "step_default": add(adams(1), MAX_DISP, forces)}[kernel]
+            "step_default": add(adams_ahead(1), MAX_DISP, forces)}[kernel]
 
 
 LABEL = {"forces": "forces (zero, pairs, walls)", "adams_predict_correct": "Adams predict + correct, order 3",
+         "adams_ahead": "Adams correct + next prediction, order 3 (as a step runs it)",
          "max_displacement": "list check (max displacement)", "step_default": "step_default (adams-1, all of it)"}
 
 
@@ -301,7 +316,7 @@ def main():
     sizes = sorted({int(m.group(1)) for name in runs.keys() | aggs.keys()
                     if (m := re.match(re.escape(a.backend) + r"/\w+/N:(\d+)$", name))})
     for n in sizes:
-        for kernel in ("forces", "adams_predict_correct", "max_displacement", "step_default"):
+        for kernel in ("forces", "adams_predict_correct", "adams_ahead", "max_displacement", "step_default"):
             b = fastest(runs, aggs, f"{a.backend}/{kernel}/N:{n}")
             f = fastest(runs, aggs, f"{a.backend}/forces/N:{n}") if kernel == "step_default" else None
             if b:

@@ -63,14 +63,14 @@ case "$case_" in
   roofline)
     # the machine peaks and the simd:avx512 kernels at N = 1000, briefly, and the table
     grep -q avx512f /proc/cpuinfo || { echo "bench smoke $case_: skipped (no AVX-512F)"; exit 77; }
-    kernels="forces|adams_predict_correct|max_displacement|step_default"
+    kernels="forces|adams_predict_correct|adams_ahead|max_displacement|step_default"
     "$bench_bin" --benchmark_filter="^machine/|^simd:avx512/t1/($kernels)/N:1000/" \
       --benchmark_min_time=0.01 --benchmark_format=json --benchmark_out="$work/roof.json" \
       >/dev/null 2>"$work/state.txt"
     $py bench/roofline.py "$work/roof.json" --state-log "$work/state.txt" | tee "$work/roof.md"
     [ "$(grep -c '^| \(L1\|L2\|L3\|DRAM\) | [0-9]* KB |' "$work/roof.md")" -eq 4 ] ||
       fail "not 4 bandwidth rows"
-    for k in forces "Adams predict" "list check" step_default; do
+    for k in forces "Adams predict" "Adams correct" "list check" step_default; do
       grep -q "^| $k.* | 1e+03 | [0-9]" "$work/roof.md" || fail "no row for $k"
     done
     ;;
