@@ -47,15 +47,18 @@ def part(flops=0.0, other=0.0, compulsory=0.0, issued=0.0, stage=0.0, instr=0.0)
 PAIR = {
     # pass 1, stage_touching (l. 137-192), every list pair: dx, dy (2 sub); pair_reach
     # (kernels/contact_law.hpp l. 148): r2 = dx dx + dy dy, rsum = .5 di + .5 dj, r2 < rsum^2
-    # (5 mul, 2 add, 1 compare); u^t kept or zeroed (1 select). Loads: pi, pj (4 B each),
-    # x, y, d of i and j (48 B, by window loads or gathers), u^t (8 B); stores: active
-    # (1 B), u^t (8 B). Stage: k, i, j, dx, dy, di, dj, r2 compressed (64 B per touching
-    # pair, counted under "contact"). Instructions: the loop of the AVX-512 build (objdump
-    # of lanes_avx512.cpp.o, pair_forces_t<Features<true, true, true>>) spans 136 to 174
-    # instructions per 8 pairs with both fetch paths (windows, gathers) and the compaction
-    # (8 vcompress + 8 stores): 9 flops among them; about 130 on one path, so 16 per pair.
-    "pass1 per list pair": ("pair", part(flops=9, other=2, compulsory=4 + 4 + 1 + 8 + 8,
-                                         issued=8 + 48 + 1 + 16, instr=16)),
+    # (5 mul, 2 add, 1 compare). Loads: pi, pj (4 B each), x, y, d of i and j (48 B, by
+    # window loads or gathers); stores: active (1 B). After pass 2, store_ut writes u^t
+    # back for every pair (8 B; the stage's new values expanded, 0 where not touching:
+    # one stage load, expand and store per 8 pairs, 8 B of stage per pair). Stage: k, i,
+    # j, dx, dy, di, dj, r2 compressed (64 B per touching pair, counted under "contact").
+    # Instructions: the loop of the AVX-512 build (objdump of lanes_avx512.cpp.o,
+    # pair_forces_t<Features<true, true, true>>) spans 136 to 174 instructions per 8 pairs
+    # with both fetch paths (windows, gathers) and the compaction (8 vcompress + 8 stores):
+    # 9 flops among them; about 130 on one path, so 16 per pair (the u^t write-back adds
+    # about as many as the load-select-store of u^t it replaced).
+    "pass1 per list pair": ("pair", part(flops=9, other=1, compulsory=4 + 4 + 1 + 8 + 8,
+                                         issued=8 + 48 + 1 + 8, stage=8, instr=16)),
     # pass 1's compaction of a touching pair (l. 176-189): 64 B into the stage (its
     # instructions are in the pass-1 loop above).
     "pass1 compaction per contact": ("contact", part(stage=64)),
@@ -74,10 +77,10 @@ PAIR = {
                                               instr=19)),
     # pass 3, the ordered scatter (l. 278-306), per touching pair, scalar: 3 adds into the
     # first member's registers, fx[j] -= , fy[j] -= , tq[j] += (3 add/sub, 3 loads, 3
-    # stores), ut[k] = u (8 B); stage: k, i, j, fx, fy, ti, tj, u read (64 B). Instructions:
-    # 2 index loads, compare and branch on i, 3 adds with memory operand, 3 x (load, sub with
-    # memory operand, store), u^t (2 loads, 1 store), loop (3): about 22.
-    "pass3 scatter per contact": ("contact", part(flops=6, issued=48 + 8, stage=64, instr=30)),
+    # stores); stage: i, j, fx, fy, ti, tj read (48 B). Instructions: 2 index loads, compare
+    # and branch on i, 3 adds with memory operand, 3 x (load, sub with memory operand,
+    # store), loop (3): about 19 (u^t no longer goes through this loop: pass 1, store_ut).
+    "pass3 scatter per contact": ("contact", part(flops=6, issued=48, stage=48, instr=27)),
     # pass 3, per first member with contacts (about one per particle): 3 loads and 3 stores
     # of fx, fy, tq[i] (48 B), about 8 instructions. zero_forces
     # (backends/parallel_backend.cpp, forces): 3 stores (24 B, vector fill, 0.5 instr).
