@@ -68,6 +68,15 @@ else()
   message(STATUS "jamdem: MPI not found: jamdem sweep runs in threads only (libopenmpi-dev adds mpirun)")
 endif()
 target_compile_definitions(jamdem_driver PUBLIC JAMDEM_VERSION="${PROJECT_VERSION}")
+# The version and commit of the build (driver/base/build_info.hpp): generated at configure
+# time and refreshed before every build, rewritten only when the commit changes.
+set(JAMDEM_BUILD_INFO ${CMAKE_CURRENT_BINARY_DIR}/build_info.cpp)
+set(JAMDEM_BUILD_INFO_ARGS -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${JAMDEM_BUILD_INFO} -DVERSION=${PROJECT_VERSION}
+    -P ${PROJECT_SOURCE_DIR}/cmake/build_info.cmake)
+execute_process(COMMAND ${CMAKE_COMMAND} ${JAMDEM_BUILD_INFO_ARGS})
+add_custom_target(jamdem_build_info COMMAND ${CMAKE_COMMAND} ${JAMDEM_BUILD_INFO_ARGS} BYPRODUCTS ${JAMDEM_BUILD_INFO})
+target_sources(jamdem_driver PRIVATE ${JAMDEM_BUILD_INFO})
+add_dependencies(jamdem_driver jamdem_build_info)
 target_compile_definitions(jamdem_driver PRIVATE
   JAMDEM_PLOT_ACCURACY="${PROJECT_SOURCE_DIR}/bench/plot_accuracy.py")
 

@@ -329,6 +329,32 @@ TEST(Cli, StoredSceneOfAGeneratedRunReproducesTheRun) {
   expect_stored_scene_reproduces(d, "gas.toml");
 }
 
+// `jamdem --version` names the version and the commit of the build; the run's HDF5 file
+// and its JSON summary record the same commit; it is the source tree's HEAD.
+TEST(Cli, VersionNamesTheCommitAndTheOutputsRecordIt) {
+  const TempDir d("version");
+  const auto v = run_bin(d, "--version");
+  ASSERT_EQ(v.rc, 0) << v.err;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_match(
+      v.out, m, std::regex("jamdem " JAMDEM_VERSION " \\(commit (([0-9a-f]{7,40})(-dirty)?|unknown)\\)\n")))
+      << v.out;
+  const std::string commit = m[1];
+  d.file("gas.toml", kGasScene);
+  const auto r = run_bin(d, "run gas.toml --out run.h5 --json --quiet");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = parse_json(last_line(r.out));
+  EXPECT_EQ(j.at("engine_commit"), commit);
+  EXPECT_EQ(j.at("engine"), "jamdem " JAMDEM_VERSION);
+  const H5File f((d.path() / "run.h5").string());
+  EXPECT_EQ(f.string_attr("/", "engine_commit"), commit);
+  const auto head = jamdem::run_child({"/usr/bin/git", "-C", JAMDEM_SOURCE_DIR, "rev-parse", "HEAD"},
+                                      {"", (d.path() / "head.txt").string(), "/dev/null"});
+  if (!head.ok()) GTEST_SKIP() << "no git repository at " << JAMDEM_SOURCE_DIR;
+  EXPECT_NE(commit, "unknown");
+  EXPECT_EQ(slurp(d.path() / "head.txt").rfind(m[2].str(), 0), 0u) << "HEAD is not the built commit " << commit;
+}
+
 TEST(Cli, RunHelpExitsZero) {
   const TempDir d("help");
   const auto r = run_bin(d, "run --help");

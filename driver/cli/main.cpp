@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "backends/backend.hpp"
+#include "driver/base/build_info.hpp"
 #include "driver/base/errors.hpp"
 #include "driver/cli/cli_figures.hpp"
 #include "driver/cli/cli_run.hpp"
@@ -71,6 +72,7 @@ int main(int argc, char** argv) {
   using jamdem::code, jamdem::Exit;
   CLI::App app{"jamdem " JAMDEM_VERSION ": discrete-element engine for 2D frictional disk packings"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", jamdem::engine_id(), "Print the version and the commit of this build and exit");
   jamdem::RunOptions ro;
   CLI::App* run = jamdem::add_run_cli(app, ro);
   jamdem::add_stability_cli(app, *run, ro);  // run --force and the guards; check, accuracy

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "driver/base/build_info.hpp"
 #include "driver/protocol/path_quantities.hpp"
 #include "driver/protocol/relaxed_quantities.hpp"
 
@@ -84,7 +85,8 @@ std::string run_summary_json(const RunReport& r) {
   const System& sys = r.sys;
   const Observables& obs = r.obs;
   std::ostringstream js;
-  js << "{\"steps\":" << r.steps_run << ",\"n_particles\":" << sys.p.n
+  js << "{\"engine\":\"jamdem " JAMDEM_VERSION "\",\"engine_commit\":\"" << engine_commit()
+     << "\",\"steps\":" << r.steps_run << ",\"n_particles\":" << sys.p.n
      << ",\"wall_seconds\":" << json_number(r.wall_seconds)
      << ",\"particle_steps_per_second\":" << json_number(r.particle_steps_per_second)
      << ",\"kinetic_energy\":" << json_number(obs.kinetic_energy)

@@ -1,6 +1,7 @@
 #include "driver/output/hdf5_out.hpp"
 
 #include "driver/base/atomic_file.hpp"
+#include "driver/base/build_info.hpp"
 
 #include <hdf5.h>
 
@@ -26,6 +27,7 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
                     const ExtraGroups& extra) {
   h5::put_attr<std::int64_t>(f, "schema_version", kSchemaVersion);
   h5::put_attr(f, "engine", "jamdem " JAMDEM_VERSION);
+  h5::put_attr(f, "engine_commit", engine_commit());
   h5::put_attr(f, "summary", summary_json);
   h5::put_string(f, "scene", scene.resolved_toml());
 

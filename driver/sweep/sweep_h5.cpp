@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "driver/base/atomic_file.hpp"
+#include "driver/base/build_info.hpp"
 #include "driver/base/h5.hpp"
 #include "driver/base/h5_image.hpp"
 #include "driver/base/sealed_file.hpp"
@@ -287,6 +288,7 @@ void write_contents(hid_t f, const SweepResult& r) {
   put_attr(f, "format", std::string(kFormat));
   put_attr(f, "schema_version", kSweepSchema);
   put_attr(f, "engine", std::string("jamdem " JAMDEM_VERSION));
+  put_attr(f, "engine_commit", std::string(engine_commit()));
   put_attr(f, "identity", r.identity);
   put_attr(f, "tasks_total", static_cast<std::int64_t>(n));
   put_attr(f, "tasks_done", static_cast<std::int64_t>(r.done()));
