@@ -72,7 +72,7 @@ target_compile_definitions(jamdem_driver PUBLIC JAMDEM_VERSION="${PROJECT_VERSIO
 # time and refreshed before every build, rewritten only when the commit changes.
 set(JAMDEM_BUILD_INFO ${CMAKE_CURRENT_BINARY_DIR}/build_info.cpp)
 set(JAMDEM_BUILD_INFO_ARGS -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${JAMDEM_BUILD_INFO} -DVERSION=${PROJECT_VERSION}
-    -P ${PROJECT_SOURCE_DIR}/cmake/build_info.cmake)
+    -P ${PROJECT_SOURCE_DIR}/driver/base/build_info.cmake)
 execute_process(COMMAND ${CMAKE_COMMAND} ${JAMDEM_BUILD_INFO_ARGS})
 add_custom_target(jamdem_build_info COMMAND ${CMAKE_COMMAND} ${JAMDEM_BUILD_INFO_ARGS} BYPRODUCTS ${JAMDEM_BUILD_INFO})
 target_sources(jamdem_driver PRIVATE ${JAMDEM_BUILD_INFO})

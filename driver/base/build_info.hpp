@@ -1,7 +1,7 @@
 #pragma once
 // What this binary is: the engine's version (CMake's project version) and the commit its
 // sources were built from (`git describe --always --dirty`, "unknown" outside a repository),
-// written by cmake/build_info.cmake at every build. `jamdem --version` prints them; every
+// written by driver/base/build_info.cmake at every build. `jamdem --version` prints them; every
 // run and sweep output file records them (docs/hdf5.md, docs/sweep.md).
 #include <string>
 
