@@ -355,6 +355,20 @@ TEST(Cli, VersionNamesTheCommitAndTheOutputsRecordIt) {
   EXPECT_EQ(slurp(d.path() / "head.txt").rfind(m[2].str(), 0), 0u) << "HEAD is not the built commit " << commit;
 }
 
+// A scene read from a CSV prints the packing fraction of its disks in its box (it printed
+// 0.0000, the generated scenes' resolved phi, which a file scene does not have).
+TEST(Cli, CsvScenePrintsItsInitialPhi) {
+  const TempDir d("csv_phi");
+  d.file("p.csv", "id,x,y,vx,vy,omega,diameter\n0,2,2,0,0,0,1\n1,5,5,0,0,0,1\n2,8,2,0,0,0,2\n");
+  d.file("s.toml", "[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\n[run]\nsteps = 10\n");
+  const auto r = run_bin(d, "run s.toml --png \"\"");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const double phi = std::numbers::pi / 4 * (1 + 1 + 4) / 100;  // 0.0471
+  char want[64];
+  std::snprintf(want, sizeof want, "(initial phi %.4f)", phi);
+  EXPECT_NE(r.out.find(want), std::string::npos) << r.out;
+}
+
 TEST(Cli, RunHelpExitsZero) {
   const TempDir d("help");
   const auto r = run_bin(d, "run --help");

@@ -1,6 +1,7 @@
 #include "driver/cli/run_report.hpp"
 
 #include <cstdio>
+#include <numbers>
 #include <sstream>
 
 #include "driver/base/build_info.hpp"
@@ -103,6 +104,15 @@ std::string run_summary_json(const RunReport& r) {
   return js.str();
 }
 
+// The packing fraction of the scene's box: the resolved particles.phi of a generated scene;
+// for a scene read from a file, the disks' area over the box's (diameters never change).
+static double initial_phi(const Scene& scene, const System& sys) {
+  if (scene.file.empty()) return scene.phi;
+  double area = 0.0;
+  for (std::size_t i = 0; i < sys.p.n; ++i) area += 0.25 * std::numbers::pi * sys.p.diameter[i] * sys.p.diameter[i];
+  return area / (scene.width * scene.height);
+}
+
 void print_run_summary(const RunReport& r, const std::string& out, const std::string& png,
                        const std::string& png_note) {
   const Scene& scene = r.scene;
@@ -110,7 +120,7 @@ void print_run_summary(const RunReport& r, const std::string& out, const std::st
   const Backend& backend = r.backend;
   std::printf("jamdem run: %s\n", scene.origin.c_str());
   std::printf("  particles        %zu in a %.6g x %.6g box (initial phi %.4f)\n", sys.p.n, scene.width, scene.height,
-              scene.phi);
+              initial_phi(scene, sys));
   std::printf("  contact law      kn %g kt %g eta_n %g eta_t %g mu %g, slip %s%s\n", scene.law.kn, scene.law.kt,
               scene.law.eta_n, scene.law.eta_t, scene.law.mu,
               scene.law.slip == SlipRule::Literal ? "literal" : "truncate",

@@ -29,7 +29,7 @@ struct Scene {
   // [particles]
   std::string file;       // CSV to read (empty: generate)
   std::size_t count = 0;  // resolved
-  double phi = 0.0;       // resolved (generated) or computed (file)
+  double phi = 0.0;       // resolved (generated); 0 for a scene read from a file
   std::vector<double> diameters{1.0, 1.0 / 1.4};
   std::vector<double> fractions{0.5, 0.5};
   std::uint64_t seed = 1;
