@@ -34,12 +34,29 @@ TEST(Check, DefaultSceneReportsPhysicsAndLimits) {
   ASSERT_EQ(r.rc, 0) << r.err;
   expect_has(r.out, {"restitution", "contact time", "steps/contact", "1-1", "0.401", "0.7143-wall",
                      "any packing of these disks (bound", "reference packing", "verlet", "adams-1", "adams-5",
-                     "<- this scene", "particle-steps", "2 s at 1e+07", "stable"});
+                     "<- this scene", "particle-steps", "2 s (stated; 1e+07 particle-steps/s)", "stable"});
   EXPECT_NE(r.out.find("tangential, collective   <- this scene"), std::string::npos) << r.out;
 }
 
 // check and run --json name the kernel variant; --kernel general forces the general one
 // with the same state hash (docs/ARCHITECTURE.md, "Kernel variants").
+// A protocol ignores run.steps: check projects its compaction and relaxations, measured with
+// the backend `jamdem run` uses (auto), not run.steps with the scalar reference.
+TEST(Check, ProjectsAProtocolsOwnStepsWithTheRunsBackend) {
+  const TempDir d("check_protocol");
+  const auto r = run_bin(d, "check");  // the default scene: a compaction with probes and a biaxial test
+  ASSERT_EQ(r.rc, 0) << r.err;
+  expect_has(r.out, {"projected   compact: compaction about", "of a dense packing of its disks"});
+  EXPECT_EQ(r.out.find("backend scalar"), std::string::npos) << r.out;
+  const auto k = r.out.find("relaxations about ");
+  ASSERT_NE(k, std::string::npos);
+  const double relax_steps = std::stod(r.out.substr(k + 18));
+  EXPECT_GT(relax_steps, 1e5) << "7 relaxations of ~75,000 steps, not run.steps";
+  const auto plain = run_bin(d, "check '" JAMDEM_SOURCE_DIR "/driver/scenes/gas.toml'");
+  ASSERT_EQ(plain.rc, 0) << plain.err;
+  expect_has(plain.out, {"projected   20000 steps x 1000 particles"});
+}
+
 TEST(Check, ReportsTheKernelVariant) {
   const TempDir d("variant");
   const auto lean = run_bin(d, "check --throughput 1e7 --set contact.mu=0");

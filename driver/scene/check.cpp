@@ -7,11 +7,13 @@
 #include <iostream>
 #include <limits>
 #include <numbers>
+#include <optional>
 
 #include <Eigen/Dense>
 
 #include "backends/backend.hpp"
 #include "driver/scene/memory.hpp"
+#include "driver/scene/projection.hpp"
 #include "driver/scene/setup.hpp"
 
 namespace jamdem {
@@ -331,28 +333,80 @@ void print_limits(const Scene& scene, const SceneStability& st) {
   }
 }
 
-// The particle-steps of the run and their time, at the stated throughput or at one
-// measured on the scene (backend is there when none was stated).
-void print_projection(const CheckOptions& opt, const Scene& scene, const System& sys, Backend* backend) {
-  double rate = opt.throughput;
-  std::string how = "stated";
-  if (!(rate > 0) && sys.p.n > 0 && scene.steps > 0) {
-    try {
-      const Throughput t =
-          measure_throughput(*backend, sys, std::min<std::uint64_t>(20, scene.steps), scene.steps, 0.5);
-      rate = t.rate;
-      how = "measured on " + std::to_string(t.steps) + " steps of this scene, backend " + backend->name();
-    } catch (const std::exception& e) {
-      how = std::string("not measured: ") + e.what();
-    }
+// The scene's disks as a dense packing (a shuffled lattice at phi 0.84, overlaps allowed,
+// the run's contact law and integrator), where a protocol's relaxations step; nothing for a
+// scene read from a file, whose disks have no generated counterpart.
+std::optional<System> dense_version(const Scene& scene) {
+  if (!scene.file.empty() || scene.count == 0) return std::nullopt;
+  Scene d = scene;
+  d.origin = "<dense version of " + scene.origin + ">";
+  d.protocol = Scene::Protocol{};
+  d.placement = "lattice";
+  d.phi = 0.84;
+  double area = 0;
+  for (std::size_t k = 0; k < d.diameters.size(); ++k)
+    area += d.fractions[k] * std::numbers::pi * d.diameters[k] * d.diameters[k] / 4.0;
+  d.width = d.height = std::sqrt(static_cast<double>(d.count) * area / d.phi);
+  System s;
+  build_system(d, s);
+  return s;
+}
+
+// Particle-steps/s of backend on sys, or a note why not.
+double rate_on(Backend& backend, const System& sys, std::uint64_t steps, std::string& how) {
+  try {
+    const Throughput t = measure_throughput(backend, sys, std::min<std::uint64_t>(20, steps), steps, 0.5);
+    how += std::to_string(t.steps) + " steps";
+    return t.rate;
+  } catch (const std::exception& e) {
+    how += std::string("not measured: ") + e.what();
+    return 0;
   }
-  const double ps = static_cast<double>(scene.steps) * static_cast<double>(sys.p.n);
-  std::printf("\n  projected   %llu steps x %zu particles = %.3g particle-steps",
-              static_cast<unsigned long long>(scene.steps), sys.p.n, ps);
-  if (rate > 0)
-    std::printf(", %.3g s at %.3g particle-steps/s (%s)\n", ps / rate, rate, how.c_str());
+}
+
+// The particle-steps of the run and their time, at the stated throughput or at the rates
+// measured on the scene (backend is there when none was stated). A plain run steps
+// run.steps; a protocol ignores them: its compaction and relaxations are projected
+// (projected_particle_steps), the compaction at the mean time per step of the scene's start
+// and a dense packing of its disks, the relaxations at the dense packing's rate.
+void print_projection(const CheckOptions& opt, const Scene& scene, const System& sys, Backend* backend) {
+  Scene counted = scene;
+  counted.count = sys.p.n;
+  const ProjectedSteps ps = projected_particle_steps(counted);
+  const bool protocol = scene.protocol.kind != Scene::Kind::Run;
+  double start = opt.throughput, dense = opt.throughput;
+  std::string how = "stated";
+  if (!(opt.throughput > 0) && sys.p.n > 0 && ps.total() > 0) {
+    how = "measured, backend " + backend->name() + ", " + std::to_string(backend->threads()) + " thread(s): ";
+    start = rate_on(*backend, sys, protocol ? 1000 : scene.steps, how);
+    dense = start;
+    if (protocol)
+      if (const auto d = dense_version(scene)) {
+        how += " of the start and ";
+        dense = rate_on(*backend, *d, 1000, how);
+        how += " of a dense packing of its disks";
+      }
+  }
+  const double n = static_cast<double>(sys.p.n);
+  if (protocol)
+    std::printf(
+        "\n  projected   %s: compaction about %.3g steps, relaxations about %.3g steps (docs/scenes.md); "
+        "%.3g particle-steps",
+        kind_name(scene.protocol.kind).c_str(), ps.compaction / std::max(n, 1.0), ps.relaxation / std::max(n, 1.0),
+        ps.total());
   else
-    std::printf("\n");
+    std::printf("\n  projected   %llu steps x %zu particles = %.3g particle-steps",
+                static_cast<unsigned long long>(scene.steps), sys.p.n, ps.total());
+  if (start > 0 && dense > 0) {
+    const double mean = 2.0 / (1.0 / start + 1.0 / dense);  // a compaction goes from the start to dense
+    const double seconds = protocol ? ps.compaction / mean + ps.relaxation / dense : ps.total() / start;
+    if (protocol)
+      std::printf(", %.3g s (%s; %.3g and %.3g particle-steps/s)\n", seconds, how.c_str(), start, dense);
+    else
+      std::printf(", %.3g s (%s; %.3g particle-steps/s)\n", seconds, how.c_str(), start);
+  } else {
+    std::printf(" (%s)\n", how.c_str());
+  }
   const MemoryNeed plain = memory_need(scene, false), ck = memory_need(scene, true);
   const MemoryAvailable have = memory_available();
   std::printf("  memory      about %s (%s), %s with checkpoints; %s available (%s)\n",

@@ -90,7 +90,7 @@ Throughput measure_throughput(Backend& backend, const System& sys, std::uint64_t
 struct CheckOptions {
   std::string scene_path;
   std::vector<std::string> overrides;
-  std::string backend = "scalar";
+  std::string backend = "auto";  // as `jamdem run`
   int threads = 1;
   double throughput = 0;  // particle-steps/s; 0: measured on a short run of the scene
   bool force = false;

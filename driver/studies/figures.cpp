@@ -2,6 +2,8 @@
 // time, the runs (resumable), and the plot script (docs/results.md).
 #include "driver/studies/figures.hpp"
 
+#include "driver/scene/projection.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <chrono>
@@ -132,34 +134,6 @@ std::vector<SweepFile> sweep_files(const FiguresProfile& p) {
 }
 
 void write_file(const fs::path& path, const std::string& text) { write_file_atomic(path.string(), text); }
-
-// Particle-steps a task will take: the compaction to its last goal plus its relaxations,
-// each at the length measured for the network criterion (docs/scenes.md, [protocol]), capped
-// by the guard: a jammed packing of the paper's disks takes about 75,000 steps (the default
-// job, adams-1: median 72,500, 42,900 to 99,700), a fork below jamming ends unjammed
-// after its 10,000-step window. A compaction to a static pressure relaxes about 3 probes
-// before the biaxial increments (2 to 5 measured on the moduli scene from 1e-2 to 3.56e-4,
-// docs/scenes.md); a p(phi) fork is below jamming under phi 0.80 (mu > 0) or 0.84 (mu = 0).
-struct ProjectedSteps {
-  double compaction = 0, relaxation = 0;  // particle-steps
-};
-ProjectedSteps projected_particle_steps(const Scene& sc) {
-  constexpr double kJammed = 75000, kUnjammed = 10100;
-  const auto& pr = sc.protocol;
-  const double phi0 = sc.phi > 0 ? sc.phi : 0.5;
-  const double cap = static_cast<double>(pr.max_relax_steps);
-  double goal = 0.87, relax_steps = 0;
-  if (pr.kind == Scene::Kind::PressureCurve) {
-    goal = pr.phi_targets.empty() ? goal : pr.phi_targets.back();
-    const double phi_j = sc.law.mu > 0 ? 0.80 : 0.84;
-    for (double t : pr.phi_targets) relax_steps += std::min(cap, t < phi_j ? kUnjammed : kJammed);
-  } else {
-    relax_steps = (3.0 + (sc.biaxial.enabled ? sc.biaxial.increments : 0)) * std::min(cap, kJammed);
-  }
-  const double compaction = std::max(0.0, 1.0 - std::sqrt(phi0 / goal)) / (pr.strain_rate * sc.dt);
-  const double n = static_cast<double>(sc.count);
-  return {n * compaction, n * relax_steps};
-}
 
 // Particle-steps per second of one task's backend on the profile's disks: on a dense
 // packing (phi 0.84 on a lattice, overlaps allowed), where relaxations step, and on the
