@@ -237,6 +237,12 @@ TEST(Cli, HeadOnCollisionReproducesClosedFormRestitution) {
   EXPECT_EQ(j.at("n_contacts"), "0");
   const double ke_before = 2 * 0.5 * m * 0.25;
   EXPECT_NEAR(std::stod(j.at("kinetic_energy")) / ke_before, e * e, 1e-6);
+  // and the summary prints it (README: "two disks: restitution 0.401")
+  const auto t = run_bin(d, "run pair.toml --png \"\"");
+  ASSERT_EQ(t.rc, 0) << t.err;
+  char want[64];
+  std::snprintf(want, sizeof want, "restitution      %.4f (two disks", e);
+  EXPECT_NE(t.out.find(want), std::string::npos) << t.out;
 }
 
 TEST(Cli, OutWritesTheDocumentedHdf5Layout) {

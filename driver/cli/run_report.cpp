@@ -1,5 +1,7 @@
 #include "driver/cli/run_report.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <numbers>
 #include <sstream>
@@ -113,6 +115,21 @@ static double initial_phi(const Scene& scene, const System& sys) {
   return area / (scene.width * scene.height);
 }
 
+// Two disks that met and parted (a plain run, no contact left, none with a wall): the
+// restitution of their encounter, the square root of the kinetic energy in the centre-of-mass
+// frame after over before (for a head-on collision without spin, |v_n after| / |v_n before|,
+// the e of `jamdem check`). Momentum between two free disks is conserved, so the centre of
+// mass moves as in the final state throughout. Returns a negative value where not defined.
+static double two_disk_restitution(const RunReport& r) {
+  const Particles& p = r.sys.p;
+  if (!r.is_run || p.n != 2 || r.obs.n_contacts() != 0 || !(r.ke0 > 0)) return -1;
+  const double m0 = 1.0 / p.inv_mass[0], m1 = 1.0 / p.inv_mass[1], m = m0 + m1;
+  const double vx = (m0 * p.vx[0] + m1 * p.vx[1]) / m, vy = (m0 * p.vy[0] + m1 * p.vy[1]) / m;
+  const double ke_com = 0.5 * m * (vx * vx + vy * vy);
+  if (!(r.ke0 - ke_com > 0)) return -1;
+  return std::sqrt(std::max(0.0, r.obs.kinetic_energy - ke_com) / (r.ke0 - ke_com));
+}
+
 void print_run_summary(const RunReport& r, const std::string& out, const std::string& png,
                        const std::string& png_note) {
   const Scene& scene = r.scene;
@@ -136,6 +153,11 @@ void print_run_summary(const RunReport& r, const std::string& out, const std::st
   if (!r.is_run) std::printf("; %llu steps with the forks", static_cast<unsigned long long>(r.steps_all));
   std::printf("\n");
   std::printf("  kinetic energy   %.6e -> %.6e\n", r.ke0, r.obs.kinetic_energy);
+  if (const double e = two_disk_restitution(r); e >= 0)
+    std::printf(
+        "  restitution      %.4f (two disks: sqrt of the kinetic energy in their centre-of-mass frame, after / "
+        "before; jamdem check gives the law's closed form)\n",
+        e);
   std::printf("  contacts         %zu (%zu with walls)\n", r.obs.n_contacts(), r.obs.n_wall_contacts);
   std::printf("  wall pressure    %.6e%s\n", r.obs.pressure_wall, r.is_run ? "" : " (final state)");
   std::printf("  wall time        %.3f s, %.3g particle-steps/s (backend %s, %d thread%s, kernel %s)\n", r.wall_seconds,

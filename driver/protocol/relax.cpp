@@ -11,6 +11,7 @@
 
 #include "driver/protocol/protocol_internal.hpp"
 #include "driver/scene/check.hpp"
+#include "driver/scene/projection.hpp"
 #include "kernels/reduction.hpp"
 #include "kernels/stability.hpp"
 #include "kernels/state_hash.hpp"
@@ -133,6 +134,19 @@ void begin(Context& ctx, System& s) {
 
 // The progress line of a relaxation, with an ETA from the mean decay rate so far of what the
 // criterion waits for, capped by the guard.
+// The whole run's remaining time beside the relaxation's: the protocol's projected steps
+// (projected_particle_steps, as `jamdem check` prints them) less those run, at this
+// relaxation's time per step.
+std::string run_eta(const Context& ctx, const System& s, double per_step) {
+  Scene counted = ctx.sc;
+  counted.count = s.p.n;
+  const double projected = projected_particle_steps(counted).total() / std::max<double>(1.0, s.p.n);
+  const auto done = static_cast<double>(ctx.loop.steps_run());
+  if (done >= projected)
+    return "the run is past its projected " + std::to_string(static_cast<long long>(projected)) + " steps";
+  return "run ETA about " + fmt_seconds((projected - done) * per_step);
+}
+
 void report(Context& ctx, const System& s, const char* what, const Judgement* last, double per_step) {
   const Scene::Protocol& pr = ctx.pr;
   const RelaxState& rs = ctx.st.relax;
@@ -151,15 +165,16 @@ void report(Context& ctx, const System& s, const char* what, const Judgement* la
   const auto steps = static_cast<unsigned long long>(rs.steps),
              most = static_cast<unsigned long long>(pr.max_relax_steps);
   const std::string eta = fmt_seconds(left * per_step), el = fmt_seconds(ctx.loop.elapsed());
+  const std::string run = run_eta(ctx, s, per_step);
   if (pr.static_network && last)
     std::fprintf(stderr,
                  "jamdem: %s: step %llu of at most %llu, network force imbalance %.2e, torque %.2e (tolerance %.0e), "
-                 "network KE %.2e, ETA %s (elapsed %s)\n",
+                 "network KE %.2e, ETA %s, %s (elapsed %s)\n",
                  what, steps, most, last->nb.force_imbalance, last->nb.torque_imbalance, pr.force_tolerance,
-                 last->nb.ke_network, eta.c_str(), el.c_str());
+                 last->nb.ke_network, eta.c_str(), run.c_str(), el.c_str());
   else
-    std::fprintf(stderr, "jamdem: %s: step %llu of at most %llu, KE %.3e (target %.1e), ETA %s (elapsed %s)\n", what,
-                 steps, most, ke, pr.ke_threshold, eta.c_str(), el.c_str());
+    std::fprintf(stderr, "jamdem: %s: step %llu of at most %llu, KE %.3e (target %.1e), ETA %s, %s (elapsed %s)\n",
+                 what, steps, most, ke, pr.ke_threshold, eta.c_str(), run.c_str(), el.c_str());
 }
 
 void report_guard_hit(const Context& ctx, const System& s, const char* what, const RelaxResult& r, bool no_network) {
