@@ -280,14 +280,14 @@ TEST(Checkpoint, ResumedRunWritesTheOutputFilesOfTheRun) {
     test::StopAfterCheckpoints stop(1);
     ASSERT_EQ(run_scene(o).status, 130);
   }
-  ASSERT_TRUE(fs::exists(o.out));  // the state where it stopped, marked interrupted
-  EXPECT_EQ(test::root_attr(o.out, "status"), "interrupted");
+  ASSERT_TRUE(fs::exists(o.out.value()));  // the state where it stopped, marked interrupted
+  EXPECT_EQ(test::root_attr(o.out.value(), "status"), "interrupted");
   RunOptions again = options("", {});
   again.resume = o.checkpoint.path;
   const RunOutcome r = run_scene(again);
   ASSERT_EQ(r.status, 0);
-  ASSERT_TRUE(fs::exists(o.out));
-  const hid_t f = H5Fopen(o.out.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_TRUE(fs::exists(o.out.value()));
+  const hid_t f = H5Fopen(o.out.value().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(f, 0);
   const hid_t g = H5Gopen2(f, "state", H5P_DEFAULT);
   const hid_t a = H5Aopen(g, "state_hash", H5P_DEFAULT);
@@ -486,7 +486,7 @@ TEST(CheckpointFiles, OtherSchemaVersionAndOutputFilesAreRefused) {
   o.out = (t.d.path() / "out.h5").string();
   ASSERT_EQ(run_scene(o).status, 0);
   try {
-    read_checkpoint_file(o.out);
+    read_checkpoint_file(o.out.value());
     ADD_FAILURE() << "an output file was read as a checkpoint";
   } catch (const CheckpointError& e) {
     EXPECT_NE(std::string(e.what()).find("a jamdem output file (schema_version 3), not a checkpoint"),
@@ -527,11 +527,11 @@ TEST(CheckpointFiles, PlotScriptRefusesOtherSchemaAndCheckpoints) {
     return c.ok() ? 0 : 1;
   };
   std::string err;
-  EXPECT_EQ(plot(o.out, &err), 0) << err;  // the current schema draws
+  EXPECT_EQ(plot(o.out.value(), &err), 0) << err;  // the current schema draws
   EXPECT_NE(plot(t.cp, &err), 0);
   EXPECT_NE(err.find("is a jamdem checkpoint, not an output file"), std::string::npos) << err;
-  set_schema_version(o.out, 1);
-  EXPECT_NE(plot(o.out, &err), 0);
+  set_schema_version(o.out.value(), 1);
+  EXPECT_NE(plot(o.out.value(), &err), 0);
   EXPECT_NE(err.find("has schema_version 1; this script reads schema_version 3"), std::string::npos) << err;
 }
 

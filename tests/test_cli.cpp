@@ -375,6 +375,22 @@ TEST(Cli, CsvScenePrintsItsInitialPhi) {
   EXPECT_NE(r.out.find(want), std::string::npos) << r.out;
 }
 
+// --out '' and --png '' turn off the outputs a scene names (output.hdf5, output.png); not
+// given, the scene's are written.
+TEST(Cli, EmptyOutAndPngTurnOffTheScenesOutputs) {
+  const TempDir d("no_outputs");
+  d.file("gas.toml", std::string(kGasScene) + "[output]\nhdf5 = \"g.h5\"\npng = \"g.png\"\n");
+  const auto a = run_bin(d, "run gas.toml --png '' --quiet");
+  ASSERT_EQ(a.rc, 0) << a.err;
+  EXPECT_TRUE(fs::exists(d.path() / "g.h5"));
+  EXPECT_FALSE(fs::exists(d.path() / "g.png"));
+  fs::remove(d.path() / "g.h5");
+  const auto b = run_bin(d, "run gas.toml --out '' --png '' --quiet");
+  ASSERT_EQ(b.rc, 0) << b.err;
+  EXPECT_FALSE(fs::exists(d.path() / "g.h5"));
+  EXPECT_FALSE(fs::exists(d.path() / "g.png"));
+}
+
 TEST(Cli, RunHelpExitsZero) {
   const TempDir d("help");
   const auto r = run_bin(d, "run --help");

@@ -71,7 +71,7 @@ RunOutcome run_stopped(const RunOptions& o, int sig, std::chrono::milliseconds a
     timer.join();
     request_stop(0);
     if (r.status != 0) return r;
-    for (const auto& p : {o.out, o.checkpoint.path, o.checkpoint.path + ".prev"}) fs::remove(p);
+    for (const auto& p : {o.out.value(), o.checkpoint.path, o.checkpoint.path + ".prev"}) fs::remove(p);
   }
   ADD_FAILURE() << "every run ended before its stop request";
   return RunOutcome{};
@@ -88,8 +88,8 @@ void expect_stop_and_exact_resume(const char* scene_text, int sig, int status) {
   o.checkpoint.every_seconds = 1e6;  // none on its own pace: the stop request saves the only one
   const RunOutcome stopped = run_stopped(o, sig, std::chrono::milliseconds(400));
   ASSERT_EQ(stopped.status, status);
-  EXPECT_EQ(test::root_attr(o.out, "status"), "interrupted");
-  EXPECT_EQ(test::root_attr(o.out, "abort_kind"), "interrupted");
+  EXPECT_EQ(test::root_attr(o.out.value(), "status"), "interrupted");
+  EXPECT_EQ(test::root_attr(o.out.value(), "abort_kind"), "interrupted");
   ASSERT_TRUE(fs::exists(o.checkpoint.path));
   RunOptions again = options("");
   again.resume = o.checkpoint.path;
@@ -97,7 +97,7 @@ void expect_stop_and_exact_resume(const char* scene_text, int sig, int status) {
   const RunOutcome resumed = run_scene(again);
   ASSERT_EQ(resumed.status, 0);
   EXPECT_EQ(resumed.state_hash, full.state_hash);
-  EXPECT_EQ(test::root_attr(o.out, "status"), "complete");
+  EXPECT_EQ(test::root_attr(o.out.value(), "status"), "complete");
 }
 
 TEST(Interrupt, PlainRunStopsAtAStepAndResumesExactly) { expect_stop_and_exact_resume(kGas, SIGINT, 130); }
@@ -112,7 +112,7 @@ TEST(Interrupt, WithoutCheckpointsTheStateIsWrittenAndTheStatusSaysSo) {
   const RunOutcome r = run_scene(o);
   request_stop(0);
   EXPECT_EQ(r.status, 130);
-  EXPECT_EQ(test::root_attr(o.out, "status"), "interrupted");
+  EXPECT_EQ(test::root_attr(o.out.value(), "status"), "interrupted");
   EXPECT_FALSE(fs::exists(d.path() / "c.h5"));
 }
 

@@ -48,10 +48,11 @@ CLI::App* add_run_cli(CLI::App& app, RunOptions& ro) {
                   "per-disk diameters when all disks have one size; same bits) or general; "
                   "default: the scene's run.kernel (auto unless set)")
       ->check(CLI::IsMember({"auto", "general"}));
-  run->add_option("--out", ro.out, "Write the run to this HDF5 file (docs/hdf5.md); default: output.hdf5 of the scene");
+  run->add_option("--out", ro.out,
+                  "Write the run to this HDF5 file (docs/hdf5.md); default: output.hdf5 of the scene; '' for none");
   run->add_option("--png", ro.png,
                   "Draw the final packing and its contact forces to this PNG (needs an HDF5 file; "
-                  "/usr/bin/python3 with matplotlib and h5py); default: output.png of the scene");
+                  "/usr/bin/python3 with matplotlib and h5py); default: output.png of the scene; '' for none");
   run->add_option("--checkpoint", ro.checkpoint.path,
                   "Checkpoint the complete state to this HDF5 file (atomic: FILE.tmp, then FILE; the "
                   "one before is kept as FILE.prev; docs/checkpoint.md); default pace: every 300 s")

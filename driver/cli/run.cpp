@@ -325,8 +325,8 @@ RunOutcome run_scene(const RunOptions& opt) {
     outcome.status = status;
     return outcome;
   };
-  const std::string out = !opt.out.empty() ? opt.out : scene.out_hdf5;
-  const std::string png = !opt.png.empty() ? opt.png : scene.out_png;
+  const std::string out = opt.out ? *opt.out : scene.out_hdf5;
+  const std::string png = opt.png ? *opt.png : scene.out_png;
   if (!png.empty() && out.empty()) {
     std::cerr
         << "jamdem: error: a PNG (--png or output.png) is drawn from the HDF5 file: give --out or output.hdf5 too\n";

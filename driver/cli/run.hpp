@@ -1,4 +1,5 @@
 #pragma once
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,8 +15,9 @@ struct RunOptions {
   std::string backend = "auto";  // the fastest this CPU runs; every backend gives the same bits
   int threads = 1;
   std::string kernel;  // empty: the scene's run.kernel; "auto" or "general" overrides it
-  std::string out;     // HDF5 path, empty: output.hdf5 of the scene (empty: none)
-  std::string png;     // PNG of the final packing, empty: output.png of the scene (empty: none)
+  // HDF5 path and PNG of the final packing; not given: output.hdf5 and output.png of the
+  // scene; given empty (--out '', --png ''): none.
+  std::optional<std::string> out, png;
   bool json = false;
   bool quiet = false;
   bool force = false;            // run even when dt is above the stability limit (jamdem check)
