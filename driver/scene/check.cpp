@@ -343,10 +343,7 @@ std::optional<System> dense_version(const Scene& scene) {
   d.protocol = Scene::Protocol{};
   d.placement = "lattice";
   d.phi = 0.84;
-  double area = 0;
-  for (std::size_t k = 0; k < d.diameters.size(); ++k)
-    area += d.fractions[k] * std::numbers::pi * d.diameters[k] * d.diameters[k] / 4.0;
-  d.width = d.height = std::sqrt(static_cast<double>(d.count) * area / d.phi);
+  d.width = d.height = std::sqrt(static_cast<double>(d.count) * mean_disk_area(d.diameters, d.fractions) / d.phi);
   System s;
   build_system(d, s);
   return s;
@@ -398,8 +395,7 @@ void print_projection(const CheckOptions& opt, const Scene& scene, const System&
     std::printf("\n  projected   %llu steps x %zu particles = %.3g particle-steps",
                 static_cast<unsigned long long>(scene.steps), sys.p.n, ps.total());
   if (start > 0 && dense > 0) {
-    const double mean = 2.0 / (1.0 / start + 1.0 / dense);  // a compaction goes from the start to dense
-    const double seconds = protocol ? ps.compaction / mean + ps.relaxation / dense : ps.total() / start;
+    const double seconds = projected_seconds(ps, Throughputs{dense, start});
     if (protocol)
       std::printf(", %.3g s (%s; %.3g and %.3g particle-steps/s)\n", seconds, how.c_str(), start, dense);
     else

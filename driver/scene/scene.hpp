@@ -106,6 +106,8 @@ struct Scene {
 };
 
 std::string kind_name(Scene::Kind k);  // "run", "compact", "pressure_curve", "relax"
+// The mean area of a disk drawn with these diameters and number fractions.
+double mean_disk_area(const std::vector<double>& diameters, const std::vector<double>& fractions);
 
 // Parses TOML text (name is used in messages) and applies `--set section.key=value`
 // overrides. `base_dir` resolves a relative particles.file. Throws InputError.

@@ -8,9 +8,7 @@
 #include "driver/scene/scene_internal.hpp"
 #include "kernels/contact_history.hpp"
 
-namespace jamdem::scene_toml {
-
-namespace {
+namespace jamdem {
 
 double mean_disk_area(const std::vector<double>& d, const std::vector<double>& f) {
   double a = 0.0;
@@ -18,7 +16,9 @@ double mean_disk_area(const std::vector<double>& d, const std::vector<double>& f
   return a;
 }
 
-}  // namespace
+}  // namespace jamdem
+
+namespace jamdem::scene_toml {
 
 bool parse_particles(const Reader& r, Scene& s, const std::string& base_dir) {
   std::int64_t iv = 0;

@@ -138,12 +138,6 @@ void write_file(const fs::path& path, const std::string& text) { write_file_atom
 // Particle-steps per second of one task's backend on the profile's disks: on a dense
 // packing (phi 0.84 on a lattice, overlaps allowed), where relaxations step, and on the
 // scene's own start (the gas at phi 0.5), where a compaction begins; about 0.5 s each.
-struct Throughputs {
-  double dense = 0, sparse = 0;
-  // A compaction's steps are spread evenly over the box width, from the gas to the dense
-  // packing: its time per step is taken as the mean of the two ends' (the trapezoid rule).
-  double compaction() const { return 2.0 / (1.0 / dense + 1.0 / sparse); }
-};
 Throughputs measure_throughput(const FiguresProfile& p, const std::string& backend) {
   auto rate = [&](std::string text) {
     text += "steps = 1000000\n";
@@ -257,7 +251,7 @@ std::optional<double> project(const FiguresProfile& prof, const std::vector<Swee
     for (auto t : todo) {
       const ProjectedSteps st = projected_particle_steps(plan.tasks[t].scene);
       ps += st.compaction + st.relaxation;
-      total_s += st.compaction / rate.compaction() + st.relaxation / rate.dense;
+      total_s += projected_seconds(st, rate);
     }
     std::printf("  %-12s %4zu tasks, %4zu to run, %.3g particle-steps\n", sweeps[k].name.c_str(), plan.tasks.size(),
                 todo.size(), ps);
