@@ -195,11 +195,9 @@ class ParallelBackend final : public Backend {
     for (std::size_t a = 0; a < n; ++a) boundary_[a] = first[a] != last[a];
     side_.resize(T);
     for (std::size_t t = 0; t < T; ++t) {
-      std::size_t cap = 0;
-      for (std::size_t k = share_[t]; k < share_[t + 1]; ++k) cap += boundary_[s.nl.i[k]] + boundary_[s.nl.j[k]];
+      const std::size_t cap = cut_segments(s, t);
       side_[t].slot.resize(cap);
       side_[t].f.resize(3 * cap);
-      cut_segments(s, t);
     }
   }
 
@@ -208,9 +206,10 @@ class ParallelBackend final : public Backend {
   // that writes directly and sums a first member's run in registers (as one thread does).
   // Both add in list order, so only the speed differs. Cell-sorted storage puts the
   // boundary slots' pairs at the two ends of a share. A direct stretch shorter than
-  // kMinDirect stays with the checking kernel.
+  // kMinDirect stays with the checking kernel. Returns the share's contributions to
+  // boundary slots (its side buffer's capacity).
   static constexpr std::size_t kMinDirect = 256;
-  void cut_segments(const System& s, std::size_t t) {
+  std::size_t cut_segments(const System& s, std::size_t t) {
     std::vector<Segment>& segs = side_[t].segments;
     segs.clear();
     const std::size_t k0 = share_[t], k1 = share_[t + 1];
@@ -222,16 +221,19 @@ class ParallelBackend final : public Backend {
         segs.push_back(Segment{b, e, checked});
     };
     std::size_t direct_from = k0;  // start of the current run of blocks touching no boundary slot
+    std::size_t cap = 0;
     for (std::size_t b = k0; b < k1; b += kPadLanes) {
       const std::size_t e = std::min(k1, b + kPadLanes);
-      bool touches = false;
-      for (std::size_t k = b; k < e; ++k) touches |= (boundary_[s.nl.i[k]] | boundary_[s.nl.j[k]]) != 0;
-      if (!touches) continue;
+      std::size_t touches = 0;
+      for (std::size_t k = b; k < e; ++k) touches += boundary_[s.nl.i[k]] + boundary_[s.nl.j[k]];
+      cap += touches;
+      if (touches == 0) continue;
       add(direct_from, b, b - direct_from < kMinDirect);
       add(b, e, true);
       direct_from = e;
     }
     add(direct_from, k1, k1 - direct_from < kMinDirect);
+    return cap;
   }
 
   void forces(System& s, bool advance) override {
