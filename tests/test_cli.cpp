@@ -148,6 +148,14 @@ class H5File {
 
 const char* kGasScene = "[particles]\ncount = 80\nphi = 0.5\nseed = 3\nspeed = 1.0\n[run]\nsteps = 300\n";
 
+// NAME.toml: the disks of NAME.csv (rows of id,x,y,vx,vy,omega,diameter) in a 10 x 10 box,
+// run for `steps` steps.
+void csv_scene(const TempDir& d, const std::string& name, const std::string& rows, int steps) {
+  d.file(name + ".csv", "id,x,y,vx,vy,omega,diameter\n" + rows);
+  d.file(name + ".toml",
+         "[box]\nwidth = 10\n[particles]\nfile = \"" + name + ".csv\"\n[run]\nsteps = " + std::to_string(steps) + "\n");
+}
+
 // ---- tests ----
 
 TEST(Cli, JsonStateHashIsRepeatable) {
@@ -200,8 +208,7 @@ TEST(Cli, JsonStateHashEqualsInProcessRun) {
 
 TEST(Cli, HeadOnCollisionReproducesClosedFormRestitution) {
   const TempDir d("restitution");
-  d.file("pair.csv", "id,x,y,vx,vy,omega,diameter\n0,4.4,5,0.5,0,0,1\n1,5.6,5,-0.5,0,0,1\n");
-  d.file("pair.toml", "[box]\nwidth = 10\n[particles]\nfile = \"pair.csv\"\n[run]\nsteps = 400\n");
+  csv_scene(d, "pair", "0,4.4,5,0.5,0,0,1\n1,5.6,5,-0.5,0,0,1\n", 400);
   const auto r = run_bin(d, "run pair.toml --out pair.h5 --json --quiet");
   ASSERT_EQ(r.rc, 0) << r.err;
   const H5File f((d.path() / "pair.h5").string());
@@ -365,8 +372,7 @@ TEST(Cli, VersionNamesTheCommitAndTheOutputsRecordIt) {
 // 0.0000, the generated scenes' resolved phi, which a file scene does not have).
 TEST(Cli, CsvScenePrintsItsInitialPhi) {
   const TempDir d("csv_phi");
-  d.file("p.csv", "id,x,y,vx,vy,omega,diameter\n0,2,2,0,0,0,1\n1,5,5,0,0,0,1\n2,8,2,0,0,0,2\n");
-  d.file("s.toml", "[box]\nwidth = 10\n[particles]\nfile = \"p.csv\"\n[run]\nsteps = 10\n");
+  csv_scene(d, "s", "0,2,2,0,0,0,1\n1,5,5,0,0,0,1\n2,8,2,0,0,0,2\n", 10);
   const auto r = run_bin(d, "run s.toml --png \"\"");
   ASSERT_EQ(r.rc, 0) << r.err;
   const double phi = std::numbers::pi / 4 * (1 + 1 + 4) / 100;  // 0.0471
