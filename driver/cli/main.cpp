@@ -70,6 +70,7 @@ bool known_subcommand(const CLI::App& app, int argc, char** argv) {
 // once here, with the status of its kind (driver/base/errors.hpp).
 int main(int argc, char** argv) {
   using jamdem::code, jamdem::Exit;
+  jamdem::set_command_line(argc, argv);
   CLI::App app{"jamdem " JAMDEM_VERSION ": discrete-element engine for 2D frictional disk packings"};
   app.require_subcommand(1);
   app.set_version_flag("--version", jamdem::engine_id(), "Print the version and the commit of this build and exit");
