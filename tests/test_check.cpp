@@ -243,4 +243,15 @@ TEST(Accuracy, QuickCollisionsTableConverges) {
     EXPECT_LT(v.front().second, std::max(0.25, 1.5 * span) * v.back().second) << m << ": smallest dt first";
   }
   EXPECT_TRUE(fs::exists(d.path() / "acc" / "accuracy.md"));
+  // the result on stdout: the recommended dt of each method, one row each, as in accuracy.md
+  ASSERT_NE(r.out.find("recommended dt per method"), std::string::npos) << r.out;
+  for (const auto& [m, v] : err) {
+    const auto at = r.out.find("\n  " + m + " ");
+    ASSERT_NE(at, std::string::npos) << m << " has no row in\n" << r.out;
+    std::istringstream row(r.out.substr(at + 1, r.out.find('\n', at + 1) - at - 1));
+    std::string name, collisions, recommended, within;
+    row >> name >> collisions >> recommended >> within;
+    EXPECT_EQ(collisions, recommended) << "one criterion: its dt is the recommendation (" << m << ")";
+    EXPECT_TRUE(within == "yes" || within == "no") << within;
+  }
 }

@@ -277,6 +277,25 @@ TEST(SweepRun, InterruptedAndResumedEqualsUninterrupted) {
   r = test::run_bin(d, "sweep c.toml --out c.h5");
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.err.find("8/8 tasks"), std::string::npos) << r.err;
+  // the results on stdout: one row per grid point (mu, rate) with its tasks and phi_c
+  {
+    const auto head = r.out.find("results by grid point");
+    ASSERT_NE(head, std::string::npos) << r.out;
+    std::istringstream lines(r.out.substr(head));
+    std::string line;
+    std::getline(lines, line);
+    std::getline(lines, line);  // the column names
+    EXPECT_NE(line.find("contact.mu"), std::string::npos) << line;
+    EXPECT_NE(line.find("protocol.strain_rate"), std::string::npos) << line;
+    EXPECT_NE(line.find("phi_c_fit"), std::string::npos) << line;
+    const char* points[] = {"0.0 ", "0.0 ", "0.4 ", "0.4 "};
+    for (const char* mu : points) {
+      std::getline(lines, line);
+      EXPECT_EQ(line.rfind(std::string("  ") + mu, 0), 0u) << line;
+      EXPECT_NE(line.find("2/2"), std::string::npos) << line;
+      EXPECT_NE(line.find("+-"), std::string::npos) << "two samples give a spread: " << line;
+    }
+  }
   EXPECT_NE(r.err.find("particle-steps/s"), std::string::npos) << r.err;
   expect_same_datasets(whole.out, (d.path() / "c.h5").string());
 }

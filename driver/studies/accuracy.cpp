@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <limits>
 #include <memory>
@@ -56,6 +57,28 @@ double largest_good_dt(const Criterion& c, const std::string& method) {
     best = dt;
   }
   return best;
+}
+
+void recommend(const std::vector<Criterion>& cs, std::ostream& md);
+
+// The same table as text for stdout (the study's result in a few lines).
+void recommend(const std::vector<Criterion>& cs, std::ostream& md, std::ostream& text) {
+  text << "recommended dt per method (the largest dt of the grid within every tolerance):\n  " << std::left
+       << std::setw(9) << "method";
+  for (const auto& c : cs) text << "  " << std::setw(16) << c.name;
+  text << "  " << std::setw(12) << "recommended"
+       << "  paper dt 0.022 within all?\n";
+  for (const Method& m : all_methods()) {
+    text << "  " << std::setw(9) << m.name();
+    double rec = std::numeric_limits<double>::infinity();
+    for (const auto& c : cs) {
+      const double d = largest_good_dt(c, m.name());
+      text << "  " << std::setw(16) << num(d, 4);
+      rec = std::isnan(d) ? kNaN : std::min(rec, d);
+    }
+    text << "  " << std::setw(12) << num(rec, 4) << "  " << (rec >= 0.0219 ? "yes" : "no") << "\n";
+  }
+  recommend(cs, md);
 }
 
 void recommend(const std::vector<Criterion>& cs, std::ostream& md) {
@@ -137,6 +160,7 @@ int accuracy_command(const AccuracyOptions& opt) {
   md << "\n";
   std::ostream& log = std::cerr;
   const bool all = opt.only.empty();
+  std::ostringstream table;
   try {
     Table a, b, c;
     std::vector<Criterion> cs;
@@ -152,7 +176,7 @@ int accuracy_command(const AccuracyOptions& opt) {
       c = study_pressure(opt, md, log);
       cs.push_back({&c, "(c) pressure", "bias", "ref_se", 0});
     }
-    recommend(cs, md);
+    recommend(cs, md, table);
   } catch (const std::exception& e) {
     std::cerr << "jamdem: error: accuracy study failed: " << e.what() << "\n";
     return 3;
@@ -165,7 +189,8 @@ int accuracy_command(const AccuracyOptions& opt) {
     std::cerr << "jamdem: error: " << e.what() << "\n";
     return 3;
   }
-  std::printf("jamdem accuracy: tables in %s (accuracy.md, *.csv), %.1f s\n", opt.out.c_str(), seconds_since(t0));
+  std::printf("%sjamdem accuracy: tables in %s (accuracy.md, *.csv), %.1f s\n", table.str().c_str(), opt.out.c_str(),
+              seconds_since(t0));
   if (opt.no_plot) return 0;
   const std::string script = JAMDEM_PLOT_ACCURACY;
   if (!std::filesystem::exists(script) || !std::filesystem::exists("/usr/bin/python3")) {

@@ -18,6 +18,7 @@
 #include <iostream>
 #include <memory>
 #include <set>
+#include <stdexcept>
 #include <sstream>
 #include <thread>
 #include <toml.hpp>
@@ -367,9 +368,63 @@ int sweep_command(const std::string& path, const SweepOptions& opt_in) {
 }
 
 namespace sweep_detail {
+
+// The results by grid point: its axis values, the tasks that ended ok, and the mean and
+// sample SD over them of the main results the tasks have (columns no task has are left out).
+void print_result_table(const SweepResult& res) {
+  const SweepSpec& spec = res.spec;
+  const std::size_t samples = std::max<std::uint64_t>(1, spec.samples);
+  std::vector<std::string> cols;
+  for (const char* c : {"phi", "pressure", "z", "z_no_rattlers", "phi_c_fit", "E", "nu"}) {
+    bool any = false;
+    for (const auto& t : res.tasks) try {
+        any = any || (t.status == TaskStatus::Ok && std::isfinite(t.m.real(c)));
+      } catch (const std::out_of_range&) {
+        break;  // not a column of the task table
+      }
+    if (any) cols.push_back(c);
+  }
+  std::printf("\nresults by grid point (mean +- SD over the tasks that ended ok; %zu sample%s per point):\n", samples,
+              samples == 1 ? "" : "s");
+  std::string head = "  ";
+  for (const auto& a : spec.axes) head += a.key + "  ";
+  std::printf("%s%-7s", head.c_str(), "ok");
+  for (const auto& c : cols) std::printf("  %-21s", c.c_str());
+  std::printf("\n");
+  for (std::size_t p = 0; p < spec.points(); ++p) {
+    const auto lv = spec.levels(p);
+    std::printf("  ");
+    for (std::size_t a = 0; a < spec.axes.size(); ++a)
+      std::printf("%-*s  ", static_cast<int>(spec.axes[a].key.size()), spec.axes[a].literals[lv[a]].c_str());
+    std::vector<const TaskResult*> ok;
+    for (std::size_t s = 0; s < samples && p * samples + s < res.tasks.size(); ++s)
+      if (res.tasks[p * samples + s].status == TaskStatus::Ok) ok.push_back(&res.tasks[p * samples + s]);
+    std::printf("%-7s", (std::to_string(ok.size()) + "/" + std::to_string(samples)).c_str());
+    for (const auto& c : cols) {
+      std::vector<double> v;
+      for (const TaskResult* t : ok)
+        if (std::isfinite(t->m.real(c))) v.push_back(t->m.real(c));
+      char cell[64] = "-";
+      if (!v.empty()) {
+        double mean = 0, ss = 0;
+        for (double x : v) mean += x;
+        mean /= static_cast<double>(v.size());
+        for (double x : v) ss += (x - mean) * (x - mean);
+        if (v.size() > 1)
+          std::snprintf(cell, sizeof cell, "%.5g +- %.2g", mean, std::sqrt(ss / static_cast<double>(v.size() - 1)));
+        else
+          std::snprintf(cell, sizeof cell, "%.5g", mean);
+      }
+      std::printf("  %-21s", cell);
+    }
+    std::printf("\n");
+  }
+}
+
 int sweep_exit_status(const SweepResult& res, const SweepOptions& opt) {
   const std::size_t done = res.done(), failed = res.failed();
   if (!opt.quiet) {
+    if (done > failed) print_result_table(res);
     std::printf("jamdem sweep: %s: %zu of %zu tasks done (%zu ok, %zu failed), identity %s\n", opt.out.c_str(), done,
                 res.tasks.size(), done - failed, failed, res.identity.c_str());
     for (std::size_t t = 0; t < res.tasks.size(); ++t)
