@@ -11,6 +11,7 @@ add_library(jamdem_driver
   scene/check.cpp
   scene/default_scene.cpp
   scene/memory.cpp
+  scene/packing_file.cpp
   scene/projection.cpp
   scene/scene.cpp
   scene/scene_protocol.cpp

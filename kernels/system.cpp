@@ -99,6 +99,15 @@ void copy_without_history(System& to, const System& from) {
   to.step = step;
 }
 
+void seed_pair_history(System& s, const std::vector<std::uint32_t>& a, const std::vector<std::uint32_t>& b,
+                       const std::vector<double>& ut) {
+  if (!s.variant.friction || s.nl.builds != 0) return;
+  s.nl.i.assign(a.begin(), a.end());
+  s.nl.j.assign(b.begin(), b.end());
+  s.nl.ut.assign(ut.begin(), ut.end());
+  s.nl.active.assign(a.size(), 1);
+}
+
 void collect_history(System& s) {
   if (!s.variant.friction) return;  // no tangential history in this variant
   std::size_t live = 0;

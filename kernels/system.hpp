@@ -92,6 +92,12 @@ void copy_without_history(System& to, const System& from);
 KernelVariant choose_variant(const System& s, bool force_general);
 void apply_variant(System& s, KernelVariant v);
 
+// The tangential history that the first list build takes over, as if the pairs of slots
+// (a[k], b[k]) with u^t ut[k] had been the active pairs of an earlier list (a packing read
+// back from a file). Only before the first build (nl.builds == 0) and with friction.
+void seed_pair_history(System& s, const std::vector<std::uint32_t>& a, const std::vector<std::uint32_t>& b,
+                       const std::vector<double>& ut);
+
 // Reference kernels for the list build, used by the scalar backend:
 void collect_history(System& s);  // active pair u^t -> hash
 void reorder_by_cell(System& s);  // permute storage (and wall history) into cell order

@@ -51,6 +51,14 @@ set_tests_properties(kill_resume_long PROPERTIES LABELS long TIMEOUT 1800 ENVIRO
 # The driver's folders include only downward, in the order of driver/README.md.
 add_test(NAME DriverLayers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/driver_layers.py ${PROJECT_SOURCE_DIR})
 
+# What a protocol run's HDF5 file keeps (docs/hdf5.md): attributes on every dataset, every
+# measured packing, the kept path of the time series, a restart from a stored packing.
+foreach(case every_dataset_is_described every_measured_packing_is_stored final_keeps_only_the_final_packing
+             time_series_follows_the_kept_path restart_from_a_stored_packing)
+  add_test(NAME Packings.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_packings.py
+           $<TARGET_FILE:jamdem> ${case})
+endforeach()
+
 # Every C++ file as clang-format-14 writes it (.clang-format); skipped without clang-format-14.
 add_test(NAME FormatCheck COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(FormatCheck PROPERTIES SKIP_RETURN_CODE 77)

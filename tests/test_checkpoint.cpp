@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <string>
 #include <vector>
@@ -646,4 +647,74 @@ TEST(CheckpointOutputs, RelativeOutputsResumeToTheFirstRunsDirectory) {
   ASSERT_EQ(r2.rc, 0) << r2.err;
   EXPECT_TRUE(fs::exists(first.path() / "o.h5"));
   EXPECT_FALSE(fs::exists(other.path() / "o.h5"));
+}
+
+namespace {
+
+// Every double dataset under the file, by path (h5 iteration over the whole tree).
+std::map<std::string, std::vector<double>> all_doubles(const std::string& path) {
+  std::map<std::string, std::vector<double>> out;
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(f, 0) << path;
+  if (f < 0) return out;
+  struct Ctx {
+    hid_t f;
+    std::map<std::string, std::vector<double>>* out;
+  } c{f, &out};
+  H5Ovisit(
+      f, H5_INDEX_NAME, H5_ITER_INC,
+      [](hid_t, const char* name, const H5O_info_t* info, void* data) -> herr_t {
+        auto* c = static_cast<Ctx*>(data);
+        if (info->type != H5O_TYPE_DATASET) return 0;
+        const hid_t ds = H5Dopen2(c->f, name, H5P_DEFAULT);
+        const hid_t t = H5Dget_type(ds);
+        if (H5Tget_class(t) == H5T_FLOAT) {
+          const hid_t sp = H5Dget_space(ds);
+          std::vector<double> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(sp)));
+          if (!v.empty()) H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+          (*c->out)[std::string("/") + name] = std::move(v);
+          H5Sclose(sp);
+        }
+        H5Tclose(t);
+        H5Dclose(ds);
+        return 0;
+      },
+      &c);
+  H5Fclose(f);
+  return out;
+}
+
+}  // namespace
+
+// A protocol run stopped inside a probe's relaxation and resumed writes the file of the
+// uninterrupted run: the stored packings (state and contact network of every measured
+// relaxation), the time series of the kept path and the discarded branch, value for value.
+TEST(CheckpointOutputs, StoredPackingsAndTheKeptPathResumeExactly) {
+  test::TempDir d("ckpt_packings");
+  const std::string scene = d.file("cp.toml",
+                                   "[particles]\ncount = 200\nseed = 4\n[protocol]\nkind = \"compact\"\n"
+                                   "strain_rate = 1e-2\npressure_target = 3e-3\nmax_relax_steps = 3000\n"
+                                   "[biaxial]\nenabled = true\nincrements = 2\n[run]\noutput_every = 5\n");
+  RunOptions whole = options(scene, {});
+  whole.out = (d.path() / "whole.h5").string();
+  ASSERT_EQ(run_scene(whole).status, 0);
+  RunOptions o = options(scene, {});
+  o.out = (d.path() / "resumed.h5").string();
+  o.checkpoint.path = (d.path() / "c.h5").string();
+  o.checkpoint.every_steps = 2500;  // the probes' relaxations hold most of the steps
+  {
+    test::StopAfterCheckpoints stop(3);
+    ASSERT_EQ(run_scene(o).status, 130);
+  }
+  RunOptions again = options("", {});
+  again.resume = o.checkpoint.path;
+  ASSERT_EQ(run_scene(again).status, 0);
+  const auto a = all_doubles(*whole.out), b = all_doubles(*o.out);
+  ASSERT_TRUE(a.count("/probes/packings/0/contacts/ut")) << "no stored probe packing";
+  ASSERT_TRUE(a.count("/timeseries_discarded/kinetic_energy")) << "the scene no longer leaves a branch";
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, v] : a) {
+    ASSERT_TRUE(b.count(name)) << name;
+    EXPECT_EQ(v, b.at(name)) << name;
+  }
 }

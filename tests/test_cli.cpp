@@ -342,8 +342,8 @@ TEST(Cli, StoredSceneOfAGeneratedRunReproducesTheRun) {
   expect_stored_scene_reproduces(d, "gas.toml");
 }
 
-// `jamdem --version` names the version and the commit of the build; the run's HDF5 file
-// and its JSON summary record the same commit; it is the source tree's HEAD.
+// `jamdem --version` names the version and the commit of the build; the run's HDF5 file,
+// its checkpoint and its JSON summary record the same commit; it is the source tree's HEAD.
 TEST(Cli, VersionNamesTheCommitAndTheOutputsRecordIt) {
   const TempDir d("version");
   const auto v = run_bin(d, "--version");
@@ -354,13 +354,16 @@ TEST(Cli, VersionNamesTheCommitAndTheOutputsRecordIt) {
       << v.out;
   const std::string commit = m[1];
   d.file("gas.toml", kGasScene);
-  const auto r = run_bin(d, "run gas.toml --out run.h5 --json --quiet");
+  const auto r = run_bin(d, "run gas.toml --out run.h5 --json --quiet --checkpoint c.h5 --every-steps 100");
   ASSERT_EQ(r.rc, 0) << r.err;
   const auto j = parse_json(last_line(r.out));
   EXPECT_EQ(j.at("engine_commit"), commit);
   EXPECT_EQ(j.at("engine"), "jamdem " JAMDEM_VERSION);
   const H5File f((d.path() / "run.h5").string());
   EXPECT_EQ(f.string_attr("/", "engine_commit"), commit);
+  EXPECT_NE(f.string_attr("/", "command_line").find("run gas.toml --out run.h5"), std::string::npos);
+  const H5File c((d.path() / "c.h5").string());  // the checkpoint too
+  EXPECT_EQ(c.string_attr("/", "engine_commit"), commit);
   const auto head = jamdem::run_child({"/usr/bin/git", "-C", JAMDEM_SOURCE_DIR, "rev-parse", "HEAD"},
                                       {"", (d.path() / "head.txt").string(), "/dev/null"});
   if (!head.ok()) GTEST_SKIP() << "no git repository at " << JAMDEM_SOURCE_DIR;

@@ -296,7 +296,7 @@ void execute(Start& st, const RunOptions& opt, RunGuard& guard, Checkpointer& cp
                            cp.enabled() ? &cp : nullptr, st.resuming ? &st.resumed : nullptr);
     if (auto f = check_guards(sys, opt.guards)) throw RunFailure(guard_message(*f));
     ex.obs = backend.observe(sys);
-    st.ts.add(sys.step, sys.time(), ex.obs);
+    if (st.ts.step.empty() || st.ts.step.back() != sys.step) st.ts.add(sys.step, sys.time(), ex.obs);
   }
   ex.wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -327,6 +327,7 @@ RunOutcome run_scene(const RunOptions& opt) {
   };
   const std::string out = opt.out ? *opt.out : scene.out_hdf5;
   const std::string png = opt.png ? *opt.png : scene.out_png;
+  if (out.empty()) scene.packings = Scene::Packings::None;  // no file keeps them
   if (!png.empty() && out.empty()) {
     std::cerr
         << "jamdem: error: a PNG (--png or output.png) is drawn from the HDF5 file: give --out or output.hdf5 too\n";

@@ -28,7 +28,7 @@ namespace jamdem {
 struct TimeSeries;  // driver/output/hdf5_out.hpp
 struct Scene;       // driver/scene/scene.hpp
 
-inline constexpr int kCheckpointSchema = 4;  // layout version of checkpoint files
+inline constexpr int kCheckpointSchema = 5;  // layout version of checkpoint files
 inline constexpr const char* kCheckpointFormat = "jamdem checkpoint";
 
 // A checkpoint that cannot be read or used: the message says which file and why.

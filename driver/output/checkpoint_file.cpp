@@ -19,6 +19,7 @@
 #include "driver/base/h5.hpp"
 #include "driver/base/h5_image.hpp"
 #include "driver/base/sealed_file.hpp"
+#include "driver/base/build_info.hpp"
 #include "driver/output/checkpoint.hpp"
 #include "driver/output/hdf5_out.hpp"
 
@@ -143,6 +144,7 @@ std::vector<unsigned char> checkpoint_image(const Bag& bag, std::uint64_t step) 
         put_string_attr(f, "format", kCheckpointFormat);
         put_attr(f, "schema_version", H5T_NATIVE_INT64, &schema);
         put_string_attr(f, "engine", "jamdem " JAMDEM_VERSION);
+        put_string_attr(f, "engine_commit", engine_commit());
         put_attr(f, "step", H5T_NATIVE_UINT64, &step);
         write_entries(f, bag);
         put_attr(f, "checksum", H5T_NATIVE_UINT64, &sum);  // last: a file without it is refused

@@ -21,6 +21,19 @@
 
 namespace jamdem {
 
+void write_timeseries(hid_t g, const TimeSeries& ts) {
+  auto put = [&](const char* name, const auto& v, const char* unit, const char* meaning) {
+    h5::put(g, name, v);
+    describe_dataset(g, name, unit, meaning);
+  };
+  put("step", ts.step, "1", "step of the sample");
+  put("time", ts.time, "sqrt(rho d^2 / k_n)", "time of the sample");
+  put("kinetic_energy", ts.kinetic_energy, "k_n d^2", "translational + rotational kinetic energy");
+  put("potential_energy", ts.potential_energy, "k_n d^2", "sum of 0.5 k_n delta^2 + 0.5 k_t u^t^2 over contacts");
+  put("n_contacts", ts.n_contacts, "1", "disk-disk plus disk-wall contacts");
+  put("pressure_wall", ts.pressure_wall, "k_n", "mean over the four walls of (sum of -F^n on the wall) / wall length");
+}
+
 namespace {
 
 constexpr int kSchemaVersion = 3;
@@ -36,28 +49,32 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
                "time sqrt(rho d^2 / k_n), force k_n d, pressure and moduli k_n, energy k_n d^2 (docs/model.md)");
   h5::put_attr(f, "summary", summary_json);
   h5::put_string(f, "scene", scene.resolved_toml());
+  describe_dataset(f, "scene", "text", "the resolved scene as TOML, every default filled in");
 
-  write_snapshot_h5(f, take_snapshot(s));
+  write_snapshot_h5(f, take_snapshot(s, scene.measure.rattler_min_contacts));
   {
-    const hid_t g = h5::create_group(f, "timeseries");
-    auto put = [&](const char* name, const auto& v, const char* unit, const char* meaning) {
-      h5::put(g, name, v);
-      describe_dataset(g, name, unit, meaning);
-    };
-    put("step", ts.step, "1", "step of the sample");
-    put("time", ts.time, "sqrt(rho d^2 / k_n)", "time of the sample");
-    put("kinetic_energy", ts.kinetic_energy, "k_n d^2", "translational + rotational kinetic energy");
-    put("potential_energy", ts.potential_energy, "k_n d^2", "sum of 0.5 k_n delta^2 + 0.5 k_t u^t^2 over contacts");
-    put("n_contacts", ts.n_contacts, "1", "disk-disk plus disk-wall contacts");
-    put("pressure_wall", ts.pressure_wall, "k_n",
-        "mean over the four walls of (sum of -F^n on the wall) / wall length");
-    H5Gclose(g);
+    h5::Handle g(h5::create_group(f, "timeseries"), H5Gclose, "create group timeseries");
+    write_timeseries(g, ts);
   }
   if (extra) extra(f);
   h5::put_attr(f, "status", "complete");
 }
 
 }  // namespace
+
+TimeSeries TimeSeries::split_after(std::uint64_t last) {
+  const std::size_t k = static_cast<std::size_t>(std::upper_bound(step.begin(), step.end(), last) - step.begin());
+  TimeSeries tail;
+  zip(*this, tail, [k](auto& from, auto& to) {
+    to.assign(from.begin() + static_cast<std::ptrdiff_t>(k), from.end());
+    from.resize(k);
+  });
+  return tail;
+}
+
+void TimeSeries::append(const TimeSeries& o) {
+  zip(*this, o, [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); });
+}
 
 void write_run_h5(const std::string& path, const Scene& scene, const System& s, const TimeSeries& ts,
                   const std::string& summary_json, const ExtraGroups& extra, const ExtraGroups& last) {

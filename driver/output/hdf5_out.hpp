@@ -24,7 +24,27 @@ struct TimeSeries {
     pressure_wall.push_back(o.pressure_wall);
     n_contacts.push_back(o.n_contacts());
   }
+  std::size_t size() const { return step.size(); }
+  // f(column of a, the same column of b) for each column, in a fixed order (a and b may be
+  // const or not): what treats every column alike (a branch split off, one appended, a
+  // checkpoint's copy) names none.
+  template <class A, class B, class F>
+  static void zip(A& a, B& b, F&& f) {
+    f(a.step, b.step);
+    f(a.time, b.time);
+    f(a.kinetic_energy, b.kinetic_energy);
+    f(a.potential_energy, b.potential_energy);
+    f(a.pressure_wall, b.pressure_wall);
+    f(a.n_contacts, b.n_contacts);
+  }
+  // The samples after `last` (step > last), removed from this series: the tail of a branch
+  // that the run left.
+  TimeSeries split_after(std::uint64_t last);
+  void append(const TimeSeries& o);
 };
+
+// The series' datasets into the open group g, each with `unit` and `description`.
+void write_timeseries(hid_t g, const TimeSeries& ts);
 
 // Writes more groups into the open file before it is marked complete (a protocol's
 // measurements: driver/protocol/protocol_h5.hpp); empty: none.

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
 
 #include "driver/base/h5.hpp"
+#include "driver/output/checkpoint.hpp"
 #include "driver/output/quantities.hpp"
 #include "kernels/measure.hpp"
 #include "kernels/state_hash.hpp"
@@ -24,20 +26,21 @@ bool slides(const System& s, const LawResult<double>& r) {
 ContactNetwork contact_network(const System& s) {
   ContactNetwork c;
   const Particles& p = s.p;
+  const bool history = s.variant.friction;  // else no u^t is stored (kernels/variant.hpp)
   auto add = [&](std::int64_t i, std::int64_t j, const LawResult<double>& r, double ut) {
     c.i.push_back(i);
     c.j.push_back(j);
     c.fn.push_back(r.fn);
     c.ft.push_back(r.ft);
-    c.ut.push_back(s.variant.friction ? ut : 0.0);
+    c.ut.push_back(ut);
     c.sliding.push_back(slides(s, r) ? 1 : 0);
   };
   LawResult<double> r;  // dt = 0: the forces implied by the stored u^t
   for (std::size_t k = 0; k < s.nl.size(); ++k)
-    if (kernels::observe_pair(s, k, r)) add(p.id[s.nl.i[k]], p.id[s.nl.j[k]], r, s.nl.ut[k]);
+    if (kernels::observe_pair(s, k, r)) add(p.id[s.nl.i[k]], p.id[s.nl.j[k]], r, history ? s.nl.ut[k] : 0.0);
   for (std::size_t i = 0; i < p.n; ++i)
     for (int w = 0; w < kNumWalls; ++w)
-      if (kernels::observe_wall(s, i, w, r)) add(p.id[i], -1 - w, r, s.wall.ut[w][i]);
+      if (kernels::observe_wall(s, i, w, r)) add(p.id[i], -1 - w, r, history ? s.wall.ut[w][i] : 0.0);
   return c;
 }
 
@@ -78,6 +81,43 @@ Snapshot take_snapshot(const System& s, int rattler_min_contacts) {
   for (std::size_t k = 0; k < p.n; ++k) snap.rattler[k] = by_slot[order[k]];
   snap.contacts = contact_network(s);
   return snap;
+}
+
+void io(Archive& a, Snapshot& snap) {
+  a.u64("step", snap.step);
+  a.f64("time", snap.time);
+  a.text("hash", snap.hash);
+  std::vector<double> box(snap.box.begin(), snap.box.end());
+  a.arr("box", box);
+  if (a.loading()) {
+    if (box.size() != 4) throw std::runtime_error("checkpoint: a stored packing's box has not 4 values");
+    std::copy(box.begin(), box.end(), snap.box.begin());
+  }
+  a.arr("id", snap.id);
+  a.arr("x", snap.x);
+  a.arr("y", snap.y);
+  a.arr("vx", snap.vx);
+  a.arr("vy", snap.vy);
+  a.arr("theta", snap.theta);
+  a.arr("omega", snap.omega);
+  a.arr("diameter", snap.diameter);
+  a.arr("fx", snap.fx);
+  a.arr("fy", snap.fy);
+  a.arr("torque", snap.torque);
+  a.arr("rattler", snap.rattler);
+  ContactNetwork& c = snap.contacts;
+  // ids as their uint64 bits (a wall partner is negative)
+  std::vector<std::uint64_t> ci(c.i.begin(), c.i.end()), cj(c.j.begin(), c.j.end());
+  a.arr("contact_i", ci);
+  a.arr("contact_j", cj);
+  a.arr("contact_fn", c.fn);
+  a.arr("contact_ft", c.ft);
+  a.arr("contact_ut", c.ut);
+  a.arr("contact_sliding", c.sliding);
+  if (a.loading()) {
+    c.i.assign(ci.begin(), ci.end());
+    c.j.assign(cj.begin(), cj.end());
+  }
 }
 
 void write_snapshot_h5(hid_t g, const Snapshot& snap) {

@@ -38,6 +38,10 @@ struct Snapshot {
   std::size_t n() const { return id.size(); }
 };
 
+class Archive;  // driver/output/checkpoint.hpp
+// A checkpoint's copy of a snapshot (every field).
+void io(Archive& a, Snapshot& snap);
+
 // The contact network of s at its state (the forces implied by the stored u^t, not advanced).
 ContactNetwork contact_network(const System& s);
 

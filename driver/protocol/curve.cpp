@@ -18,7 +18,7 @@ bool fork_points(Context& ctx, System& s, std::uint64_t k, double phi) {
   CurveState& cv = st.curve;
   const auto& targets = ctx.pr.phi_targets;
   while (cv.next < targets.size() && phi >= targets[cv.next]) {
-    if (!st.fork) st.fork = std::make_shared<System>(s);
+    if (!st.fork) ctx.begin_fork(s);
     CurvePoint c{targets[cv.next], k, cv.sample, relax_measure(ctx, *st.fork, "relax fork", false)};
     if (ctx.progress)
       std::fprintf(stderr, "jamdem: p(phi) sample %llu/%llu point %zu/%zu: phi %.4f, static p %.4e, Z %.3f%s\n",
@@ -26,8 +26,7 @@ bool fork_points(Context& ctx, System& s, std::uint64_t k, double phi) {
                    cv.next + 1, targets.size(), c.r.m.phi, c.r.pressure, c.r.m.z,
                    c.r.relax.reached ? "" : " [relaxation guard hit]");
     ctx.res().curve.push_back(c);
-    cv.last_fork = std::move(st.fork);
-    st.fork.reset();
+    cv.last_fork = ctx.end_fork(c.r);
     ++cv.next;
   }
   return cv.next < targets.size();
@@ -51,11 +50,14 @@ void pressure_curve(Context& ctx, System& s) {
   ProtocolResult& res = ctx.res();
   for (; cv.sample < ctx.pr.samples; ++cv.sample) {
     if (!st.compact.active) {  // the sample begins (else its compaction goes on)
+      // The last sample's path leads to the run's state: it alone feeds the time series
+      // and /compaction (the earlier samples' paths are not kept).
+      st.main_path = cv.sample + 1 == ctx.pr.samples;
       if (cv.sample > 0) {
         Scene other = ctx.sc;
         other.seed = ctx.sc.seed + cv.sample;
         build_system(other, s);
-        st.main_path = false;
+        if (st.main_path) ctx.restart_path(s);
       }
       cv.next = 0;
       cv.first = res.curve.size();
@@ -67,8 +69,9 @@ void pressure_curve(Context& ctx, System& s) {
   res.phi_c = pool_phi_c(res.phi_c_samples);
   res.final = res.curve.back().r;
   res.has_final = true;
-  s = *cv.last_fork;
-  cv.last_fork.reset();
+  ctx.take_path_of(cv.last_fork);
+  s = *cv.last_fork.system;
+  cv.last_fork = RelaxedFork{};
 }
 
 }  // namespace jamdem

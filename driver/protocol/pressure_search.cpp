@@ -23,24 +23,22 @@ const Relaxed& probe(Context& ctx, std::uint64_t k) {
   ProtocolState& st = ctx.st;
   PressureSearch& ps = st.search;
   auto it = ps.probed.find(k);
-  if (it != ps.probed.end()) return it->second.first;
+  if (it != ps.probed.end()) return it->second.r;
   if (!st.fork) {  // none is being relaxed: fork the stored state of jump k
     const System* src = nullptr;
     for (const auto& [kk, state] : ps.kept)
       if (kk == k) src = &state;
     if (!src) throw std::logic_error("pressure_target: jump " + std::to_string(k) + " is no longer stored");
-    st.fork = std::make_shared<System>(*src);
+    ctx.begin_fork(*src);
     st.fork_phi = ctx.measure_phi(*st.fork);
   }
-  Relaxed r = relax_measure(ctx, *st.fork, "relax probe", false);
-  std::shared_ptr<System> fork = std::move(st.fork);
-  st.fork.reset();
+  const Relaxed r = relax_measure(ctx, *st.fork, "relax probe", false);
   ctx.res().probes.push_back({k, st.fork_phi, r});
   if (ctx.progress)
     std::fprintf(stderr, "jamdem: probe at jump %llu: phi %.4f, static p %.4e (target %.4e)%s\n",
                  static_cast<unsigned long long>(k), r.m.phi, r.pressure, ctx.pr.pressure_target,
                  r.relax.reached ? "" : " [relaxation guard hit]");
-  return ps.probed.emplace(k, std::make_pair(r, fork)).first->second.first;
+  return ps.probed.emplace(k, ctx.end_fork(r)).first->second.r;
 }
 
 // After jump k of the compaction: store the state, probe when due; false ends the
@@ -120,16 +118,18 @@ void compact_to_pressure(Context& ctx, System& s) {
   ctx.res().pressure_bracketed = ps.below != 0 && ps.below >= ps.kept.front().first;
   while (ctx.res().pressure_bracketed && ps.above - ps.below > 1) {
     const std::uint64_t mid =
-        bracket_guess(ps, target, ps.probed.at(ps.below).first.pressure, ps.probed.at(ps.above).first.pressure);
+        bracket_guess(ps, target, ps.probed.at(ps.below).r.pressure, ps.probed.at(ps.above).r.pressure);
     if (probe(ctx, mid).pressure < target)
       ps.below = mid;
     else
       ps.above = mid;
   }
-  const auto& chosen = ps.probed.at(ps.above);
-  ctx.res().final = chosen.first;
+  const RelaxedFork& chosen = ps.probed.at(ps.above);
+  ctx.res().final = chosen.r;
   ctx.res().has_final = true;
-  s = *chosen.second;
+  ctx.res().chosen_jump = ps.above;
+  ctx.take_path_of(chosen);
+  s = *chosen.system;
   ps.kept.clear();  // later checkpoints (the biaxial test) need none of these
   ps.probed.clear();
 }

@@ -23,6 +23,22 @@ void affine_jump(System& s, double sx, double sy) {
   s.integ.restart();
 }
 
+void Context::take_path_of(const RelaxedFork& f) {
+  TimeSeries* ts = loop.hooks().series;
+  if (!ts) return;
+  res().discarded.append(ts->split_after(f.branch_step));
+  ts->append(f.series);
+  res().branch_step = f.branch_step;
+}
+
+void Context::restart_path(System& s) {
+  TimeSeries* ts = loop.hooks().series;
+  if (!ts) return;
+  *ts = TimeSeries{};
+  res().compaction.clear();
+  loop.sample_now(s);
+}
+
 ProtocolState initial_state(const Scene& scene) {
   ProtocolState st;
   st.search.dyn_threshold = scene.protocol.pressure_target;
@@ -95,6 +111,11 @@ ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, T
   Context ctx{scene, scene.protocol, steps, st, progress};
   run_stages(ctx, sys);
   st.result.steps_total = steps.steps_run();
+  if (scene.packings == Scene::Packings::Final) {  // only the final packing keeps its state
+    for (auto& p : st.result.probes) p.r.packing.reset();
+    for (auto& c : st.result.curve) c.r.packing.reset();
+    for (auto& b : st.result.biaxial) b.r.packing.reset();
+  }
   return std::move(st.result);
 }
 

@@ -6,11 +6,13 @@
 // deterministic measurements of kernels/measure.hpp, so every backend gives the same bits.
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "backends/backend.hpp"
 #include "driver/output/hdf5_out.hpp"
+#include "driver/output/snapshot.hpp"
 #include "driver/protocol/fits.hpp"
 #include "driver/run/step_loop.hpp"
 #include "driver/scene/scene.hpp"
@@ -55,6 +57,9 @@ struct Relaxed {
   // (and its isolated contact types), docs/stability.md; dt_over_limit = run.dt / dt_crit.
   double dt_crit = std::numeric_limits<double>::infinity();
   double dt_over_limit = 0;
+  // The relaxed state and its contact network (output.packings; null when not kept). Copies
+  // of the record share it: the final packing and biaxial row 0 are one state.
+  std::shared_ptr<const Snapshot> packing;
 };
 
 struct CompactionSample {
@@ -111,6 +116,13 @@ struct ProtocolResult {
   std::uint64_t literal_static = 0;        // relaxations that also met total KE < ke_threshold
   std::uint64_t unjammed = 0;              // relaxations that ended unjammed (not guard hits)
   double dt_over_limit = 0;                // the largest over every measured packing
+  // The time series' path: the step at which it leaves the compaction for the relaxed fork
+  // that became the run's state (none: kNoBranch), the jump of that fork (pressure_target),
+  // and the main-path samples of the compaction after that step, which the run left.
+  static constexpr std::uint64_t kNoBranch = std::numeric_limits<std::uint64_t>::max();
+  std::uint64_t branch_step = kNoBranch;
+  std::uint64_t chosen_jump = 0;
+  TimeSeries discarded;
 };
 
 StepStats step_stats(std::vector<std::uint64_t> steps);

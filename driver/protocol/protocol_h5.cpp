@@ -1,6 +1,8 @@
 #include "driver/protocol/protocol_h5.hpp"
 
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "driver/base/h5.hpp"
@@ -18,6 +20,34 @@ void write_relaxed(hid_t g, const std::vector<const Relaxed*>& rs) {
   put_quantities(g, relaxed_quantities(), rs, kRunH5);
 }
 
+// The stored packings of a group's rows: `packings/<row>/state` and `/contacts` for each
+// row that kept one. A state already written (the final packing is biaxial row 0) is
+// linked, not written again: `written` maps a state's step and hash to its path.
+void write_packings(hid_t g, const std::string& group_path, const std::vector<const Relaxed*>& rs,
+                    std::map<std::pair<std::uint64_t, std::string>, std::string>& written) {
+  bool any = false;
+  for (const Relaxed* r : rs) any = any || r->packing;
+  if (!any) return;
+  h5::Handle pg(h5::create_group(g, "packings"), H5Gclose, "create group packings");
+  h5::put_attr(pg, "description",
+               "the state and contact network of each row's relaxed packing, one group per row (its number)");
+  for (std::size_t k = 0; k < rs.size(); ++k) {
+    const Snapshot* snap = rs[k]->packing.get();
+    if (!snap) continue;
+    const std::string name = std::to_string(k);
+    const std::string path = group_path + "/packings/" + name;
+    const auto key = std::make_pair(snap->step, snap->hash);
+    if (auto it = written.find(key); it != written.end()) {
+      if (H5Lcreate_hard(pg, it->second.c_str(), pg, name.c_str(), H5P_DEFAULT, H5P_DEFAULT) < 0)
+        throw h5::Error("HDF5: cannot link " + path);
+      continue;
+    }
+    h5::Handle row(h5::create_group(pg, name.c_str()), H5Gclose, "create group " + path);
+    write_snapshot_h5(row, *snap);
+    written.emplace(key, path);
+  }
+}
+
 template <class T>
 std::vector<const T*> pointers(const std::vector<T>& v) {
   std::vector<const T*> p;
@@ -29,6 +59,23 @@ std::vector<const T*> pointers(const std::vector<T>& v) {
 
 void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
   h5::put_attr(f, "protocol", kind_name(scene.protocol.kind));
+  std::map<std::pair<std::uint64_t, std::string>, std::string> written;
+  if (H5Lexists(f, "timeseries", H5P_DEFAULT) > 0) {  // (a file of measurements only has none)
+    h5::Handle ts(H5Gopen2(f, "timeseries", H5P_DEFAULT), H5Gclose, "open group timeseries");
+    const bool branched = r.branch_step != ProtocolResult::kNoBranch;
+    h5::put_attr(ts, "path",
+                 branched ? "the compaction up to branch_step, then the relaxation of the fork made there, which "
+                            "became the run's state, then the rest of the main path (biaxial test)"
+                          : "the run's main path: compaction, the relaxation of its state, the biaxial test");
+    if (branched) h5::put_attr<std::uint64_t>(ts, "branch_step", r.branch_step);
+  }
+  if (!r.discarded.step.empty()) {
+    h5::Handle g(h5::create_group(f, "timeseries_discarded"), H5Gclose, "create group timeseries_discarded");
+    h5::put_attr(g, "description",
+                 "samples of the compaction after /timeseries branch_step: the branch the run left when it took the "
+                 "relaxed fork of that step as its state");
+    write_timeseries(g, r.discarded);
+  }
   {
     const hid_t g = h5::create_group(f, "relaxations");
     h5::put(g, "steps", r.relax_steps);
@@ -38,6 +85,7 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
   if (r.has_final) {
     const hid_t g = h5::create_group(f, "measurements");
     write_relaxed(g, {&r.final});
+    write_packings(g, "/measurements", {&r.final}, written);
     H5Gclose(g);
   }
   if (!r.compaction.empty()) {
@@ -46,6 +94,7 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
     h5::put_attr<double>(g, "strain_rate", scene.protocol.strain_rate);
     h5::put_attr<double>(g, "delta_tau", scene.protocol.delta_tau);
     h5::put_attr<double>(g, "delta_w", scene.protocol.delta_w);
+    if (r.chosen_jump != 0) h5::put_attr<std::uint64_t>(g, "chosen_jump", r.chosen_jump);
     H5Gclose(g);
   }
   // A group of relaxed states: the declared fields of each item (the jump it was forked
@@ -57,6 +106,7 @@ void write_protocol_h5(hid_t f, const Scene& scene, const ProtocolResult& r) {
     std::vector<const Relaxed*> rs;
     for (const auto& it : items) rs.push_back(&it.r);
     write_relaxed(g, rs);
+    write_packings(g, std::string("/") + name, rs, written);
     return g;
   };
   if (!r.probes.empty()) {

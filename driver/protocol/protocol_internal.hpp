@@ -22,7 +22,28 @@ struct Context {
   // The pressure the protocol judges by (protocol.pressure: wall mean or virial).
   double judged(const Measurement& m) const { return pr.pressure_virial ? m.pressure_virial : m.pressure_wall; }
   double measure_phi(const System& s) const;
-  void step(System& s, bool main) { loop.step(s, main); }
+  // A step; the fork being relaxed has its samples kept (st.fork_series).
+  void step(System& s, bool main) {
+    loop.step(s, main, !main && st.fork && &s == st.fork.get() ? &st.fork_series : nullptr);
+  }
+  // Starts the fork of s that is relaxed next.
+  void begin_fork(const System& s) {
+    st.fork = std::make_shared<System>(s);
+    st.fork_branch = s.step;
+    st.fork_series = TimeSeries{};
+  }
+  // The fork just relaxed and measured as r, taken out of the state.
+  RelaxedFork end_fork(const Relaxed& r) {
+    RelaxedFork f{r, std::move(st.fork), st.fork_branch, std::move(st.fork_series)};
+    st.fork.reset();
+    st.fork_series = TimeSeries{};
+    return f;
+  }
+  // The run's path now leads to the relaxed fork f: the main-path samples after its branch
+  // step move to the discarded branch, and its relaxation's samples follow the compaction's.
+  void take_path_of(const RelaxedFork& f);
+  // The run's path begins again at s (a p(phi) sample that replaces the earlier ones).
+  void restart_path(System& s);
 };
 
 // Relaxation to a static state by the scene's criterion (relax.cpp): ctx.st.relax holds its

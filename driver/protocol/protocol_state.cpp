@@ -21,6 +21,15 @@ void io(Archive& a, const std::string& name, std::shared_ptr<System>& p) {
   a.pop();
 }
 
+void io(Archive& a, RelaxedFork& f) {
+  io(a, f.r);
+  io(a, "system", f.system);
+  a.u64("branch_step", f.branch_step);
+  a.push("series");
+  io(a, f.series);
+  a.pop();
+}
+
 void io(Archive& a, RelaxState& rs) {
   a.push("relax");
   a.val("active", rs.active);
@@ -57,12 +66,10 @@ void io(Archive& a, PressureSearch& ps) {
     a.u64("jump", e.first);
     io(a, e.second);
   });
-  std::vector<std::pair<std::uint64_t, std::pair<Relaxed, std::shared_ptr<System>>>> probed(ps.probed.begin(),
-                                                                                            ps.probed.end());
+  std::vector<std::pair<std::uint64_t, RelaxedFork>> probed(ps.probed.begin(), ps.probed.end());
   a.groups("probed", probed, [&](auto& e) {
     a.u64("jump", e.first);
-    io(a, e.second.first);
-    io(a, "system", e.second.second);
+    io(a, e.second);
   });
   if (a.loading()) ps.probed = {probed.begin(), probed.end()};
   a.pop();
@@ -73,7 +80,9 @@ void io(Archive& a, CurveState& cv) {
   a.u64("sample", cv.sample);
   a.val("next", cv.next);
   a.val("first", cv.first);
-  io(a, "last_fork", cv.last_fork);
+  a.push("last_fork");
+  io(a, cv.last_fork);
+  a.pop();
   a.pop();
 }
 
@@ -101,6 +110,10 @@ void io(Archive& a, ProtocolState& st) {
   io(a, st.compact);
   io(a, "fork", st.fork);
   a.f64("fork_phi", st.fork_phi);
+  a.u64("fork_branch", st.fork_branch);
+  a.push("fork_series");
+  io(a, st.fork_series);
+  a.pop();
   io(a, st.search);
   io(a, st.curve);
   io(a, st.biaxial);

@@ -42,10 +42,19 @@ struct CompactState {
   double phi0 = 0, phi = 0, p_dyn = 0;  // interior phi at the start and after jump k; wall p then
 };
 
+// A relaxed fork that may become the run's state: its measurement, the relaxed system, the
+// step it branched off the compaction at and the samples of its relaxation (from there on).
+struct RelaxedFork {
+  Relaxed r;
+  std::shared_ptr<System> system;
+  std::uint64_t branch_step = 0;
+  TimeSeries series;
+};
+
 // protocol.pressure_target: the stored jump states, the probes relaxed so far and the bracket.
 struct PressureSearch {
   std::deque<std::pair<std::uint64_t, System>> kept;  // the last keep_states jump states
-  std::map<std::uint64_t, std::pair<Relaxed, std::shared_ptr<System>>> probed;
+  std::map<std::uint64_t, RelaxedFork> probed;
   std::uint64_t next_probe = 0, below = 0, above = 0;
   double dyn_threshold = 0;  // the dynamic pressure at which the next probe is due
 };
@@ -53,8 +62,8 @@ struct PressureSearch {
 // pressure_curve: the sample being compacted and its next target.
 struct CurveState {
   std::uint64_t sample = 0;
-  std::size_t next = 0, first = 0;    // next target; the sample's first point in the result
-  std::shared_ptr<System> last_fork;  // the last relaxed point (the run ends as it)
+  std::size_t next = 0, first = 0;  // next target; the sample's first point in the result
+  RelaxedFork last_fork;            // the last relaxed point (the run ends as it)
 };
 
 // The biaxial test: its reference height and the interior disks it fits the strain to.
@@ -75,8 +84,10 @@ struct ProtocolState {
   bool main_path = true;  // compaction steps feed the time series and /compaction
   RelaxState relax;
   CompactState compact;
-  std::shared_ptr<System> fork;  // the fork being relaxed (a probe or a p(phi) point)
-  double fork_phi = 0;           // a probe's phi before its relaxation
+  std::shared_ptr<System> fork;   // the fork being relaxed (a probe or a p(phi) point)
+  double fork_phi = 0;            // a probe's phi before its relaxation
+  std::uint64_t fork_branch = 0;  // the step the fork was made at
+  TimeSeries fork_series;         // its relaxation's samples so far
   PressureSearch search;
   CurveState curve;
   BiaxialState biaxial;

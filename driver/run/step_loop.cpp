@@ -26,7 +26,7 @@ StepLoop::StepLoop(Backend& backend, StepHooks hooks, std::uint64_t steps_run)
   if (hooks_.checkpoints && !hooks_.checkpoints->enabled()) hooks_.checkpoints = nullptr;
 }
 
-void StepLoop::step(System& s, bool main) {
+void StepLoop::step(System& s, bool main, TimeSeries* fork_series) {
   Checkpointer* cp = hooks_.checkpoints;
   // none is due where the loop began: that state is the one the run started or resumed from
   if (cp && !stop_requested() && steps_run_ != start_ && cp->due(steps_run_)) cp->save(steps_run_, hooks_.save);
@@ -38,7 +38,15 @@ void StepLoop::step(System& s, bool main) {
   ++steps_run_;
   if (hooks_.guard)
     if (auto f = hooks_.guard->check(s)) throw GuardStop(*f);
-  if (main && (s.step % hooks_.sample_every == 0 || s.step == hooks_.last_step)) sample(s);
+  if (s.step % hooks_.sample_every == 0 || s.step == hooks_.last_step) {
+    if (main) {
+      sample(s);
+    } else if (fork_series) {
+      const Observables o = backend_.observe(s);
+      if (!std::isfinite(o.kinetic_energy) || !std::isfinite(o.pressure_wall)) nonfinite(s);
+      fork_series->add(s.step, s.time(), o);
+    }
+  }
   if (reporter_ && report_due()) reporter_(s);
 }
 

@@ -59,7 +59,11 @@ class StepLoop {
   StepLoop(Backend& backend, StepHooks hooks, std::uint64_t steps_run = 0);
 
   // One step of s with every hook; main: s is the run's own system (sampled), not a fork.
-  void step(System& s, bool main = true);
+  // A fork's samples (at the same steps as the main path's) go into fork_series when given:
+  // the relaxation of a fork that may become the run's state (a probe, a p(phi) point).
+  void step(System& s, bool main = true, TimeSeries* fork_series = nullptr);
+  // A main-path sample of s now (the start of a path that begins again).
+  void sample_now(System& s) { sample(s); }
   // Steps s until s.step reaches last (a plain run, a sweep's run task).
   void run_until(System& s, std::uint64_t last);
 

@@ -39,7 +39,8 @@ const std::map<std::string, std::set<std::string>>& schema() {
   static const std::map<std::string, std::set<std::string>> s = {
       {"box", {"width", "height"}},
       {"particles",
-       {"count", "phi", "diameters", "fractions", "seed", "speed", "density", "file", "placement", "allow_overlap"}},
+       {"count", "phi", "diameters", "fractions", "seed", "speed", "density", "file", "packing", "placement",
+        "allow_overlap"}},
       {"contact", {"kn", "kt", "eta_n", "eta_t", "mu", "slip", "normal_clamp", "torque_arm"}},
       {"run", {"dt", "integrator", "adams_order", "steps", "skin", "reorder_every", "output_every", "kernel"}},
       {"protocol",
@@ -68,7 +69,7 @@ const std::map<std::string, std::set<std::string>>& schema() {
         "relaxation"}},
       {"biaxial", {"enabled", "strain", "increments", "stress", "strain_measure"}},
       {"measure", {"window", "rattler_min_contacts"}},
-      {"output", {"hdf5", "png"}},
+      {"output", {"hdf5", "png", "packings"}},
   };
   return s;
 }
@@ -199,6 +200,7 @@ std::string Scene::resolved_toml() const {
   os << "# resolved from " << origin << "\n[box]\nwidth = " << width << "\nheight = " << height << "\n\n[particles]\n";
   if (!file.empty()) {
     os << "file = \"" << file << "\"\n";
+    if (!packing.empty()) os << "packing = \"" << packing << "\"\n";
   } else {
     os << "count = " << count << "\n# phi = " << phi << " (follows from box.width and count)\ndiameters = ";
     list(diameters);

@@ -27,7 +27,8 @@ struct Scene {
   double height = 0.0;  // resolved: walls at y = 0 and height (default: width)
 
   // [particles]
-  std::string file;       // CSV to read (empty: generate)
+  std::string file;       // CSV or a run's HDF5 file to read (empty: generate)
+  std::string packing;    // with an HDF5 file: the stored packing's group ("": the file's final state)
   std::size_t count = 0;  // resolved
   double phi = 0.0;       // resolved (generated); 0 for a scene read from a file
   std::vector<double> diameters{1.0, 1.0 / 1.4};
@@ -99,6 +100,9 @@ struct Scene {
 
   // [output] (command-line --out / --png take precedence; not part of the resolved scene)
   std::string out_hdf5, out_png;
+  // output.packings: which measured packings keep their state and contact network in the
+  // HDF5 file (all; the final one only; none, as a run without an HDF5 file or a sweep task).
+  enum class Packings { All, Final, None } packings = Packings::All;
 
   // The scene with every default filled in, as TOML (stored in output files).
   std::string resolved_toml() const;

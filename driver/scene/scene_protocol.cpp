@@ -195,11 +195,14 @@ void parse_protocol(const Reader& r, Scene& s) {
   parse_biaxial(r, s);
 
   std::int64_t iv = 0;
+  std::string sv;
   r.real("measure", "window", kNonNegative, s.measure.window);
   if (r.integer("measure", "rattler_min_contacts", 0, 100, iv)) s.measure.rattler_min_contacts = static_cast<int>(iv);
 
   r.text("output", "hdf5", s.out_hdf5);
   r.text("output", "png", s.out_png);
+  if (r.choice("output", "packings", {"all", "final"}, sv))
+    s.packings = sv == "all" ? Scene::Packings::All : Scene::Packings::Final;
 }
 
 }  // namespace jamdem::scene_toml

@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 
+#include "driver/scene/packing_file.hpp"
 #include "driver/scene/scene_internal.hpp"
 #include "kernels/contact_history.hpp"
 
@@ -31,6 +32,9 @@ bool parse_particles(const Reader& r, Scene& s, const std::string& base_dir) {
     if (!std::filesystem::path(s.file).is_absolute())
       s.file = (std::filesystem::path(base_dir) / s.file).lexically_normal().string();
   }
+  if (r.text("particles", "packing", s.packing) && !is_packing_file(s.file))
+    fail(*r.get("particles", "packing"), "particles.packing",
+         "names a stored packing of a run's HDF5 file: give particles.file = \"RUN.h5\" too");
   r.reals("particles", "diameters", kPositive, s.diameters);
   if (!r.reals("particles", "fractions", Range{0.0, 1.0, false, false}, s.fractions) &&
       r.get("particles", "diameters")) {
@@ -67,7 +71,18 @@ void parse_box(const Reader& r, Scene& s, bool from_file) {
   const bool has_count = r.integer("particles", "count", 0, kFirstWallId - 1, iv);
   if (has_count) s.count = static_cast<std::size_t>(iv);
   const bool has_phi = r.real("particles", "phi", Range{0.0, 1.0, true, true}, s.phi);
-  if (from_file) {
+  if (from_file && is_packing_file(s.file)) {
+    // the box and the count are the stored packing's; a box given must be that one
+    const StoredPacking pk = read_stored_packing(s.file, s.packing);
+    const double w = pk.box[1] - pk.box[0], h = pk.box[3] - pk.box[2];
+    if ((has_width && s.width != w) || (has_height && s.height != h))
+      fail(*r.get("box", has_width && s.width != w ? "width" : "height"),
+           has_width && s.width != w ? "box.width" : "box.height",
+           "the box of a stored packing is its own (" + fmt_num(w, 10) + " x " + fmt_num(h, 10) + "): leave [box] out");
+    s.width = w;
+    s.height = h;
+    s.count = pk.id.size();
+  } else if (from_file) {
     if (!has_width) throw InputError(s.origin + ": key 'box.width': required when particles.file is given");
     if (!has_height) s.height = s.width;
   } else {

@@ -8,10 +8,13 @@
 #include <fstream>
 #include <numeric>
 #include <sstream>
+#include <optional>
+#include <unordered_map>
 #include <unordered_set>
 
 #include "driver/base/rng.hpp"
 #include "driver/scene/memory.hpp"
+#include "driver/scene/packing_file.hpp"
 #include "kernels/contact_history.hpp"
 
 namespace jamdem {
@@ -185,6 +188,53 @@ void generate(const Scene& sc, System& s) {
   }
 }
 
+// A stored packing (driver/scene/packing_file.hpp): the disks as stored; the box and the
+// contacts' u^t are put in by build_system (load_packing_history) once the system exists.
+void load_packing(const StoredPacking& pk, const Scene& sc, System& s) {
+  s.p.resize(pk.id.size());
+  for (std::size_t i = 0; i < pk.id.size(); ++i) {
+    s.p.id[i] = pk.id[i];
+    s.p.x[i] = pk.x[i];
+    s.p.y[i] = pk.y[i];
+    s.p.vx[i] = pk.vx[i];
+    s.p.vy[i] = pk.vy[i];
+    s.p.theta[i] = pk.theta[i];
+    s.p.omega[i] = pk.omega[i];
+    s.p.set_disk(i, pk.diameter[i], sc.density);
+  }
+}
+
+// The stored contacts' u^t: disk-disk pairs seed the history the first list build takes
+// over, wall contacts go into the wall history of their disk.
+void load_packing_history(const StoredPacking& pk, const std::string& where, System& s) {
+  std::unordered_map<std::uint32_t, std::uint32_t> slot;
+  for (std::size_t i = 0; i < s.p.n; ++i) slot[s.p.id[i]] = static_cast<std::uint32_t>(i);
+  auto slot_of = [&](std::int64_t id) {
+    auto it = id >= 0 ? slot.find(static_cast<std::uint32_t>(id)) : slot.end();
+    if (it == slot.end())
+      throw InputError(where + ": a contact names particle id " + std::to_string(id) + ", not in the state");
+    return it->second;
+  };
+  std::vector<std::uint32_t> a, b;
+  std::vector<double> ut;
+  for (std::size_t k = 0; k < pk.ci.size(); ++k) {
+    const std::uint32_t i = slot_of(pk.ci[k]);
+    if (pk.cj[k] < 0) {
+      const std::int64_t w = -1 - pk.cj[k];
+      if (w >= kNumWalls) throw InputError(where + ": a contact names wall " + std::to_string(pk.cj[k]));
+      if (s.variant.friction && s.wall.ut[w].size() == s.p.n) {
+        s.wall.ut[w][i] = pk.ut[k];
+        s.wall.active[w][i] = 1;
+      }
+      continue;
+    }
+    a.push_back(i);
+    b.push_back(slot_of(pk.cj[k]));
+    ut.push_back(pk.ut[k]);
+  }
+  seed_pair_history(s, a, b, ut);
+}
+
 void load_file(const Scene& sc, System& s) {
   const auto rows = read_particle_csv(sc.file);
   const double W = sc.width, H = sc.height;
@@ -285,11 +335,16 @@ std::vector<CsvParticle> read_particle_csv(const std::string& path) {
 
 void build_system(const Scene& sc, System& s) {
   check_memory(sc, false);  // before the first array of sc.count disks is allocated
-  if (sc.file.empty())
+  std::optional<StoredPacking> pk;
+  if (sc.file.empty()) {
     generate(sc, s);
-  else
+  } else if (is_packing_file(sc.file)) {
+    pk = read_stored_packing(sc.file, sc.packing);
+    load_packing(*pk, sc, s);
+  } else {
     load_file(sc, s);
-  s.box = Box{0.0, sc.width, 0.0, sc.height};
+  }
+  s.box = pk ? Box{pk->box[0], pk->box[1], pk->box[2], pk->box[3]} : Box{0.0, sc.width, 0.0, sc.height};
   s.law = sc.law;
   s.integ.kind = sc.integrator;
   s.integ.order = sc.adams_order;
@@ -299,6 +354,7 @@ void build_system(const Scene& sc, System& s) {
   s.step = 0;
   s.prepare();
   apply_variant(s, choose_variant(s, sc.kernel == "general"));
+  if (pk) load_packing_history(*pk, sc.file + ":" + (sc.packing.empty() ? "/" : sc.packing), s);
 }
 
 }  // namespace jamdem

@@ -41,7 +41,8 @@ System protocol_packing(std::size_t n, double phi_target, std::uint64_t seed, co
   sc << "[particles]\ncount = " << n << "\nseed = " << seed << "\n[contact]\nmu = 0.4\n"
      << "[protocol]\nkind = \"compact\"\nstrain_rate = 1e-2\nphi_target = " << phi_target
      << "\nmax_relax_steps = 2000\n";
-  const Scene scene = parse_scene(sc.str(), "<accuracy protocol packing>", {});
+  Scene scene = parse_scene(sc.str(), "<accuracy protocol packing>", {});
+  scene.packings = Scene::Packings::None;  // the study keeps the state it is given, no packings
   System s;
   build_system(scene, s);
   auto b = make_backend(backend, 1);

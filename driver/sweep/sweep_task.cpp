@@ -144,8 +144,11 @@ std::unique_ptr<Checkpointer> task_checkpointer(const TaskInfo& task, const Task
 ProtocolResult run_steps(const Scene& sc, System& sys, TimeSeries& ts, Backend& backend, RunGuard& guard,
                          Checkpointer* cp, Bag* resume) {
   ProtocolResult pres;
-  if (sc.protocol.kind != Scene::Kind::Run)
-    return run_protocol(sc, sys, backend, ts, sc.sample_interval(), false, &guard, cp, resume);
+  if (sc.protocol.kind != Scene::Kind::Run) {
+    Scene task = sc;
+    task.packings = Scene::Packings::None;  // a task keeps its measurements, not its states
+    return run_protocol(task, sys, backend, ts, sc.sample_interval(), false, &guard, cp, resume);
+  }
   if (!resume) {
     backend.rebuild(sys);
     if (auto f = guard.check(sys)) throw GuardStop(*f);
