@@ -114,18 +114,30 @@ inline std::vector<std::string> shell_words(const std::string& line) {
 
 // Runs the jamdem binary in d with the arguments (shell_words of args), stdout and stderr
 // to d/stdout.txt and d/stderr.txt, started with an argument vector (no shell).
-inline Result run_bin_argv(const TempDir& d, std::vector<std::string> args) {
-  args.insert(args.begin(), JAMDEM_BIN);
-  const auto c =
-      run_child(args, {d.path().string(), (d.path() / "stdout.txt").string(), (d.path() / "stderr.txt").string()});
+// Runs args in d, stdout and stderr to the files d/out and d/err, and reads them back.
+inline Result run_in(const TempDir& d, const std::vector<std::string>& args, const char* out, const char* err) {
+  const auto c = run_child(args, {d.path().string(), (d.path() / out).string(), (d.path() / err).string()});
   Result r;
   r.rc = c.started && c.signal == 0 ? c.exit_code : -1;
-  r.out = slurp(d.path() / "stdout.txt");
-  r.err = slurp(d.path() / "stderr.txt");
+  r.out = slurp(d.path() / out);
+  r.err = slurp(d.path() / err);
   return r;
 }
 
+inline Result run_bin_argv(const TempDir& d, std::vector<std::string> args) {
+  args.insert(args.begin(), JAMDEM_BIN);
+  return run_in(d, args, "stdout.txt", "stderr.txt");
+}
+
 inline Result run_bin(const TempDir& d, const std::string& args) { return run_bin_argv(d, shell_words(args)); }
+
+// Runs tests/figure_checks.py with these words (its options, "--", a plot script and its
+// arguments) in d: every figure the script saves checked for what a printed figure must
+// not have (text under 8 pt, titles, overlapping labels, a legend over data). rc 0: none.
+inline Result figure_checks(const TempDir& d, std::vector<std::string> args) {
+  args.insert(args.begin(), {"/usr/bin/python3", std::string(JAMDEM_SOURCE_DIR) + "/tests/figure_checks.py"});
+  return run_in(d, args, "checks.txt", "checks_err.txt");
+}
 
 // Whether /usr/bin/python3 imports these modules (e.g. "matplotlib, h5py"); no shell.
 inline bool python_imports(const std::string& modules) {
