@@ -518,6 +518,20 @@ TEST(CliProtocol, DefaultJobPrintsTheValuesAndDrawsThePicture) {
   const H5File f((d.path() / "jamdem_default.h5").string());
   EXPECT_TRUE(f.is_group("/probes"));
   EXPECT_TRUE(f.is_group("/biaxial"));
+  // The picture marks the rattlers of /state (a legend entry with their count), and says
+  // which state it draws: /state is the last biaxial increment, not the relaxed packing of
+  // /measurements; and it is fit to print (tests/figure_checks.py).
+  const auto rattler = f.uints("/state/rattler");
+  std::size_t rattlers = 0;
+  for (auto v : rattler) rattlers += v;
+  ASSERT_GT(rattlers, 0u) << "the packing has no rattlers to mark";
+  ASSERT_LT(rattlers, rattler.size());
+  const std::string script = (fs::path(JAMDEM_BIN).parent_path() / "jamdem_plot.py").string();
+  const auto c =
+      jamdem::test::figure_checks(d, {"--require-any", "rattler (" + std::to_string(rattlers) + ")", "--require-any",
+                                      "after biaxial increment 2 of 2", "--require-any", "$|F^n|$ = ", "--forbid",
+                                      "psi6", "--", script, "jamdem_default.h5", "again.png"});
+  EXPECT_EQ(c.rc, 0) << c.out << c.err;
 }
 
 }  // namespace
