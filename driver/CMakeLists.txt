@@ -91,3 +91,4 @@ configure_file(output/plot_packing.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_p
 # The figures of `jamdem figures` (driver/studies/figures.py): also run from next to the binary.
 configure_file(studies/figures.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_figures.py COPYONLY)
 configure_file(studies/jamdem_files.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_files.py COPYONLY)
+configure_file(studies/jamdem_style.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_style.py COPYONLY)

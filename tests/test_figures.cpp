@@ -244,6 +244,9 @@ TEST(Figures, SmokeProfileDrawsEveryFigureAndReusesItsResults) {
   EXPECT_TRUE(std::isfinite(table_value(md, "E_max / E_min", "slip truncate"))) << md;
   EXPECT_TRUE(std::isfinite(table_value(md, "psi_6", "slip literal"))) << md;
   EXPECT_NE(md.find("## Error vs run time"), std::string::npos) << md;
+  std::map<std::string, std::string> pictures;
+  for (const char* f : {"fig2_p_phi", "fig3_phi_c", "fig4_moduli", "fig5_psi6", "error_vs_time"})
+    for (const char* ext : {".png", ".svg"}) pictures[std::string(f) + ext] = slurp(out / (std::string(f) + ext));
   // again: every task is in the result files, nothing runs, the tables are the same
   const auto again = jamdem::test::run_bin_argv(d, {"figures", "--profile", "smoke", "--out", name, "--quiet"});
   ASSERT_EQ(again.rc, 0) << again.err;
@@ -251,4 +254,23 @@ TEST(Figures, SmokeProfileDrawsEveryFigureAndReusesItsResults) {
   const std::string md2 = slurp(out / "results.md");
   // CPU times are the same numbers read back; every estimate too
   EXPECT_EQ(md, md2);
+  // the same results draw the same bytes: no date or random ids in the SVGs, nor in the PNGs
+  for (const char* f : {"fig2_p_phi", "fig3_phi_c", "fig4_moduli", "fig5_psi6", "error_vs_time"})
+    for (const char* ext : {".png", ".svg"})
+      EXPECT_EQ(pictures[std::string(f) + ext], slurp(out / (std::string(f) + ext))) << f << ext << " changed";
+}
+
+// The smoke profile's figures are fit to print (tests/figure_checks.py: no title, no "Fig."
+// heading, every text at least 8 pt, no colliding tick labels, no legend or inset over the
+// data) and every one says it is not of the paper's statistics; no "phi" or "mu" spelled out.
+TEST(Figures, SmokeFiguresAreFitToPrintAndSayTheyAreTheSmokeProfile) {
+  if (!test::python_imports("matplotlib, h5py")) GTEST_SKIP() << "no matplotlib and h5py for /usr/bin/python3";
+  const TempDir d("figures_print");
+  ASSERT_EQ(run_bin(d, "figures --profile smoke --out out --quiet").rc, 0);
+  const std::string script = (fs::path(JAMDEM_BIN).parent_path() / "jamdem_figures.py").string();
+  const auto c = jamdem::test::figure_checks(
+      d, {"--require-all", "smoke profile, N = 150: not the paper's statistics", "--forbid", R"((?<!\\)\bphi)",
+          "--forbid", R"((?<!\\)\bmu\b)", "--forbid", R"(\brate \d)", "--", script, (d.path() / "out").string()});
+  EXPECT_EQ(c.rc, 0) << c.out << c.err;
+  EXPECT_NE(c.out.find("10 figures checked, 0 problems"), std::string::npos) << c.out;
 }

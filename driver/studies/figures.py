@@ -25,6 +25,7 @@ Log laws use the natural logarithm of the strain rate.
 import csv
 import math
 import os
+import re
 import sys
 
 import h5py
@@ -35,6 +36,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jamdem_files import put_file  # noqa: E402  (beside this script)
+from jamdem_style import DPI, WIDTH, log_ticks, panel  # noqa: E402  (print sizes, rcParams)
 
 RATE = "protocol.strain_rate"
 SLIP = "contact.slip"
@@ -45,6 +47,27 @@ TARGET_E_REL_SE = 0.02     # 2 % of E: resolves the 1.54 ratio of Fig. 4 in 1 % 
 
 
 WRITER = "jamdem figures (docs/results.md)"  # who the files say wrote them
+PAPER_N = 1000  # disks per packing in the paper: a figure of fewer says it is not the paper's statistics
+
+# Axis labels: the quantity's name, its symbol and its unit (docs/model.md: pressures and
+# moduli in k_n, times in sqrt(rho d^2 / k_n), so strain rates in its inverse). A column
+# not listed here is labelled from its own description and unit (Sweep.label).
+SYMBOL = {
+    "curve/phi": r"packing fraction $\phi$ (interior)",
+    "curve/pressure": r"static pressure $p$",
+    RATE: r"strain rate $\dot\varepsilon$",
+    "phi_c_fit": r"$\phi_c$",
+    "E": r"Young's modulus $E$",
+    "nu": r"Poisson ratio $\nu$",
+    "psi6": r"bond-orientational order $\psi_6$",
+}
+UNIT = {"k_n": r"$k_n$", "1": "", "": ""}
+RATE_UNIT = r"$\sqrt{k_n / \rho d^2}$"  # 1 / the time unit
+
+
+def greek(text):
+    """A series label in mathtext: "mu = 0.4" as $\mu = 0.4$."""
+    return text.replace("mu = ", r"$\mu$ = ")
 
 
 def fail(msg):
@@ -85,6 +108,13 @@ class Sweep:
             key = "timing/thread_cpu_seconds" if "timing/thread_cpu_seconds" in f else "timing/cpu_seconds"
             cpu = f[key][:] if key in f else np.full(self.total, np.nan)
             self.col["cpu_seconds"] = cpu[self.ok]
+            # the profile and N, for the note on a figure that is not of the paper's statistics
+            scene = f["sweep/scene"][()] if "sweep/scene" in f else b""
+            scene = scene.decode() if isinstance(scene, bytes) else str(scene)
+            found = re.search(r"figures, profile (\w+)", scene)
+            self.profile = found.group(1) if found else ""
+            n = s["n_particles"][:][self.ok] if "n_particles" in s else np.array([])
+            self.n_particles = int(n.max()) if len(n) else 0
             self.curves = {}
             for t in self.col["task"]:
                 g = f.get(f"tasks/{int(t):06d}/curve")
@@ -99,14 +129,18 @@ class Sweep:
             self.meta[key] = (text(ds.attrs["description"]), text(ds.attrs.get("unit", "1")))
 
     def label(self, key):
-        """The axis label of a column, from its `description` and `unit` attributes (the
-        quantity's declaration in jamdem): the description up to its first ';', the unit in
-        brackets unless dimensionless. A column without them (a grid key) is named as it is."""
+        """The axis label of a column: its name and symbol (SYMBOL) or else its `description`
+        attribute up to the first ';' (the quantity's declaration in jamdem), and its `unit`
+        attribute in brackets unless dimensionless. A column without them (a grid key) is
+        named as it is; the strain rate gets the inverse time unit."""
+        if key == RATE:
+            return f"{SYMBOL[RATE]} [{RATE_UNIT}]"
         if key not in self.meta:
-            return key
+            return SYMBOL.get(key, key)
         desc, unit = self.meta[key]
-        desc = desc.split(";")[0].strip()
-        return desc if unit in ("", "1") else f"{desc} [{unit}]"
+        desc = SYMBOL.get(key, desc.split(";")[0].strip())
+        unit = UNIT.get(unit, unit)
+        return desc if not unit else f"{desc} [{unit}]"
 
     def select(self, **eq):
         m = np.ones(len(self.col["task"]), bool)
@@ -229,12 +263,20 @@ def fmt(v, digits=5):
     return f"{v:.{digits}g}"
 
 
+NOTE = {"text": ""}  # the note every figure of this call carries (main sets it): "" for the paper's N
+
+
 def save(fig, d, name):
-    # the PNG text chunk Software and the SVG creator mark the picture as jamdem's
-    marks = {"png": {"Software": WRITER}, "svg": {"Creator": WRITER}}
+    if NOTE["text"]:  # a small note in the lower right corner, in a strip kept free for it
+        strip = 0.2 / fig.get_figheight()
+        fig.get_layout_engine().set(rect=(0, strip, 1, 1 - strip))
+        fig.text(0.995, 0.01 * strip, NOTE["text"], ha="right", va="bottom", fontsize=8, color="0.35")
+    # the PNG text chunk Software and the SVG creator mark the picture as jamdem's; the SVG
+    # has no date, so the same results give the same file
+    marks = {"png": {"Software": WRITER}, "svg": {"Creator": WRITER, "Date": None}}
     for ext in ("png", "svg"):
         put_file(os.path.join(d, f"{name}.{ext}"),
-                 lambda f: fig.savefig(f, format=ext, dpi=130, metadata=marks[ext]), binary=True)
+                 lambda f: fig.savefig(f, format=ext, dpi=DPI, metadata=marks[ext]), binary=True)
     plt.close(fig)
 
 
@@ -262,31 +304,32 @@ def fig2_rates(sw):
 
 
 def fig2(c0, c4, tab, d):
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = plt.subplots(figsize=(WIDTH, 4.6), layout="constrained")
     colors = plt.cm.viridis(np.linspace(0, 0.85, max(1, len(fig2_rates(c4)))))
     for k, r in enumerate(fig2_rates(c4)):
         m = mean_curve(c4, c4.select(contact__slip="literal", protocol__strain_rate=float(r)))
         if m:
             ax.errorbar(m[0], m[1], yerr=m[2], marker="o", ms=3, lw=1, capsize=2,
-                        color=colors[k], label=f"mu = 0.4, rate {r:.3g} (n = {m[3]})")
+                        color=colors[k], label=rf"$\mu$ = 0.4, $\dot\varepsilon$ = {r:.3g} (n = {m[3]})")
     slowest = fig2_rates(c0)[-1]  # 4.45e-5 in the paper
     m = mean_curve(c0, c0.select(protocol__strain_rate=float(slowest)))
     if m:
         ax.errorbar(m[0], m[1], yerr=m[2], marker="s", ms=3, lw=1, capsize=2, color="crimson",
-                    label=f"mu = 0, rate {slowest:.3g} (n = {m[3]})")
+                    label=rf"$\mu$ = 0, $\dot\varepsilon$ = {slowest:.3g} (n = {m[3]})")
     ax.set_xlabel(c4.label("curve/phi"))
     ax.set_ylabel(c4.label("curve/pressure"))
     ax.set_ylim(bottom=-0.001)
-    ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 0.08))
-    ax.set_title("Fig. 2: p(phi) of relaxed packings (slip literal)", fontsize=9)
-    ins = ax.inset_axes([0.09, 0.55, 0.36, 0.38])
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 0.08))
+    ins = ax.inset_axes([0.1, 0.52, 0.36, 0.42])
     for k, r in enumerate(fig2_rates(c0)):
         m = mean_curve(c0, c0.select(protocol__strain_rate=float(r)))
         if m:
             ins.plot(m[0], m[1], marker=".", lw=0.8, label=f"{r:.2g}")
-    ins.set_title("mu = 0 at the same rates", fontsize=7)
-    ins.tick_params(labelsize=6)
-    ins.legend(fontsize=5)
+    ins.locator_params(nbins=4)
+    ins.set_xlabel(r"$\phi$", labelpad=1)
+    ins.set_ylabel(r"$p$", labelpad=1)
+    ins.legend(title=r"$\mu$ = 0, $\dot\varepsilon$:", loc="upper left", handlelength=1.2,
+               borderaxespad=0.3, labelspacing=0.2)
     save(fig, d, "fig2_p_phi")
     # the mean curves as numbers
     for sw, label, masks in ((c4, "mu=0.4 literal", [(r, c4.select(contact__slip="literal", protocol__strain_rate=float(r))) for r in c4.rates()]),
@@ -312,7 +355,8 @@ def phi_c_by_rate(sw, **eq):
 
 def fig3(c0, c4, tab, d):
     base = {r: (s, cpu) for r, s, cpu in phi_c_by_rate(c0)}
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, (ax, ax0) = plt.subplots(2, 1, figsize=(WIDTH, 5.6), sharex=True, height_ratios=(2, 1),
+                                  layout="constrained")
     laws = {}
     for slip, mk in zip(SLIPS, ("o", "^")):
         rows = []
@@ -383,18 +427,18 @@ def fig3(c0, c4, tab, d):
         tab.add("Fig. 3", "log law intercept a (dphi_c = a + b ln rate)", f"slip {slip}", None, a, sa, len(rows), math.nan, note)
         tab.add("Fig. 3", "log law slope b", f"slip {slip}", None, b, sb, len(rows), math.nan, note)
     ax.set_xscale("log")
-    ax.set_xlabel(c4.label(RATE))
-    ax.set_ylabel(f"{c4.label('phi_c_fit')}:\nmu = 0.4 minus mu = 0", fontsize=8)
-    fig.subplots_adjust(left=0.16)
-    ax.legend(fontsize=8, loc="lower left")
-    ax.set_title("Fig. 3: the frictional jamming point against the strain rate", fontsize=9)
-    ins = ax.inset_axes([0.6, 0.6, 0.37, 0.35])
+    ax0.set_xlabel(c4.label(RATE))
+    ax.set_ylabel(r"$\phi_c(\mu = 0.4) - \phi_c(\mu = 0)$")
+    ax.legend(loc="best")
+    panel(ax, "a")
     r0 = np.array(sorted(base))
     stats0 = [mean_se(list(base[r][0].values())) for r in r0]
-    ins.errorbar(r0, [s[0] for s in stats0], yerr=[s[1] for s in stats0], marker="s", ms=3, capsize=2, lw=0.8)
-    ins.set_xscale("log")
-    ins.set_title("phi_c(mu = 0)", fontsize=7)
-    ins.tick_params(labelsize=6)
+    ax0.errorbar(r0, [s[0] for s in stats0], yerr=[s[1] for s in stats0], marker="s", ms=4, capsize=2, lw=0.8,
+                 color="crimson")
+    ax0.set_ylabel(r"$\phi_c(\mu = 0)$")
+    ax0.locator_params(axis="y", nbins=4)
+    panel(ax0, "b")
+    log_ticks(ax0.xaxis)
     save(fig, d, "fig3_phi_c")
     for r, (m, se, n) in zip(r0, stats0):
         tab.add("Fig. 3", "phi_c(mu = 0)", "mu=0", float(r), m, se, n, base[r][1])
@@ -418,7 +462,7 @@ def by_rate(sw, key, **eq):
 
 
 def fig4(mo, tab, d):
-    fig, (axE, axN) = plt.subplots(2, 1, figsize=(6.4, 6.4), sharex=True)
+    fig, (axE, axN) = plt.subplots(2, 1, figsize=(WIDTH, 5.6), sharex=True, layout="constrained")
     for slip, mk in zip(SLIPS, ("o", "^")):
         for ax, key, sym in ((axE, "E", "E"), (axN, "nu", "nu")):
             rows = by_rate(mo, key, contact__slip=slip)
@@ -448,13 +492,13 @@ def fig4(mo, tab, d):
     axE.set_ylabel(mo.label("E"))
     axN.set_ylabel(mo.label("nu"))
     axN.set_xlabel(mo.label(RATE))
-    axE.legend(fontsize=8)
-    axE.set_title("Fig. 4: elastic constants at p = 0.025 (mu = 0.4)", fontsize=9)
+    axE.legend(loc="best")
+    log_ticks(axN.xaxis)
     save(fig, d, "fig4_moduli")
 
 
 def fig5(mo, tab, d):
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, ax = plt.subplots(figsize=(WIDTH, 4.0), layout="constrained")
     for slip, mk in zip(SLIPS, ("o", "^")):
         rows = [x for x in by_rate(mo, "psi6", contact__slip=slip) if x[3] > 0]
         if not rows:
@@ -465,9 +509,9 @@ def fig5(mo, tab, d):
             tab.add("Fig. 5", "psi_6", f"slip {slip}", r, m, se, n, cpu)
     ax.set_xscale("log")
     ax.set_xlabel(mo.label(RATE))
-    ax.set_ylabel(mo.label("psi6"), fontsize=8)
-    ax.legend(fontsize=8)
-    ax.set_title("Fig. 5: bond-angle order at p = 0.025 (mu = 0.4)", fontsize=9)
+    ax.set_ylabel(mo.label("psi6"))
+    ax.legend(loc="best")
+    log_ticks(ax.xaxis)
     save(fig, d, "fig5_psi6")
 
 
@@ -476,10 +520,10 @@ def error_vs_time(c0, mo, tab, d):
     samples (and time) the paper's resolution needs. Markers: the SE of the first n samples;
     lines: SD / sqrt(n) with the SD of all samples, out to the sample count that reaches
     the target (dotted)."""
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
-    panels = ((axes[0], c0, "phi_c_fit", "phi_c(mu=0)", TARGET_PHI_C_SE, False),
-              (axes[1], mo, "E", "E (slip literal)", TARGET_E_REL_SE, True))
-    for ax, sw, key, label, target, rel in panels:
+    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.4), layout="constrained")
+    panels = ((axes[0], c0, "phi_c_fit", "phi_c(mu=0)", r"$\phi_c(\mu = 0)$", TARGET_PHI_C_SE, False),
+              (axes[1], mo, "E", "E (slip literal)", r"$E$ (slip literal)", TARGET_E_REL_SE, True))
+    for (ax, sw, key, label, symbol, target, rel), letter in zip(panels, "ab"):
         for k, r in enumerate(sw.rates()):
             eq = {"protocol__strain_rate": float(r)}
             if key == "E":
@@ -496,7 +540,7 @@ def error_vs_time(c0, mo, tab, d):
             ns = np.arange(2, len(v) + 1)
             se = np.array([v[:n].std(ddof=1) / math.sqrt(n) for n in ns])
             per = float(np.nanmean(cpu))
-            ax.loglog(ns * per, se, "o", ms=4, color=color, label=f"rate {r:.2g}")
+            ax.loglog(ns * per, se, "o", ms=3.5, color=color, label=rf"$\dot\varepsilon$ = {r:.2g}")
             sd = float(v.std(ddof=1))
             tgt = target * (abs(float(v.mean())) if rel else 1.0)
             need = max(2, math.ceil((sd / tgt) ** 2)) if sd > 0 else 2
@@ -506,12 +550,13 @@ def error_vs_time(c0, mo, tab, d):
             tab.add("Error vs run time", f"samples for SE {what}", label, float(r), float(need), math.nan,
                     len(v), float(need * per),
                     f"SD {sd:.3g} over {len(v)} samples, {per:.3g} CPU s each; CPU column: projected")
-        ax.axhline(target if not rel else np.nan, ls=":", color="k", lw=0.8)
-        ax.set_xlabel("CPU time of n samples (core-seconds)")
-        ax.set_ylabel(f"standard error of {label}")
-        ax.set_title(f"{label}: target SE {target if not rel else str(100 * target) + ' %'}", fontsize=9)
-        ax.legend(fontsize=6)
-    fig.suptitle("Error against run time: SE of the first n samples (o) and SD/sqrt(n) (lines)", fontsize=9)
+        if not rel:  # the relative target differs by rate: it is in the caption, not drawn
+            ax.axhline(target, ls=":", color="k", lw=0.8, label=f"target SE {target:g}")
+        ax.set_xlabel("CPU time of n samples [core-s]")
+        ax.set_ylabel(f"standard error of {symbol}" + (" [$k_n$]" if key == "E" else ""))
+        panel(ax, letter)
+        log_ticks(ax.xaxis)
+        ax.legend(loc="upper right", handlelength=1.0, labelspacing=0.25, borderaxespad=0.3)
     save(fig, d, "error_vs_time")
 
 
@@ -528,6 +573,10 @@ def main():
                   f"drawing the {int(sw.ok.sum())} done", file=sys.stderr)
         if not sw.ok.any():
             fail(f"{sw.path}: no task finished")
+    n = max(sw.n_particles for sw in (c0, c4, mo))
+    profile = next((sw.profile for sw in (c0, c4, mo) if sw.profile), "")
+    if n != PAPER_N or profile == "smoke":
+        NOTE["text"] = (f"{profile} profile, " if profile else "") + f"N = {n}: not the paper's statistics"
     tab = Table()
     fig2(c0, c4, tab, d)
     fig3(c0, c4, tab, d)
