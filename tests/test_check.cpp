@@ -6,12 +6,14 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "bin_util.hpp"
 #include "driver/scene/check.hpp"
+#include "driver/studies/accuracy_internal.hpp"
 
 using namespace jamdem::test;
 
@@ -243,4 +245,23 @@ TEST(Accuracy, QuickCollisionsTableConverges) {
     EXPECT_LT(v.front().second, std::max(0.25, 1.5 * span) * v.back().second) << m << ": smallest dt first";
   }
   EXPECT_TRUE(fs::exists(d.path() / "acc" / "accuracy.md"));
+  // its plot is fit to print: the dt labels of the old plot overlapped where the curves
+  // meet, its legend covered data, its title belongs in the caption (tests/figure_checks.py)
+  if (!jamdem::test::python_imports("matplotlib")) GTEST_SKIP() << "no matplotlib for /usr/bin/python3";
+  const auto c =
+      jamdem::test::figure_checks(d, {"--", JAMDEM_SOURCE_DIR "/bench/plot_accuracy.py", (d.path() / "acc").string()});
+  EXPECT_EQ(c.rc, 0) << c.out << c.err;
+  EXPECT_NE(c.out.find("1 figures checked, 0 problems"), std::string::npos) << c.out;
+}
+
+// The horizon plot draws the limit the study uses (it once said "limit 1e3" where the code
+// took 10).
+TEST(Accuracy, HorizonPlotDrawsTheStudysLimit) {
+  std::ifstream in(JAMDEM_SOURCE_DIR "/bench/plot_accuracy.py");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::smatch m;
+  const std::string s = text.str();
+  ASSERT_TRUE(std::regex_search(s, m, std::regex(R"(\nHORIZON_AMPLIFICATION = ([0-9.eE+-]+)\n)"))) << "no limit";
+  EXPECT_EQ(std::stod(m[1]), jamdem::accuracy_study::kHorizonAmplification);
 }

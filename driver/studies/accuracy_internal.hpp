@@ -19,6 +19,9 @@ class Backend;  // backends/backend.hpp
 namespace jamdem::accuracy_study {
 
 inline constexpr double kPaperDt = 0.022;
+// The trajectory horizon T: the last sample time at which a 1e-13 displacement of every disk
+// has grown at most this much (bench/plot_accuracy.py draws the same limit).
+inline constexpr double kHorizonAmplification = 10;
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The run time of a study run: the CPU time of this (the only) thread, which is what the

@@ -112,7 +112,8 @@ Table study_trajectory(const AccuracyOptions& opt, std::ostream& md, std::ostrea
   // Horizon: how fast a round-off-sized perturbation grows. Every disk moved by 1e-13
   // (alternately +x, -x); both copies run with the reference method at paper dt / 8;
   // amplification = max |dr| / 1e-13.
-  const double t_max = opt.quick ? 40.0 : 80.0, sample = 20 * kPaperDt, amp_limit = 10;  // 160 steps of dt/8
+  const double t_max = opt.quick ? 40.0 : 80.0, sample = 20 * kPaperDt,
+               amp_limit = kHorizonAmplification;  // 160 steps of dt/8
   Table h;
   h.header = {"time", "amplification"};
   double horizon = 0;
