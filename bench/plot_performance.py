@@ -8,8 +8,13 @@ Where repetitions were run, the rate is N / (minimum real time per call): the le
 disturbed run on a shared machine. (Google Benchmark's "min" aggregate of a rate counter is
 the *lowest* rate, so the rate is recomputed from the "min" of the time.) Else the single
 run. Prints the table it plots.
+
+Drawn to be printed (driver/studies/jamdem_style.py): one colour per backend, solid for one
+thread and dashed for two, the legend beside the axes (never over the data), no title (the
+caption, with the date and machine, is in docs/performance.md).
 """
 import json
+import os
 import re
 import sys
 from collections import defaultdict
@@ -18,6 +23,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "driver", "studies"))
+from jamdem_style import DPI, WIDTH  # noqa: E402  (print sizes, rcParams)
 
 
 def main(src, dst, phase="step"):
@@ -40,24 +48,26 @@ def main(src, dst, phase="step"):
         if agg == "min" or key not in best:
             best[key] = rate
     series = defaultdict(list)
+    style = {}
+    backends = sorted({k[0] for k in best})
     for (name, threads, n), rate in sorted(best.items()):
-        series[f"{name}, {threads} thread{'s' if threads > 1 else ''}"].append((n, rate))
+        label = f"{name}, {threads} thread{'s' if threads > 1 else ''}"
+        series[label].append((n, rate))
+        style[label] = dict(color=f"C{backends.index(name) % 10}", ls="-" if threads == 1 else "--",
+                            marker="o" if threads == 1 else "s")
     print(f"{'backend, threads':32s} " + " ".join(f"{'N=%g' % n:>10s}" for n in sorted({k[2] for k in best})))
     for label, pts in series.items():
         print(f"{label:32s} " + " ".join(f"{r / 1e6:9.2f}M" for _, r in pts))
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(WIDTH, 3.8), layout="constrained")
     for label, pts in series.items():
         ns, rates = zip(*pts)
-        ax.plot(ns, [r / 1e6 for r in rates], marker="o", label=label)
+        ax.plot(ns, [r / 1e6 for r in rates], ms=4, lw=1.2, label=label, **style[label])
     ax.set_xscale("log")
-    ax.set_xlabel("N (dense packing, phi 0.84, mu 0.4)")
+    ax.set_xlabel(r"$N$ (dense packing, $\phi$ = 0.84, $\mu$ = 0.4)")
     ax.set_ylabel(f"million particle-steps / s ({phase})")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    ctx = data.get("context", {})
-    ax.set_title(f"jamdem {phase}: {ctx.get('date', '')[:10]}, {ctx.get('num_cpus', '?')} CPUs", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(dst, dpi=120)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    fig.savefig(dst, dpi=DPI, metadata={"Software": "jamdem (bench/plot_performance.py)"})
     print(f"wrote {dst}")
 
 
