@@ -35,8 +35,6 @@ ContactNetwork contact_network(const System& s) {
     c.ut.push_back(ut);
     c.sliding.push_back(slides(s, r) ? 1 : 0);
   };
-  // a frictionless variant keeps no u^t history: its arrays may be empty, so never read them
-  const bool history = s.variant.friction;
   LawResult<double> r;  // dt = 0: the forces implied by the stored u^t
   for (std::size_t k = 0; k < s.nl.size(); ++k)
     if (kernels::observe_pair(s, k, r)) add(p.id[s.nl.i[k]], p.id[s.nl.j[k]], r, history ? s.nl.ut[k] : 0.0);
