@@ -68,7 +68,8 @@ const std::map<std::string, std::set<std::string>>& schema() {
         "relaxation"}},
       {"biaxial", {"enabled", "strain", "increments", "stress", "strain_measure"}},
       {"measure", {"window", "rattler_min_contacts"}},
-      {"output", {"hdf5", "png"}},
+      {"output",
+       {"hdf5", "png", "trajectory", "dump", "dump_contacts", "snapshot_every", "snapshot_jumps", "snapshot_measured"}},
   };
   return s;
 }

@@ -99,6 +99,17 @@ struct Scene {
 
   // [output] (command-line --out / --png take precedence; not part of the resolved scene)
   std::string out_hdf5, out_png;
+  // [output] trajectories (docs/trajectories.md): the files, each "" when off, and when
+  // frames are taken.
+  struct Trajectory {
+    std::string h5md;           // trajectory: H5MD file (and its XDMF sidecar h5md + ".xdmf")
+    std::string dump;           // dump: LAMMPS `dump custom` text
+    std::string dump_contacts;  // dump_contacts: LAMMPS `dump local` text of the contacts
+    std::uint64_t every = 0;    // snapshot_every: a frame every this many main-path steps (0: none)
+    bool jumps = false;         // snapshot_jumps: a frame after every compaction jump
+    bool measured = false;      // snapshot_measured: a frame at every measured relaxed packing
+    bool any() const { return !h5md.empty() || !dump.empty() || !dump_contacts.empty(); }
+  } trajectory;
 
   // The scene with every default filled in, as TOML (stored in output files).
   std::string resolved_toml() const;

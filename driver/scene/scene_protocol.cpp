@@ -184,6 +184,24 @@ void parse_biaxial(const Reader& r, Scene& s) {
          "the biaxial test follows protocol.kind = \"compact\" or \"relax\", not \"" + kind_name(pr.kind) + "\"");
 }
 
+// [output]'s trajectory keys: the three files, and when frames are taken (which needs one of them).
+void parse_trajectory(const Reader& r, Scene::Trajectory& t) {
+  std::int64_t iv = 0;
+  r.text("output", "trajectory", t.h5md);
+  r.text("output", "dump", t.dump);
+  r.text("output", "dump_contacts", t.dump_contacts);
+  if (r.integer("output", "snapshot_every", 0, std::numeric_limits<std::int64_t>::max(), iv))
+    t.every = static_cast<std::uint64_t>(iv);
+  r.boolean("output", "snapshot_jumps", t.jumps);
+  r.boolean("output", "snapshot_measured", t.measured);
+  if (r.get("output", "trajectory") || r.get("output", "dump") || r.get("output", "dump_contacts")) return;
+  for (const char* k : {"snapshot_every", "snapshot_jumps", "snapshot_measured"})
+    if (const auto* v = r.get("output", k))
+      fail(*v, std::string("output.") + k,
+           "given without output.trajectory, output.dump or output.dump_contacts, which take the frames: name "
+           "one of them (\"\" keeps it off with these keys)");
+}
+
 }  // namespace
 
 void parse_protocol(const Reader& r, Scene& s) {
@@ -200,6 +218,7 @@ void parse_protocol(const Reader& r, Scene& s) {
 
   r.text("output", "hdf5", s.out_hdf5);
   r.text("output", "png", s.out_png);
+  parse_trajectory(r, s.trajectory);
 }
 
 }  // namespace jamdem::scene_toml
