@@ -22,6 +22,7 @@ add_library(jamdem_driver
   output/checkpoint_state.cpp
   output/hdf5_out.cpp
   output/snapshot.cpp
+  output/trajectory.cpp
   output/output_policy.cpp
   output/quantities.cpp
   run/guard_words.cpp

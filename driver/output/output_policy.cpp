@@ -14,6 +14,7 @@
 
 #include "driver/base/errors.hpp"
 #include "driver/base/sealed_file.hpp"
+#include "driver/output/trajectory.hpp"
 
 namespace jamdem {
 
@@ -59,7 +60,12 @@ bool jamdem_svg(const std::string& path) {
   return title != std::string::npos && title < end && b.compare(title + 10, 6, "jamdem") == 0;
 }
 
-bool text_kind(const std::string& kind) { return kind == "csv" || kind == "toml" || kind == "md"; }
+bool text_kind(const std::string& kind) { return kind == "csv" || kind == "toml" || kind == "md" || kind == "xdmf"; }
+
+// Markdown and XML (the XDMF sidecar) take the marker as a comment: <!-- ... -->.
+bool xml_comment_kind(const std::string& kind) { return kind == "md" || kind == "xdmf"; }
+
+bool dump_kind(const std::string& kind) { return kind == "dump" || kind == "dump_contacts"; }
 
 // The text file at path begins with jamdem's first line for its kind (text_marker).
 bool jamdem_text(const std::string& path, const std::string& kind) {
@@ -77,7 +83,8 @@ std::string describe(const std::string& path, const std::string& kind) {
   if (kind == "png" || kind == "svg") return "not a picture jamdem drew";
   if (text_kind(kind))
     return std::string("not a file jamdem wrote (its first line is not ") +
-           (kind == "md" ? "<!-- written by jamdem ... -->" : "# written by jamdem ...") + ")";
+           (xml_comment_kind(kind) ? "<!-- written by jamdem ... -->" : "# written by jamdem ...") + ")";
+  if (dump_kind(kind)) return "not a dump jamdem wrote (its first frame's header lines are not jamdem's)";
   try {
     const SealHeader h = read_seal_header(path);
     return "a jamdem " + h.kind + " file, not a " + kind + " file";
@@ -89,7 +96,7 @@ std::string describe(const std::string& path, const std::string& kind) {
 }  // namespace
 
 std::string text_marker(const std::string& kind, const std::string& writer) {
-  if (kind == "md") return "<!-- written by jamdem " + writer + " -->\n";
+  if (xml_comment_kind(kind)) return "<!-- written by jamdem " + writer + " -->\n";
   return "# written by jamdem " + writer + "\n";
 }
 
@@ -99,6 +106,7 @@ bool jamdem_file(const std::string& path, const std::string& kind) {
   if (kind == "png") return jamdem_png(path);
   if (kind == "svg") return jamdem_svg(path);
   if (text_kind(kind)) return jamdem_text(path, kind);
+  if (dump_kind(kind)) return jamdem_dump(path, kind);
   try {
     return read_seal_header(path).kind == kind;
   } catch (const SealError&) {

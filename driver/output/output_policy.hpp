@@ -19,8 +19,9 @@ namespace jamdem {
 
 struct OutputPath {
   std::string path;  // empty: not written
-  // "run", "checkpoint", "sweep" (sealed HDF5); "png", "svg" (pictures); "csv", "toml",
-  // "md" (text that begins with text_marker)
+  // "run", "checkpoint", "sweep", "trajectory" (sealed HDF5); "png", "svg" (pictures); "csv",
+  // "toml", "md", "xdmf" (text that begins with text_marker); "dump", "dump_contacts" (LAMMPS
+  // dumps, told by their first frame's header lines: trajectory.hpp, jamdem_dump)
   std::string kind;
   std::string what;  // how the user named it: "--out", "--checkpoint", "--png"
 };
@@ -28,7 +29,8 @@ struct OutputPath {
 // The first line of jamdem's own text outputs, which tells them from another program's:
 // "# written by jamdem WRITER\n" for CSV and TOML (a comment line to the tools that read
 // them: Python's csv after skipping it, pandas with comment="#", numpy, every TOML parser),
-// "<!-- written by jamdem WRITER -->\n" for Markdown (hidden when it is rendered). The plot
+// "<!-- written by jamdem WRITER -->\n" for Markdown (hidden when it is rendered) and XDMF (an
+// XML comment before the root element, where an XML declaration may be left out). The plot
 // scripts (driver/studies/figures.py) write the same line.
 std::string text_marker(const std::string& kind, const std::string& writer);
 
