@@ -13,7 +13,11 @@ namespace jamdem {
 namespace {
 using Clock = std::chrono::steady_clock;
 constexpr auto kReportEvery = std::chrono::seconds(5);
+thread_local Trajectory* scoped_trajectory = nullptr;
 }  // namespace
+
+TrajectoryScope::TrajectoryScope(Trajectory* t) : previous_(std::exchange(scoped_trajectory, t)) {}
+TrajectoryScope::~TrajectoryScope() { scoped_trajectory = previous_; }
 
 StepLoop::StepLoop(Backend& backend, StepHooks hooks, std::uint64_t steps_run)
     : backend_(backend),
@@ -24,6 +28,7 @@ StepLoop::StepLoop(Backend& backend, StepHooks hooks, std::uint64_t steps_run)
       last_report_(t0_) {
   if (hooks_.sample_every == 0) hooks_.sample_every = 1;
   if (hooks_.checkpoints && !hooks_.checkpoints->enabled()) hooks_.checkpoints = nullptr;
+  if (!hooks_.trajectory) hooks_.trajectory = scoped_trajectory;
 }
 
 void StepLoop::step(System& s, bool main) {
@@ -39,11 +44,16 @@ void StepLoop::step(System& s, bool main) {
   if (hooks_.guard)
     if (auto f = hooks_.guard->check(s)) throw GuardStop(*f);
   if (main && (s.step % hooks_.sample_every == 0 || s.step == hooks_.last_step)) sample(s);
+  if (main && hooks_.trajectory && hooks_.trajectory->due(s.step)) hooks_.trajectory->frame(s, "every", steps_run_);
   if (reporter_ && report_due()) reporter_(s);
 }
 
 void StepLoop::run_until(System& s, std::uint64_t last) {
   while (s.step < last) step(s, true);
+}
+
+void StepLoop::snapshot(const System& s, const char* reason) {
+  if (hooks_.trajectory && hooks_.trajectory->takes(reason)) hooks_.trajectory->frame(s, reason, steps_run_);
 }
 
 void StepLoop::sample(System& s) {

@@ -8,7 +8,11 @@
 //   after the step   the runtime guards (RunGuard; a failure throws GuardStop); on the main
 //                    path at each sample the observables go into the time series (a
 //                    non-finite value throws RunFailure) and the guard keeps the state as
-//                    the last good one; every 5 s the owner's progress report.
+//                    the last good one; at each multiple of snapshot_every on the main
+//                    path a trajectory frame (StepHooks::trajectory); every 5 s the owner's
+//                    progress report.
+// Between steps an owner asks for a frame of an event with snapshot() (a jump, a measured
+// packing); the loop hands it to the trajectory, which keeps the events the scene asked for.
 // The owner says what its checkpoints hold and how its progress reads; the loop decides
 // when. Taking the checkpoint before a step puts it where every loop of the owner has its
 // counters up to date, so that a resumed run repeats the uninterrupted run's steps.
@@ -21,6 +25,7 @@
 #include "backends/backend.hpp"
 #include "driver/base/errors.hpp"
 #include "driver/output/hdf5_out.hpp"
+#include "driver/output/trajectory.hpp"
 #include "driver/run/guard_words.hpp"
 #include "kernels/guards.hpp"
 
@@ -51,6 +56,25 @@ struct StepHooks {
   std::uint64_t last_step = std::numeric_limits<std::uint64_t>::max();  // and at this step
   double dt = 0;                                                        // named in the message about a non-finite state
   bool progress = false;                                                // reports every 5 s (to stderr)
+  // Frames of the run (none: not written, and snapshot() does nothing): one after each
+  // main-path step whose s.step is a multiple of the scene's output.snapshot_every, and
+  // those snapshot() asks for. Not given: the one of the innermost TrajectoryScope, if any.
+  Trajectory* trajectory = nullptr;
+};
+
+// The trajectory a StepLoop made on this thread while the scope lives takes when its hooks
+// name none: how `jamdem run` gives its trajectory to an owner that builds its hooks itself
+// (run_protocol, driver/protocol/protocol.cpp) without a parameter for it. Scopes nest; each
+// thread has its own, so a sweep's worker threads never see one.
+class TrajectoryScope {
+ public:
+  explicit TrajectoryScope(Trajectory* t);
+  ~TrajectoryScope();
+  TrajectoryScope(const TrajectoryScope&) = delete;
+  TrajectoryScope& operator=(const TrajectoryScope&) = delete;
+
+ private:
+  Trajectory* previous_;
 };
 
 class StepLoop {
@@ -62,6 +86,22 @@ class StepLoop {
   void step(System& s, bool main = true);
   // Steps s until s.step reaches last (a plain run, a sweep's run task).
   void run_until(System& s, std::uint64_t last);
+
+  // A trajectory frame of s for an event between steps, tagged with reason; does nothing
+  // without a trajectory (StepHooks::trajectory), so an owner calls it unconditionally where
+  // the event happens:
+  //   loop.snapshot(s, "jump");      after each compaction jump (affine_jump), the state
+  //                                  remapped; written with output.snapshot_jumps
+  //   loop.snapshot(s, "measured");  at each measured relaxed packing, main path or fork,
+  //                                  after its measurement; written with
+  //                                  output.snapshot_measured
+  // Any other reason (for instance "end") is always written. The frame's step is the loop's
+  // step clock, steps_run(), which only grows across the main path and forks (H5MD asks for
+  // growing steps); the state's own step goes beside it. A frame of the same clock and state
+  // as the one before it only adds its reason to that one. Reads s only: the run's bits are
+  // the same with and without frames.
+  void snapshot(const System& s, const char* reason);
+  Trajectory* trajectory() const { return hooks_.trajectory; }
 
   // The checkpoint written now (a run's end), unless the last one is at this counter.
   void checkpoint_now();
