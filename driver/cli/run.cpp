@@ -18,6 +18,7 @@
 #include "driver/base/spawn.hpp"
 #include "driver/cli/run_report.hpp"
 #include "driver/output/quantities.hpp"
+#include "driver/output/trajectory.hpp"
 #include "driver/protocol/protocol.hpp"
 #include "driver/protocol/protocol_h5.hpp"
 #include "driver/run/run_guard.hpp"
@@ -141,6 +142,7 @@ void resume_start(const RunOptions& opt, const std::vector<std::string>& overrid
                                                : load_scene_file(opt.scene_path, overrides);
     check_resume_scene(scene, given, st.sys.step);
     scene.steps = given.steps;
+    scene.trajectory = given.trajectory;  // trajectories start again at the resumed step
   }
   if (h.engine != "jamdem " JAMDEM_VERSION)
     std::fprintf(stderr,
@@ -196,10 +198,14 @@ bool outputs_allowed(const RunOptions& opt, const Start& st, const std::string& 
     return !a.empty() && !b.empty() && fs::absolute(a).lexically_normal() == fs::absolute(b).lexically_normal();
   };
   std::string why;
-  if (same(out, cpo.path) || same(png, out) || same(png, cpo.path))
-    why = "two outputs of the run are one file (--out, --png and --checkpoint must differ)";
-  for (const OutputPath& o : {OutputPath{out, "run", "--out"}, OutputPath{png, "png", "--png"}})
-    if (why.empty()) why = output_refusal(o, inputs, opt.overwrite);
+  std::vector<OutputPath> files{{out, "run", "--out"}, {png, "png", "--png"}, {cpo.path, "checkpoint", "--checkpoint"}};
+  for (const OutputPath& t : Trajectory::outputs(st.scene.trajectory)) files.push_back(t);
+  for (std::size_t a = 0; a < files.size() && why.empty(); ++a)
+    for (std::size_t b = 0; b < a && why.empty(); ++b)
+      if (same(files[a].path, files[b].path))
+        why = "two outputs of the run are one file (" + files[b].what + " and " + files[a].what + " must differ)";
+  for (const OutputPath& o : files)
+    if (why.empty() && o.kind != "checkpoint") why = output_refusal(o, inputs, opt.overwrite);
   if (why.empty()) why = output_refusal({cpo.path, "checkpoint", "--checkpoint"}, scene_inputs, opt.overwrite);
   if (why.empty()) return true;
   std::cerr << "jamdem: error: " << why << "\n";
@@ -220,8 +226,9 @@ bool lock_outputs(const std::vector<std::string>& paths, std::vector<std::unique
 
 // A plain run (protocol.kind = "run"): run.steps steps through the step loop, with
 // samples, guards, checkpoints (the end of the run too, so that it can be continued with
-// more steps), progress and stop requests.
-void plain_run(Start& st, RunGuard& guard, Checkpointer& cp, const Observables& first, bool progress) {
+// more steps), trajectory frames, progress and stop requests.
+void plain_run(Start& st, RunGuard& guard, Checkpointer& cp, const Observables& first, bool progress,
+               Trajectory* trajectory) {
   Scene& scene = st.scene;
   System& sys = st.sys;
   if (!st.resuming) {
@@ -239,6 +246,7 @@ void plain_run(Start& st, RunGuard& guard, Checkpointer& cp, const Observables& 
   hooks.last_step = scene.steps;
   hooks.dt = scene.dt;
   hooks.progress = progress;
+  hooks.trajectory = trajectory;
   StepLoop loop(*st.backend, std::move(hooks), st.resuming ? st.header.counter : sys.step);
   loop.set_reporter(run_progress(loop, sys.step, scene.steps));
   loop.run_until(sys, scene.steps);
@@ -281,22 +289,27 @@ struct Executed {
 };
 
 // The run's steps, timed: a plain run, or the protocol with the guards checked once more
-// on its last state. Throws what stops a run (stopped_run words it).
-void execute(Start& st, const RunOptions& opt, RunGuard& guard, Checkpointer& cp, Executed& ex) {
+// on its last state; with a trajectory, its frames from the start (a fresh run) to the end.
+// Throws what stops a run (stopped_run words it).
+void execute(Start& st, const RunOptions& opt, RunGuard& guard, Checkpointer& cp, Trajectory* traj, Executed& ex) {
   System& sys = st.sys;
   Backend& backend = *st.backend;
   ex.obs = backend.observe(sys);
   ex.ke0 = ex.obs.kinetic_energy;
   const auto t0 = Clock::now();
+  if (traj && !st.resuming) traj->start(sys, sys.step);
   if (st.scene.protocol.kind == Scene::Kind::Run) {
-    plain_run(st, guard, cp, ex.obs, !opt.quiet);
+    plain_run(st, guard, cp, ex.obs, !opt.quiet, traj);
     ex.obs = backend.observe(sys);
+    if (traj) traj->frame(sys, "end", sys.step);  // a plain run's step clock is its state's step
   } else {
+    const TrajectoryScope scope(traj);  // the protocol's step loop takes it
     ex.pres = run_protocol(st.scene, sys, backend, st.ts, st.scene.sample_interval(), !opt.quiet, &guard,
                            cp.enabled() ? &cp : nullptr, st.resuming ? &st.resumed : nullptr);
     if (auto f = check_guards(sys, opt.guards)) throw RunFailure(guard_message(*f));
     ex.obs = backend.observe(sys);
     st.ts.add(sys.step, sys.time(), ex.obs);
+    if (traj) traj->frame(sys, "end", ex.pres.steps_total);
   }
   ex.wall_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -339,17 +352,36 @@ RunOutcome run_scene(const RunOptions& opt) {
   const CheckpointOptions cpo = checkpoint_options(opt, st);
   if (!outputs_allowed(opt, st, out, png, cpo)) return finish(2);
   std::vector<std::unique_ptr<FileLock>> locks;  // two runs never write one file at once
-  if (!lock_outputs({out, cpo.path}, locks)) return finish(2);
+  std::vector<std::string> locked{out, cpo.path};
+  for (const OutputPath& t : Trajectory::outputs(scene.trajectory))
+    if (t.kind != "xdmf") locked.push_back(t.path);  // the trajectory's lock covers its sidecar
+  if (!lock_outputs(locked, locks)) return finish(2);
   Checkpointer cp(cpo, scene.resolved_toml(), backend->name());
   cp.set_outputs(out, png);
   if (cp.enabled()) std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: an error, not a kill
   if (st.resuming) cp.resumed_at(st.header.counter);
 
+  std::unique_ptr<Trajectory> traj;  // docs/trajectories.md
+  if (scene.trajectory.any()) {
+    try {
+      traj = std::make_unique<Trajectory>(scene);
+    } catch (const std::exception& e) {
+      std::cerr << "jamdem: error: " << e.what() << "\n";
+      return finish(3);
+    }
+  }
+
   Executed ex;
   RunGuard guard(opt.guards, scene.sample_interval(), scene.steps);
   try {
-    execute(st, opt, guard, cp, ex);
+    execute(st, opt, guard, cp, traj.get(), ex);
   } catch (...) {
+    // the frames up to the stop are kept, the file marked stopped
+    if (traj) try {
+        traj->close("stopped");
+      } catch (const std::exception& e) {
+        std::cerr << "jamdem: warning: " << e.what() << "\n";
+      }
     return finish(stopped_run(std::current_exception(), st, guard, out, cpo, cp.enabled()));
   }
   const Observables& obs = ex.obs;
@@ -370,6 +402,14 @@ RunOutcome run_scene(const RunOptions& opt) {
     try {
       write_run_h5(
           out, scene, sys, ts, json, is_run ? ExtraGroups{} : [&](hid_t f) { write_protocol_h5(f, scene, pres); });
+    } catch (const std::exception& e) {
+      std::cerr << "jamdem: error: " << e.what() << "\n";
+      return finish(3);
+    }
+  }
+  if (traj) {
+    try {
+      traj->close("complete");
     } catch (const std::exception& e) {
       std::cerr << "jamdem: error: " << e.what() << "\n";
       return finish(3);
