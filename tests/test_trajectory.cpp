@@ -34,6 +34,7 @@ const char* kGas = "[particles]\ncount = 80\nphi = 0.5\nseed = 3\nspeed = 1.0\n[
 const char* kCompact =
     "[particles]\ncount = 120\nseed = 4\n[protocol]\nkind = \"compact\"\nstrain_rate = 1e-2\n"
     "phi_target = 0.8\nmax_relax_steps = 600\n";
+const char* kFrictionless = "[contact]\nmu = 0.0\n";
 
 // ---- a LAMMPS dump, read as LAMMPS and OVITO read it ----
 
@@ -229,7 +230,8 @@ TEST(Trajectory, WritingFramesLeavesTheStateHash) {
   const std::vector<std::string> all{set_path(d, "trajectory", "t.h5"),      set_path(d, "dump", "t.dump"),
                                      set_path(d, "dump_contacts", "c.dump"), "output.snapshot_every=13",
                                      "output.snapshot_jumps=true",           "output.snapshot_measured=true"};
-  for (const char* scene : {kGas, kCompact}) {
+  // with friction, and without it (no tangential history to read: a frame must not look)
+  for (const std::string& scene : {std::string(kGas), std::string(kCompact), std::string(kCompact) + kFrictionless}) {
     const std::string plain = run_in_process(d, scene, {});
     ASSERT_EQ(plain.size(), 16u);
     EXPECT_EQ(run_in_process(d, scene, all), plain) << scene;

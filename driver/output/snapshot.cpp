@@ -29,15 +29,18 @@ ContactNetwork contact_network(const System& s) {
     c.j.push_back(j);
     c.fn.push_back(r.fn);
     c.ft.push_back(r.ft);
-    c.ut.push_back(s.variant.friction ? ut : 0.0);
+    c.ut.push_back(ut);
     c.sliding.push_back(slides(s, r) ? 1 : 0);
   };
+  // Without friction there is no history: the u^t arrays are empty (kernels/system.cpp), so
+  // they are read only with it.
+  const bool history = s.variant.friction;
   LawResult<double> r;  // dt = 0: the forces implied by the stored u^t
   for (std::size_t k = 0; k < s.nl.size(); ++k)
-    if (kernels::observe_pair(s, k, r)) add(p.id[s.nl.i[k]], p.id[s.nl.j[k]], r, s.nl.ut[k]);
+    if (kernels::observe_pair(s, k, r)) add(p.id[s.nl.i[k]], p.id[s.nl.j[k]], r, history ? s.nl.ut[k] : 0.0);
   for (std::size_t i = 0; i < p.n; ++i)
     for (int w = 0; w < kNumWalls; ++w)
-      if (kernels::observe_wall(s, i, w, r)) add(p.id[i], -1 - w, r, s.wall.ut[w][i]);
+      if (kernels::observe_wall(s, i, w, r)) add(p.id[i], -1 - w, r, history ? s.wall.ut[w][i] : 0.0);
   return c;
 }
 
