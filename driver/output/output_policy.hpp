@@ -9,7 +9,8 @@
 // writable, its name fits the file system), and the files being written are locked, so that
 // two runs cannot write one checkpoint or one output at once. A symbolic link at an output
 // path is replaced by the file (the link is renamed over, never followed), and is judged by
-// what it points to. `jamdem run` checks its --out, --png and --checkpoint; `jamdem figures`
+// what it points to. `jamdem run` checks its --out, --png, --checkpoint and the trajectory
+// files of [output] (trajectory.hpp, Trajectory::outputs); `jamdem figures`
 // and `jamdem accuracy` every file they write into their folder (claim_output_folder).
 #include <memory>
 #include <string>

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "driver/output/checkpoint.hpp"
+#include "driver/output/trajectory.hpp"
 #include "driver/run/run_guard.hpp"
 #include "driver/run/stop.hpp"
 

@@ -25,7 +25,6 @@
 #include "backends/backend.hpp"
 #include "driver/base/errors.hpp"
 #include "driver/output/hdf5_out.hpp"
-#include "driver/output/trajectory.hpp"
 #include "driver/run/guard_words.hpp"
 #include "kernels/guards.hpp"
 
@@ -34,6 +33,7 @@ namespace jamdem {
 class Archive;
 class Checkpointer;
 class RunGuard;
+class Trajectory;  // driver/output/trajectory.hpp
 
 // The run began and cannot go on (non-finite state, phi_max passed): exit status 3.
 class RunFailure : public Error {
