@@ -25,6 +25,7 @@ void jump(Context& ctx, System& s, double phi_goal) {
   while (s.step < at) ctx.step(s, ctx.st.main_path);
   const double f = (s.box.width() - pr.delta_w) / s.box.width();
   affine_jump(s, f, f);
+  if (ctx.st.main_path) ctx.loop.snapshot(s, "jump");
   const double phi = ctx.measure_phi(s);
   const Observables o = ctx.loop.backend().observe(s);
   if (!std::isfinite(o.pressure_wall)) ctx.loop.nonfinite(s);

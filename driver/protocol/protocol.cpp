@@ -79,7 +79,8 @@ void run_stages(Context& ctx, System& s) {
 }  // namespace
 
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts, std::uint64_t every,
-                            bool progress, RunGuard* guard, Checkpointer* checkpoints, Bag* resume) {
+                            bool progress, RunGuard* guard, Checkpointer* checkpoints, Bag* resume,
+                            Trajectory* trajectory) {
   if (sys.p.n == 0)  // a compaction or relaxation of nothing would never reach its target
     throw std::runtime_error("the " + kind_name(scene.protocol.kind) + " protocol needs at least one particle");
   ProtocolState st = initial_state(scene);
@@ -106,6 +107,7 @@ ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, T
   hooks.sample_every = every;
   hooks.dt = scene.dt;
   hooks.progress = progress;
+  hooks.trajectory = trajectory;
   StepLoop steps(backend, std::move(hooks), st.result.steps_total);
   loop = &steps;
   Context ctx{scene, scene.protocol, steps, st, progress};

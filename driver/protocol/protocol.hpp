@@ -129,6 +129,7 @@ StepStats step_stats(std::vector<std::uint64_t> steps);
 
 class RunGuard;      // driver/run/run_guard.hpp
 class Checkpointer;  // driver/output/checkpoint.hpp
+class Trajectory;    // driver/output/trajectory.hpp
 class Archive;
 struct Bag;
 
@@ -146,8 +147,10 @@ void io(Archive& a, ProtocolResult& r);
 // results so far) when due; stop requests (Interrupted). Throws RunFailure (non-finite
 // state, phi_max passed). With resume (a checkpoint read into a bag, whose system and time
 // series are already in sys and ts), the protocol continues where that checkpoint was taken.
+// With a trajectory: frames every output.snapshot_every main-path steps, after each jump of
+// the main path and at each measured packing (docs/trajectories.md).
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts, std::uint64_t every,
                             bool progress, RunGuard* guard = nullptr, Checkpointer* checkpoints = nullptr,
-                            Bag* resume = nullptr);
+                            Bag* resume = nullptr, Trajectory* trajectory = nullptr);
 
 }  // namespace jamdem

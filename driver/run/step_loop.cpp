@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "driver/output/checkpoint.hpp"
+#include "driver/output/trajectory.hpp"
 #include "driver/run/run_guard.hpp"
 #include "driver/run/stop.hpp"
 
@@ -47,11 +48,16 @@ void StepLoop::step(System& s, bool main, TimeSeries* fork_series) {
       fork_series->add(s.step, s.time(), o);
     }
   }
+  if (main && hooks_.trajectory && hooks_.trajectory->due(s.step)) hooks_.trajectory->frame(s, "every", steps_run_);
   if (reporter_ && report_due()) reporter_(s);
 }
 
 void StepLoop::run_until(System& s, std::uint64_t last) {
   while (s.step < last) step(s, true);
+}
+
+void StepLoop::snapshot(const System& s, const char* reason) {
+  if (hooks_.trajectory && hooks_.trajectory->takes(reason)) hooks_.trajectory->frame(s, reason, steps_run_);
 }
 
 void StepLoop::sample(System& s) {

@@ -69,7 +69,9 @@ const std::map<std::string, std::set<std::string>>& schema() {
         "relaxation"}},
       {"biaxial", {"enabled", "strain", "increments", "stress", "strain_measure"}},
       {"measure", {"window", "rattler_min_contacts"}},
-      {"output", {"hdf5", "png", "packings"}},
+      {"output",
+       {"hdf5", "png", "packings", "trajectory", "dump", "dump_contacts", "snapshot_every", "snapshot_jumps",
+        "snapshot_measured"}},
   };
   return s;
 }
