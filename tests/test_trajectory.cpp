@@ -311,6 +311,7 @@ TEST(Trajectory, AProtocolRunFramesEveryJumpAndEveryMeasuredPacking) {
     std::vector<char*> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(sp)));
     const hid_t t = H5Tcopy(H5T_C_S1);
     H5Tset_size(t, H5T_VARIABLE);
+    H5Tset_cset(t, H5T_CSET_UTF8);  // as jamdem writes its strings
     ASSERT_GE(H5Dread(ds, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
     for (char* c : v) reasons.emplace_back(c ? c : "");
     H5Dvlen_reclaim(t, sp, H5P_DEFAULT, v.data());
