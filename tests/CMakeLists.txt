@@ -54,7 +54,7 @@ add_test(NAME DriverLayers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/
 # What a protocol run's HDF5 file keeps (docs/hdf5.md): attributes on every dataset, every
 # measured packing, the kept path of the time series, a restart from a stored packing.
 foreach(case every_dataset_is_described every_measured_packing_is_stored final_keeps_only_the_final_packing
-             time_series_follows_the_kept_path restart_from_a_stored_packing)
+             time_series_follows_the_kept_path restart_from_a_stored_packing stored_packing_opens_as_a_dump)
   add_test(NAME Packings.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_packings.py
            $<TARGET_FILE:jamdem> ${case})
 endforeach()

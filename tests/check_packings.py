@@ -162,6 +162,32 @@ def check_restart_from_a_stored_packing(jamdem, d):
     assert r.returncode == 2 and "box.width" in r.stderr, (r.returncode, r.stderr)
 
 
+def check_stored_packing_opens_as_a_dump(jamdem, d):
+    """The recipe of docs/trajectories.md: a run of 0 steps from a stored packing writes it
+    as one frame of a LAMMPS dump and a contact dump, with the packing's numbers."""
+    compact_run(jamdem, d)
+    with open(os.path.join(d, "show.toml"), "w") as f:
+        f.write('[particles]\nfile = "cp.h5"\npacking = "/biaxial/packings/2"\n[run]\nsteps = 0\n'
+                '[output]\ndump = "packing.dump"\ndump_contacts = "packing.contacts.dump"\n')
+    run(jamdem, d, "run", "show.toml", "--out", "", "--png", "", "--quiet")
+    src = h5py.File(os.path.join(d, "cp.h5"), "r")["biaxial/packings/2"]
+    lines = open(os.path.join(d, "packing.dump")).read().split("\n")
+    assert lines[0] == "ITEM: TIMESTEP" and lines[2] == "ITEM: NUMBER OF ATOMS", lines[:4]
+    n = int(lines[3])
+    assert n == len(src["state/id"]), (n, len(src["state/id"]))
+    cols = lines[8].split()[2:]
+    rows = [l.split() for l in lines[9:9 + n]]
+    ids = np.array([int(r[cols.index("id")]) for r in rows]) - 1  # LAMMPS ids start at 1
+    x = np.array([float(r[cols.index("x")]) for r in rows])
+    order = np.argsort(ids)
+    assert np.array_equal(ids[order], src["state/id"][:])
+    assert np.array_equal(x[order], src["state/x"][:]), "positions differ from the stored packing"
+    clines = open(os.path.join(d, "packing.contacts.dump")).read().split("\n")
+    m = int(clines[3])
+    disk_disk = int(np.sum(src["contacts/j"][:] >= 0))
+    assert m == disk_disk, (m, disk_disk)
+
+
 if __name__ == "__main__":
     jamdem, case = os.path.abspath(sys.argv[1]), sys.argv[2]
     with tempfile.TemporaryDirectory(prefix="jamdem_packings_") as d:
