@@ -437,7 +437,11 @@ TEST(SweepRun, Python3H5pyReadsTheFile) {
          "print('hash7', s['state_hash'].asstr()[7])\n"
          "c = f['tasks/000003/curve']\n"
          "print('phi3 %.17g' % c['phi'][2])\n"
-         "print('cpu', bool(np.isfinite(f['timing/cpu_seconds'][:]).all()))\n");
+         "print('cpu', bool(np.isfinite(f['timing/cpu_seconds'][:]).all()))\n"
+         "bare = []\n"
+         "f.visititems(lambda n, o: bare.append(n) if isinstance(o, h5py.Dataset) and not "
+         "('unit' in o.attrs and 'description' in o.attrs) else None)\n"
+         "print('undescribed', len(bare), bare[:5])\n");
   const std::string py = (d.path() / "py.txt").string();
   ASSERT_TRUE(run_child({"/usr/bin/python3", "read.py"}, {d.path().string(), py, py}).ok()) << test::slurp(py);
   const std::string out = test::slurp(d.path() / "py.txt");
@@ -448,6 +452,7 @@ TEST(SweepRun, Python3H5pyReadsTheFile) {
   std::snprintf(phi, sizeof phi, "phi3 %.17g", r.tasks[3].curve[2].m.real("phi"));
   EXPECT_NE(out.find(phi), std::string::npos) << out;
   EXPECT_NE(out.find("cpu True"), std::string::npos) << out;
+  EXPECT_NE(out.find("undescribed 0 []"), std::string::npos) << "every dataset has a unit and a description: " << out;
 }
 
 // ---- resume within a task (docs/sweep.md, "Resume within a task") ----

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <initializer_list>
 #include <stdexcept>
 
 #include "driver/base/atomic_file.hpp"
@@ -154,6 +155,22 @@ std::vector<Row> get_rows(hid_t g) {
   return rows;
 }
 
+// The `unit` and `description` of datasets that are not declared quantities (the
+// bookkeeping of a sweep file: its definition, the tasks' identity, their timing).
+struct Described {
+  const char* name;
+  const char* unit;
+  const char* meaning;
+};
+void describe_all(hid_t g, std::initializer_list<Described> ds) {
+  for (const Described& d : ds) describe_dataset(g, d.name, d.unit, d.meaning);
+}
+
+// A grid key's column: its values carry the unit of that scene key (docs/scenes.md).
+void describe_axis(hid_t g, const std::string& key, const char* what) {
+  describe_dataset(g, key, "as the scene key (docs/scenes.md)", (std::string(what) + key).c_str());
+}
+
 std::string task_group(std::size_t t) {
   char b[32];
   std::snprintf(b, sizeof b, "%06zu", t);
@@ -178,7 +195,11 @@ void write_sweep_group(hid_t f, const SweepSpec& sp) {
       put_untracked(ax, a.key, a.integers);
     else
       put_strings_untracked(ax, a.key, a.strings);
+    describe_axis(ax, a.key, "the levels of the grid axis ");
   }
+  describe_all(g, {{"definition", "text", "the canonical sweep ([sweep], [set], [grid]) a resume compares"},
+                   {"scene", "text", "the base scene's TOML text"},
+                   {"keys", "text", "the grid's axes, in order (the last varies fastest)"}});
 }
 
 // One /summary column per grid axis: each task's value on it.
@@ -199,6 +220,7 @@ void put_axis_columns(hid_t s, const SweepSpec& sp, const std::vector<std::vecto
       for (std::size_t t = 0; t < n; ++t) v.push_back(ax.strings[levels[t][a]]);
       put_strings_untracked(s, ax.key, v);
     }
+    describe_axis(s, ax.key, "each task's value of ");
   }
 }
 
@@ -234,6 +256,14 @@ void write_summary(hid_t f, const SweepResult& r) {
   put_strings_untracked(s, "message", message);
   put_rows(s, r.tasks);
   put_strings_untracked(s, "state_hash", hash);
+  describe_all(s, {{"task", "1", "task index (point * samples + sample)"},
+                   {"point", "1", "grid point of the task"},
+                   {"sample", "1", "sample of the task at its point"},
+                   {"seed", "1", "particles.seed of the task (-1: particles.file)"},
+                   {"set", "text", "the task's overrides, key=value ..."},
+                   {"status", "text", "pending, ok or failed"},
+                   {"message", "text", "why a failed task failed"},
+                   {"state_hash", "text", "state_hash of the task's last state"}});
 }
 
 // /tasks/<t>: the p(phi) points and biaxial increments of each finished task.
@@ -281,6 +311,14 @@ void write_timing(hid_t f, const SweepResult& r) {
   put_untracked(tm, "resumes", resumes);
   put_untracked(tm, "resumed_from", resumed_from);
   put_untracked(tm, "checkpoints", checkpoints);
+  describe_all(tm, {{"wall_seconds", "s", "wall time of the task (of every run that led to it when resumed)"},
+                    {"cpu_seconds", "s", "wall_seconds x threads"},
+                    {"thread_cpu_seconds", "s", "CPU time of the task's threads"},
+                    {"threads", "1", "threads the task ran on"},
+                    {"worker", "text", "the worker (host, rank or thread) that ran it"},
+                    {"resumes", "1", "times the task continued from its checkpoint"},
+                    {"resumed_from", "1", "the step counter the last resume continued from (-1: none)"},
+                    {"checkpoints", "1", "checkpoints written on the way"}});
 }
 
 void write_contents(hid_t f, const SweepResult& r) {
