@@ -195,12 +195,12 @@ int accuracy_command(const AccuracyOptions& opt) {
   const std::string script = JAMDEM_PLOT_ACCURACY;
   if (!std::filesystem::exists(script) || !std::filesystem::exists("/usr/bin/python3")) {
     std::fprintf(stderr, "jamdem: no plots: needs /usr/bin/python3 and %s\n", script.c_str());
-    return 0;
+    return code(Exit::NoPlot);  // the tables are written, the pictures are not (as figures)
   }
   const std::vector<std::string> argv{"/usr/bin/python3", script, opt.out};
   if (!run_child(argv).ok()) {
     std::fprintf(stderr, "jamdem: the plot script failed: %s\n", shell_quoted(argv).c_str());
-    return 3;
+    return code(Exit::NoPlot);
   }
   return 0;
 }
