@@ -140,7 +140,8 @@ void write_snapshot_h5(hid_t g, const Snapshot& snap) {
     put(st, "torque", snap.torque, "k_n d^2", "torque of the last evaluation");
     std::vector<std::uint32_t> rat(snap.rattler.begin(), snap.rattler.end());
     put(st, "rattler", rat, "1",
-        "1: a rattler (fewer than 3 contacts with non-rattlers and walls, removed repeatedly)");
+        "1: a rattler (fewer than measure.rattler_min_contacts, 3 by default, contacts with non-rattlers and "
+        "walls, removed repeatedly)");
     h5::put(st, "box", std::vector<double>(snap.box.begin(), snap.box.end()));
     describe_dataset(st, "box", "d", "wall positions", {"xlo", "xhi", "ylo", "yhi"});
     h5::put_attr<std::uint64_t>(st, "step", snap.step);
