@@ -13,6 +13,7 @@
 #include <fstream>
 #include <functional>
 #include <set>
+#include <atomic>
 #include <sstream>
 #include <thread>
 
@@ -120,6 +121,19 @@ TEST(SweepParse, DottedKeysAxesInFileOrderAndTheDefinitionReadsBack) {
   EXPECT_EQ(s.scene_name, "<default scene>");
   EXPECT_EQ(s.axes[0].type, GridAxis::Type::String);
   EXPECT_EQ(s.axes[1].type, GridAxis::Type::Integer);
+}
+
+// A task counts its particle-steps as it runs them (the sweep's live rate): every step of
+// its main path and forks, n each, the same total as its own count at the end.
+TEST(SweepRun, ATaskCountsItsParticleStepsAsItRuns) {
+  const SweepPlan plan = plan_sweep(parse_sweep(curve_sweep("[1e-2]", 1), "a.toml"));
+  for (const std::size_t t : {std::size_t{0}, plan.tasks.size() - 1}) {
+    std::atomic<std::uint64_t> live{0};
+    const TaskResult r = run_task(plan.tasks[t], "scalar", 1, {}, {}, &live);
+    ASSERT_EQ(r.status, TaskStatus::Ok) << r.message;
+    ASSERT_GT(r.m.integer("steps_total"), 0);
+    EXPECT_EQ(live.load(), static_cast<std::uint64_t>(r.m.integer("steps_total")) * r.n_particles) << "task " << t;
+  }
 }
 
 TEST(SweepSeeds, FromTheTaskIndexAlone) {

@@ -80,7 +80,7 @@ void run_stages(Context& ctx, System& s) {
 
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts, std::uint64_t every,
                             bool progress, RunGuard* guard, Checkpointer* checkpoints, Bag* resume,
-                            Trajectory* trajectory) {
+                            Trajectory* trajectory, std::atomic<std::uint64_t>* particle_steps) {
   if (sys.p.n == 0)  // a compaction or relaxation of nothing would never reach its target
     throw std::runtime_error("the " + kind_name(scene.protocol.kind) + " protocol needs at least one particle");
   ProtocolState st = initial_state(scene);
@@ -108,6 +108,7 @@ ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, T
   hooks.dt = scene.dt;
   hooks.progress = progress;
   hooks.trajectory = trajectory;
+  hooks.particle_steps = particle_steps;
   StepLoop steps(backend, std::move(hooks), st.result.steps_total);
   loop = &steps;
   Context ctx{scene, scene.protocol, steps, st, progress};

@@ -4,6 +4,7 @@
 // on stored states, p(phi) curves from forked copies, and the quasi-static biaxial test.
 // Everything here acts on a System through the Backend interface (step, observe) and the
 // deterministic measurements of kernels/measure.hpp, so every backend gives the same bits.
+#include <atomic>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -151,6 +152,7 @@ void io(Archive& a, ProtocolResult& r);
 // the main path and at each measured packing (docs/trajectories.md).
 ProtocolResult run_protocol(const Scene& scene, System& sys, Backend& backend, TimeSeries& ts, std::uint64_t every,
                             bool progress, RunGuard* guard = nullptr, Checkpointer* checkpoints = nullptr,
-                            Bag* resume = nullptr, Trajectory* trajectory = nullptr);
+                            Bag* resume = nullptr, Trajectory* trajectory = nullptr,
+                            std::atomic<std::uint64_t>* particle_steps = nullptr);
 
 }  // namespace jamdem

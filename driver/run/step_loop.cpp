@@ -37,6 +37,7 @@ void StepLoop::step(System& s, bool main, TimeSeries* fork_series) {
   }
   backend_.step(s);
   ++steps_run_;
+  if (hooks_.particle_steps) hooks_.particle_steps->fetch_add(s.p.n, std::memory_order_relaxed);
   if (hooks_.guard)
     if (auto f = hooks_.guard->check(s)) throw GuardStop(*f);
   if (s.step % hooks_.sample_every == 0 || s.step == hooks_.last_step) {

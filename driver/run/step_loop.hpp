@@ -16,6 +16,7 @@
 // The owner says what its checkpoints hold and how its progress reads; the loop decides
 // when. Taking the checkpoint before a step puts it where every loop of the owner has its
 // counters up to date, so that a resumed run repeats the uninterrupted run's steps.
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -60,6 +61,9 @@ struct StepHooks {
   // main-path step whose s.step is a multiple of the scene's output.snapshot_every, and
   // those snapshot() asks for.
   Trajectory* trajectory = nullptr;
+  // Counts the particle-steps run (n after each step), for a rate while the owner runs (a
+  // sweep's progress line); none: not counted.
+  std::atomic<std::uint64_t>* particle_steps = nullptr;
 };
 
 class StepLoop {

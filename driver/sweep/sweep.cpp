@@ -163,15 +163,23 @@ void Coordinator::progress_locked(bool final) {
   std::string line = "jamdem sweep: " + std::to_string(done) + "/" + std::to_string(res_.tasks.size()) + " tasks";
   if (failed) line += " (" + std::to_string(failed) + " failed)";
   if (!final) line += ", " + std::to_string(running_) + " running";
+  // the rate of what this process ran, counted as it runs (particle_steps_, the finished
+  // tasks' own counts, would read 0 until the first task ends)
+  const double live = static_cast<double>(live_.load(std::memory_order_relaxed));
   char b[96];
-  std::snprintf(b, sizeof b, ", %.2f M particle-steps/s", el > 0 ? particle_steps_ / el / 1e6 : 0.0);
+  std::snprintf(b, sizeof b, ", %.2f M particle-steps/s", el > 0 ? std::max(live, particle_steps_) / el / 1e6 : 0.0);
   line += b;
   if (final) {
     line += ", " + fmt_seconds(el);
     if (stopped_) line += " (stopped after " + std::to_string(recorded_) + " tasks)";
   } else {
     const double left = cost_total_ - cost_done_;
-    line += ", ETA " + (cost_done_ > 0 ? fmt_seconds(el * left / cost_done_) : std::string("unknown"));
+    if (cost_done_ > 0)
+      line += ", ETA " + fmt_seconds(el * left / cost_done_);
+    else if (live > 0)  // no task done yet: the planned particle-steps at the rate so far, a rough guess
+      line += ", ETA ~" + fmt_seconds(el * std::max(0.0, cost_total_ - live) / live) + " (planned steps)";
+    else
+      line += ", ETA unknown";
   }
   std::fprintf(stderr, "%s\n", line.c_str());
 }
@@ -182,7 +190,8 @@ WorkerPool::WorkerPool(Coordinator& coord, int workers, int threads, const Sweep
     pool_.emplace_back([&coord, &opt, this, w, threads, prefix] {
       try {
         while (auto t = coord.next()) {
-          TaskResult r = run_task(coord.plan().tasks[*t], opt.backend, threads, opt.guards, coord.checkpoints());
+          TaskResult r = run_task(coord.plan().tasks[*t], opt.backend, threads, opt.guards, coord.checkpoints(),
+                                  coord.live_particle_steps());
           r.worker = prefix + " " + std::to_string(w);
           coord.complete(*t, std::move(r));
         }

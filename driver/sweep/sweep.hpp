@@ -6,6 +6,7 @@
 // interrupted and resumed and its datasets do not depend on how the tasks were spread.
 // Running tasks checkpoint themselves beside the file (TaskCheckpoints), so a resumed
 // sweep also continues the tasks that were in flight, with the same bits.
+#include <atomic>
 #include <cstdint>
 #include <limits>
 #include <map>
@@ -189,8 +190,9 @@ std::vector<std::size_t> pending_tasks(const SweepPlan& plan, const std::string&
 // checkpoint that cannot be written does not fail the task: it goes on without (from its
 // last checkpoint). Stopped by a stop request (driver/run/stop.hpp): a result with status
 // Pending, its checkpoints kept.
+// live: counts the particle-steps the task runs, as it runs them (none: not counted).
 TaskResult run_task(const TaskInfo& task, const std::string& backend, int threads, const GuardLimits& guards,
-                    const TaskCheckpoints& ck = {});
+                    const TaskCheckpoints& ck = {}, std::atomic<std::uint64_t>* live = nullptr);
 
 // The result file (docs/sweep.md). write_sweep_h5 writes path.tmp, fsyncs it and renames it
 // over path. read_sweep_h5 throws InputError when path is not a sweep result file.

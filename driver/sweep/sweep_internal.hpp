@@ -111,6 +111,8 @@ class Coordinator {
   Coordinator(SweepPlan plan, SweepResult res, const SweepOptions& opt, TaskCheckpoints ck = {});
   const SweepPlan& plan() const { return plan_; }
   const TaskCheckpoints& checkpoints() const { return ck_; }
+  // The particle-steps the workers have run so far, counted as they run (the live rate).
+  std::atomic<std::uint64_t>* live_particle_steps() { return &live_; }
   // The next task to run, or none (all handed out, or stopped).
   std::optional<std::size_t> next();
   // Records a finished task (ignored once stopped: an interruption loses tasks in flight;
@@ -138,6 +140,7 @@ class Coordinator {
   std::size_t handed_ = 0, recorded_ = 0, running_ = 0;
   bool stopped_ = false, written_ = false;
   double cost_total_ = 0, cost_done_ = 0, particle_steps_ = 0;
+  std::atomic<std::uint64_t> live_{0};
   std::chrono::steady_clock::time_point t0_, last_report_;
   mutable std::mutex mu_;
 };

@@ -142,12 +142,12 @@ std::unique_ptr<Checkpointer> task_checkpointer(const TaskInfo& task, const Task
 // measurements, not a time series), or the protocol. Throws GuardStop, Interrupted and
 // what a run throws.
 ProtocolResult run_steps(const Scene& sc, System& sys, TimeSeries& ts, Backend& backend, RunGuard& guard,
-                         Checkpointer* cp, Bag* resume) {
+                         Checkpointer* cp, Bag* resume, std::atomic<std::uint64_t>* live) {
   ProtocolResult pres;
   if (sc.protocol.kind != Scene::Kind::Run) {
     Scene task = sc;
     task.packings = Scene::Packings::None;  // a task keeps its measurements, not its states
-    return run_protocol(task, sys, backend, ts, sc.sample_interval(), false, &guard, cp, resume);
+    return run_protocol(task, sys, backend, ts, sc.sample_interval(), false, &guard, cp, resume, nullptr, live);
   }
   if (!resume) {
     backend.rebuild(sys);
@@ -159,6 +159,7 @@ ProtocolResult run_steps(const Scene& sc, System& sys, TimeSeries& ts, Backend& 
   hooks.save = [&](Archive& a) { io_run_state(a, sys, ts); };
   hooks.sample_every = sc.sample_interval();
   hooks.dt = sc.dt;
+  hooks.particle_steps = live;
   StepLoop loop(backend, std::move(hooks), sys.step);
   loop.run_until(sys, sc.steps);
   pres.steps_total = sc.steps;
@@ -193,7 +194,7 @@ TaskResult stopped_task(std::exception_ptr error, const TaskResult& partial, con
 // One run of a task: from its checkpoint when resume finds one, else from the start.
 // Throws CheckpointError (a checkpoint not written, or one that cannot be loaded).
 TaskResult run_task_once(const TaskInfo& task, const std::string& backend_name, int threads, const GuardLimits& guards,
-                         const TaskCheckpoints& ck, bool resume) {
+                         const TaskCheckpoints& ck, bool resume, std::atomic<std::uint64_t>* live) {
   const Scene& sc = task.scene;
   TaskResult r;
   r.threads = threads;
@@ -214,7 +215,7 @@ TaskResult run_task_once(const TaskInfo& task, const std::string& backend_name, 
     cp = task_checkpointer(task, ck, backend->name(), mark, clock,
                            resumed ? std::optional<std::uint64_t>(counter) : std::nullopt);
     RunGuard guard(guards, sc.sample_interval(), sc.steps);
-    const ProtocolResult pres = run_steps(sc, sys, ts, *backend, guard, cp.get(), resumed ? &bag : nullptr);
+    const ProtocolResult pres = run_steps(sc, sys, ts, *backend, guard, cp.get(), resumed ? &bag : nullptr, live);
     if (auto f = check_guards(sys, guards)) throw GuardStop(*f);
     fill_result(pres, r);
     r.steps = static_cast<std::int64_t>(sys.step);
@@ -234,14 +235,14 @@ TaskResult run_task_once(const TaskInfo& task, const std::string& backend_name, 
 }  // namespace
 
 TaskResult run_task(const TaskInfo& task, const std::string& backend_name, int threads, const GuardLimits& guards,
-                    const TaskCheckpoints& ck_in) {
+                    const TaskCheckpoints& ck_in, std::atomic<std::uint64_t>* live) {
   TaskCheckpoints ck = ck_in;
   bool resume = !ck.dir.empty();
   // Each retry turns off what failed, so this ends: writes after a write failure, the
   // resume after a checkpoint that passed its checks but could not be loaded.
   for (;;) {
     try {
-      return run_task_once(task, backend_name, threads, guards, ck, resume);
+      return run_task_once(task, backend_name, threads, guards, ck, resume, live);
     } catch (const CheckpointWriteError& e) {
       task_note(task, std::string(e.what()) +
                           "; the task goes on without writing checkpoints, from its last one if "
