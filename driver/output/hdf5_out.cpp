@@ -44,9 +44,7 @@ void write_contents(hid_t f, const Scene& scene, const System& s, const TimeSeri
   h5::put_attr(f, "engine", "jamdem " JAMDEM_VERSION);
   h5::put_attr(f, "engine_commit", engine_commit());
   h5::put_attr(f, "command_line", command_line());
-  h5::put_attr(f, "units",
-               "dimensionless: length d (the large diameter) = 1, normal stiffness k_n = 1, density rho = 1; "
-               "time sqrt(rho d^2 / k_n), force k_n d, pressure and moduli k_n, energy k_n d^2 (docs/model.md)");
+  h5::put_attr(f, "units", kUnitSystem);
   h5::put_attr(f, "summary", summary_json);
   h5::put_string(f, "scene", scene.resolved_toml());
   describe_dataset(f, "scene", "text", "the resolved scene as TOML, every default filled in");

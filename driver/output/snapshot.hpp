@@ -38,6 +38,11 @@ struct Snapshot {
   std::size_t n() const { return id.size(); }
 };
 
+// The unit system, as every output file's root states it (docs/model.md).
+inline constexpr const char* kUnitSystem =
+    "dimensionless: length d (the large diameter) = 1, normal stiffness k_n = 1, density rho = 1; time "
+    "sqrt(rho d^2 / k_n), force k_n d, pressure and moduli k_n, torque and energy k_n d^2 (docs/model.md)";
+
 class Archive;  // driver/output/checkpoint.hpp
 // A checkpoint's copy of a snapshot (every field).
 void io(Archive& a, Snapshot& snap);

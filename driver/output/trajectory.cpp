@@ -24,9 +24,6 @@ namespace jamdem {
 namespace {
 
 constexpr int kTrajectorySchema = 1;
-constexpr const char* kUnits =
-    "dimensionless: length d (the large diameter) = 1, normal stiffness k_n = 1, density rho = 1; time "
-    "sqrt(rho d^2 / k_n), force k_n d, torque and energy k_n d^2 (docs/model.md)";
 
 std::string errno_text() { return std::strerror(errno); }
 
@@ -243,7 +240,7 @@ class Trajectory::H5md {
       h5::put_attr(par, "engine", "jamdem " JAMDEM_VERSION);
       h5::put_attr(par, "engine_commit", engine_commit());
       h5::put_attr(par, "command_line", command_line());
-      h5::put_attr(par, "units", kUnits);
+      h5::put_attr(par, "units", kUnitSystem);
       h5::put_attr(par, "status", "running");
     } catch (const std::exception& e) {
       H5Fclose(f_);
@@ -580,13 +577,17 @@ bool Trajectory::takes(const char* reason) const {
 
 void Trajectory::frame(const System& s, const char* reason, std::uint64_t clock) {
   if (!h5md_ && !atoms_ && !contacts_) return;
-  const Snapshot snap = take_snapshot(s, rattler_min_contacts_);
+  frame(take_snapshot(s, rattler_min_contacts_), reason, clock, s.integ.dt);
+}
+
+void Trajectory::frame(const Snapshot& snap, const char* reason, std::uint64_t clock, double dt) {
+  if (!h5md_ && !atoms_ && !contacts_) return;
   if (frames_ > 0 && clock == last_clock_ && snap.hash == last_hash_) {
     if (h5md_) h5md_->add_reason(reason);
     return;
   }
   if (frames_ == 0) types_ = diameter_types(snap.diameter);
-  if (h5md_) h5md_->append(snap, types_, reason, clock, static_cast<double>(clock) * s.integ.dt);
+  if (h5md_) h5md_->append(snap, types_, reason, clock, static_cast<double>(clock) * dt);
   if (atoms_) atoms_->write(dump_atoms_frame(snap, clock, types_));
   if (contacts_) contacts_->write(dump_contacts_frame(snap, clock));
   ++frames_;

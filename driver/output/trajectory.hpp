@@ -70,6 +70,9 @@ class Trajectory {
   // of the same clock and state hash as the one before is not written again: its reason is
   // added to that one's ("every,measured").
   void frame(const System& s, const char* reason, std::uint64_t clock);
+  // The same from a snapshot already taken of the state (with the scene's rattler rule);
+  // dt converts the clock to the frame's time.
+  void frame(const Snapshot& snap, const char* reason, std::uint64_t clock, double dt);
   // The first frame of a fresh run (reason "start"): a System whose neighbour list was never
   // built is copied and given one, so the frame holds its contacts.
   void start(const System& s, std::uint64_t clock);

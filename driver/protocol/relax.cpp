@@ -291,9 +291,9 @@ Relaxed relax_measure(Context& ctx, System& s, const char* what, bool main) {
   out.m = measure(s, sc.measure);
   out.pressure = out.relax.unjammed ? 0.0 : ctx.judged(out.m);  // unjammed: no static stress
   out.hash = state_hash(s);
-  ctx.loop.snapshot(s, "measured");
   if (sc.packings != Scene::Packings::None)
     out.packing = std::make_shared<const Snapshot>(take_snapshot(s, sc.measure.rattler_min_contacts));
+  ctx.loop.snapshot(s, "measured", out.packing.get());  // one snapshot for the file and the frame
   const NetworkStiffness net = network_stiffness(s);
   const SceneStability st =
       analyse_stability(sc.law, distinct_diameters(s), sc.density, sc.integrator, sc.adams_order, &net, true);

@@ -57,8 +57,12 @@ void StepLoop::run_until(System& s, std::uint64_t last) {
   while (s.step < last) step(s, true);
 }
 
-void StepLoop::snapshot(const System& s, const char* reason) {
-  if (hooks_.trajectory && hooks_.trajectory->takes(reason)) hooks_.trajectory->frame(s, reason, steps_run_);
+void StepLoop::snapshot(const System& s, const char* reason, const Snapshot* made) {
+  if (!hooks_.trajectory || !hooks_.trajectory->takes(reason)) return;
+  if (made)
+    hooks_.trajectory->frame(*made, reason, steps_run_, s.integ.dt);
+  else
+    hooks_.trajectory->frame(s, reason, steps_run_);
 }
 
 void StepLoop::sample(System& s) {

@@ -35,6 +35,7 @@ class Archive;
 class Checkpointer;
 class RunGuard;
 class Trajectory;  // driver/output/trajectory.hpp
+struct Snapshot;   // driver/output/snapshot.hpp
 
 // The run began and cannot go on (non-finite state, phi_max passed): exit status 3.
 class RunFailure : public Error {
@@ -93,7 +94,8 @@ class StepLoop {
   // growing steps); the state's own step goes beside it. A frame of the same clock and state
   // as the one before it only adds its reason to that one. Reads s only: the run's bits are
   // the same with and without frames.
-  void snapshot(const System& s, const char* reason);
+  // made: a snapshot of s already taken (a measured packing's), used instead of a new one.
+  void snapshot(const System& s, const char* reason, const Snapshot* made = nullptr);
   Trajectory* trajectory() const { return hooks_.trajectory; }
 
   // The checkpoint written now (a run's end), unless the last one is at this counter.
