@@ -42,6 +42,7 @@ add_library(jamdem_driver
   protocol/protocol_h5.cpp
   protocol/relaxed_quantities.cpp
   protocol/result_io.cpp
+  protocol/stages.cpp
   sweep/sweep.cpp
   sweep/sweep_bytes.cpp
   sweep/sweep_h5.cpp
@@ -94,3 +95,6 @@ configure_file(output/plot_packing.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_p
 configure_file(studies/figures.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_figures.py COPYONLY)
 configure_file(studies/jamdem_files.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_files.py COPYONLY)
 configure_file(studies/jamdem_style.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/jamdem_style.py COPYONLY)
+
+# `import jamdem` (docs/python.md): the Python module, when pybind11 is there.
+add_subdirectory(python)

@@ -71,30 +71,45 @@ void fit_moduli(const Scene::Biaxial& bx, ProtocolResult& res) {
   res.E = mod.E;
 }
 
+// Increment bs.k of the test: the top and bottom walls moved to its height (unless a resumed
+// run had moved them before its checkpoint), the relaxation and the measurement; the row goes
+// into the results.
+void increment(Context& ctx, System& s) {
+  const Scene::Biaxial& bx = ctx.sc.biaxial;
+  BiaxialState& bs = ctx.st.biaxial;
+  if (!bs.jumped) {
+    const double h = bs.h0 * (1.0 - bx.strain * bs.k / bx.increments);
+    affine_jump(s, 1.0, h / s.box.height());
+    bs.jumped = true;
+  }
+  BiaxialPoint bp{1.0 - s.box.height() / bs.h0, 0, 0, 0, 0, relax_measure(ctx, s, "biaxial", true)};
+  bs.jumped = false;
+  stress(bx, bp.r.m, bp.sigma_xx, bp.sigma_yy);
+  interior_strain(bs, s, bp.eps_xx_interior, bp.eps_yy_interior);
+  if (ctx.progress)
+    std::fprintf(stderr,
+                 "jamdem: biaxial %d/%d: eps_yy %.4g (interior %.4g, eps_xx %.3g), sigma_xx %.4e, sigma_yy %.4e%s\n",
+                 bs.k, bx.increments, bp.eps_yy, bp.eps_yy_interior, bp.eps_xx_interior, bp.sigma_xx, bp.sigma_yy,
+                 bp.r.relax.reached ? "" : " [relaxation guard hit]");
+  ctx.res().biaxial.push_back(bp);
+  ++bs.k;
+}
+
 }  // namespace
 
 void biaxial(Context& ctx, System& s) {
-  const Scene::Biaxial& bx = ctx.sc.biaxial;
   BiaxialState& bs = ctx.st.biaxial;
   if (!bs.started) begin(ctx, s);
-  for (; bs.k <= bx.increments; ++bs.k) {
-    if (!bs.jumped) {
-      const double h = bs.h0 * (1.0 - bx.strain * bs.k / bx.increments);
-      affine_jump(s, 1.0, h / s.box.height());
-      bs.jumped = true;
-    }
-    BiaxialPoint bp{1.0 - s.box.height() / bs.h0, 0, 0, 0, 0, relax_measure(ctx, s, "biaxial", true)};
-    bs.jumped = false;
-    stress(bx, bp.r.m, bp.sigma_xx, bp.sigma_yy);
-    interior_strain(bs, s, bp.eps_xx_interior, bp.eps_yy_interior);
-    if (ctx.progress)
-      std::fprintf(stderr,
-                   "jamdem: biaxial %d/%d: eps_yy %.4g (interior %.4g, eps_xx %.3g), sigma_xx %.4e, sigma_yy %.4e%s\n",
-                   bs.k, bx.increments, bp.eps_yy, bp.eps_yy_interior, bp.eps_xx_interior, bp.sigma_xx, bp.sigma_yy,
-                   bp.r.relax.reached ? "" : " [relaxation guard hit]");
-    ctx.res().biaxial.push_back(bp);
-  }
-  fit_moduli(bx, ctx.res());
+  while (bs.k <= ctx.sc.biaxial.increments) increment(ctx, s);
+  fit_moduli(ctx.sc.biaxial, ctx.res());
+}
+
+const BiaxialPoint& biaxial_increment(Context& ctx, System& s) {
+  BiaxialState& bs = ctx.st.biaxial;
+  if (!bs.started) begin(ctx, s);
+  increment(ctx, s);
+  fit_moduli(ctx.sc.biaxial, ctx.res());
+  return ctx.res().biaxial.back();
 }
 
 }  // namespace jamdem

@@ -12,11 +12,9 @@ double Context::measure_phi(const System& s) const {
   return interior_phi(s, interior_window(s.box, sc.measure.window * s.max_diameter));
 }
 
-namespace {
-
 // Steps to jump k (once the step count since the start reaches round(k delta_tau / dt)),
 // makes it, and records the packing fraction and the dynamic wall pressure after it.
-void jump(Context& ctx, System& s, double phi_goal) {
+void compaction_jump(Context& ctx, System& s, double phi_goal) {
   CompactState& cs = ctx.st.compact;
   const Scene::Protocol& pr = ctx.pr;
   const std::uint64_t k = cs.k;
@@ -44,8 +42,6 @@ void jump(Context& ctx, System& s, double phi_goal) {
   cs.p_dyn = o.pressure_wall;
 }
 
-}  // namespace
-
 // Steps, and every delta_tau a jump that shrinks both box sides by the factor
 // (W - delta_w) / W; after each jump `after` decides whether to go on. A compaction whose
 // state is active goes on from it: at its next jump, or (in_after) deciding after one.
@@ -54,7 +50,7 @@ void compact(Context& ctx, System& s, double phi_goal, const AfterJump& after) {
   if (!cs.active) cs = CompactState{true, false, s.step, 1, ctx.measure_phi(s), 0, 0};
   for (;; ++cs.k) {
     if (!cs.in_after) {
-      jump(ctx, s, phi_goal);
+      compaction_jump(ctx, s, phi_goal);
       cs.in_after = true;
     }
     const bool go_on = after(s, cs.k, cs.phi, cs.p_dyn);

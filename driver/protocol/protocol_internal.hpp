@@ -56,9 +56,17 @@ Relaxed relax_measure(Context& ctx, System& s, const char* what, bool main);
 // to go on (it may relax forks, whose steps the checkpoint takes inside it).
 using AfterJump = std::function<bool(System&, std::uint64_t, double, double)>;
 void compact(Context& ctx, System& s, double phi_goal, const AfterJump& after);
+// Jump ctx.st.compact.k of an active compaction: steps until the step count since its start
+// reaches round(k delta_tau / dt), shrinks both sides by (W - delta_w) / W, and records phi
+// and the dynamic wall pressure (ctx.st.compact, /compaction on the main path). phi_goal
+// only words the progress report.
+void compaction_jump(Context& ctx, System& s, double phi_goal);
 void compact_to_phi(Context& ctx, System& s);
 void compact_to_pressure(Context& ctx, System& s);  // pressure_search.cpp
 void pressure_curve(Context& ctx, System& s);       // curve.cpp
 void biaxial(Context& ctx, System& s);              // biaxial.cpp
+// The next increment of the biaxial test (the first call begins the test from the relaxed
+// packing in the results), with E and nu fitted over the rows so far; returns its row.
+const BiaxialPoint& biaxial_increment(Context& ctx, System& s);
 
 }  // namespace jamdem
