@@ -72,3 +72,14 @@ add_test(NAME corruption_fuzz COMMAND corruption_fuzz --cases 300 --seed 1)
 add_test(NAME corruption_fuzz_long COMMAND corruption_fuzz --cases 4000 --seed 2)
 set_tests_properties(corruption_fuzz PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 set_tests_properties(corruption_fuzz_long PROPERTIES LABELS long TIMEOUT 3600 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+
+# `import jamdem` (driver/python, docs/python.md): pytest under /usr/bin/python3 with the
+# module the build made, and docs/python.md's examples run as written.
+if(TARGET _jamdem)
+  foreach(pyfile test_jamdem test_python_docs)
+    add_test(NAME Python.${pyfile}
+             COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/${pyfile}.py)
+    set_tests_properties(Python.${pyfile} PROPERTIES TIMEOUT 900
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;JAMDEM_BIN=$<TARGET_FILE:jamdem>;JAMDEM_DOCS=${PROJECT_SOURCE_DIR}/docs;OMP_WAIT_POLICY=PASSIVE")
+  endforeach()
+endif()
