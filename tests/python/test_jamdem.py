@@ -47,8 +47,9 @@ def test_version_and_commit_are_the_binarys():
 def test_scene_errors_carry_key_and_reason():
     with pytest.raises(jamdem.SceneError) as e:
         jamdem.scene({"contact": {"mu": -1.0}})
-    assert e.value.key == "contact.mu"
+    assert e.value.key == "contact.mu" and e.value.where == "<dict>"
     assert "out of range" in e.value.reason and "[0, inf)" in e.value.reason
+    assert str(e.value) == "<dict>: key 'contact.mu': " + e.value.reason
     assert isinstance(e.value, ValueError)
     with pytest.raises(jamdem.SceneError) as e:
         jamdem.scene({"run": {"dtt": 0.01}})

@@ -62,7 +62,15 @@ def scene_from_dict(d, set=(), base_dir="."):
     keys and checks of a scene file, errors as SceneError naming the key."""
     if not isinstance(d, dict):
         raise TypeError("scene_from_dict takes a dict of sections")
-    return Scene.from_toml(_dict_to_toml(d), list(set), "<dict>", base_dir)
+    try:
+        return Scene.from_toml(_dict_to_toml(d), list(set), "<dict>", base_dir)
+    except SceneError as e:
+        if not e.where.startswith("<dict>:"):
+            raise  # an override's or a particle file's error names its own place
+        # the line is one of the TOML text made from the dict: the key names the place
+        err = SceneError(f"<dict>: key '{e.key}': {e.reason}" if e.key else str(e).replace(e.where, "<dict>", 1))
+        err.where, err.key, err.reason = "<dict>", e.key, e.reason
+        raise err from None
 
 
 def scene(source=None, set=()):
