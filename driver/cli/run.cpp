@@ -127,6 +127,10 @@ struct Start {
 void resume_start(const RunOptions& opt, const std::vector<std::string>& overrides, Start& st) {
   std::string used;
   st.resumed = read_checkpoint(opt.resume, &used);
+  if (st.resumed.entries.count(std::string(kPythonStagesGroup) + "/stage"))
+    throw CheckpointError(used +
+                          ": written by the Python module (jamdem.Simulation.checkpoint): continue it with "
+                          "jamdem.Simulation.resume (docs/python.md)");
   st.header = checkpoint_header(st.resumed);
   const CheckpointHeader& h = st.header;
   Scene& scene = st.scene;

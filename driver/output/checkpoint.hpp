@@ -30,6 +30,10 @@ struct Scene;       // driver/scene/scene.hpp
 
 inline constexpr int kCheckpointSchema = 5;  // layout version of checkpoint files
 inline constexpr const char* kCheckpointFormat = "jamdem checkpoint";
+// The group of a checkpoint written by the Python module (jamdem.Simulation.checkpoint,
+// docs/python.md) that holds the state of its phases; `jamdem run --resume` refuses such a
+// checkpoint, which only Simulation.resume continues.
+inline constexpr const char* kPythonStagesGroup = "python_stages";
 
 // A checkpoint that cannot be read or used: the message says which file and why.
 class CheckpointError : public Error {

@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstring>
@@ -57,24 +58,31 @@ void raise_scene_error(const std::string& what) {
   PyErr_SetObject(g_scene_error.ptr(), err.ptr());
 }
 
-// A long call: the GIL released, and SIGINT asks the step loop to stop at its next step
-// (driver/run/stop.hpp) instead of waiting for the call to end; Interrupted becomes
-// KeyboardInterrupt. The Python handlers are put back afterwards.
+// A long call on one simulation: the GIL released, and SIGINT asks the step loop to stop at
+// its next step (driver/run/stop.hpp) instead of waiting for the call to end; Interrupted
+// becomes KeyboardInterrupt. The Python handlers are put back afterwards. A simulation runs
+// one call at a time: another thread's call on it meanwhile is refused.
 template <class F>
-auto long_call(F&& f) {
+auto long_call(std::atomic<bool>& busy, F&& f) {
+  if (busy.exchange(true))
+    throw std::runtime_error(
+        "this simulation is running a call in another thread; use one thread per simulation "
+        "(sim.copy() gives another)");
   struct sigaction old_int {
   }, old_term{};
   sigaction(SIGINT, nullptr, &old_int);
   sigaction(SIGTERM, nullptr, &old_term);
   install_stop_handlers();
   struct Restore {
+    std::atomic<bool>& busy;
     struct sigaction a, b;
     ~Restore() {
       sigaction(SIGINT, &a, nullptr);
       sigaction(SIGTERM, &b, nullptr);
       request_stop(0);
+      busy = false;
     }
-  } restore{old_int, old_term};
+  } restore{busy, old_int, old_term};
   py::gil_scoped_release nogil;
   return f();
 }
@@ -160,7 +168,8 @@ struct Simulation {
   int threads = 1;
   std::unique_ptr<Backend> backend;
   std::unique_ptr<Stages> stages;
-  std::uint64_t generation = 0;  // grows at every call that steps or rebuilds (views go stale)
+  std::atomic<std::uint64_t> generation{0};  // grows at every call that steps or rebuilds (views go stale)
+  std::atomic<bool> busy{false};             // a long call is running (long_call)
 
   Simulation(Scene sc, const std::string& b, int t, std::size_t parallel_min, bool build = true)
       : scene(std::move(sc)), backend_name(b), threads(t) {
@@ -184,6 +193,11 @@ struct Simulation {
   }
 };
 
+// Refuses to look at or change a simulation while another thread's long call steps it.
+void check_idle(const Simulation& s) {
+  if (s.busy) throw std::runtime_error("this simulation is running a call in another thread");
+}
+
 // Views of the engine's arrays in storage order (slot k; p.id[k] is its particle), valid
 // until the next call that steps the simulation: the engine exchanges its buffers then.
 py::array view_of(Simulation& sim, AlignedVector<double>& a, bool writable, py::handle owner) {
@@ -195,6 +209,7 @@ py::array view_of(Simulation& sim, AlignedVector<double>& a, bool writable, py::
 
 py::dict views(py::object self) {
   Simulation& sim = self.cast<Simulation&>();
+  check_idle(sim);
   Particles& p = sim.sys.p;
   py::dict d;
   d["x"] = view_of(sim, p.x, true, self);
@@ -211,11 +226,12 @@ py::dict views(py::object self) {
                                 p.id.data(), self);
   id.attr("flags").attr("writeable") = false;
   d["id"] = id;
-  d["generation"] = sim.generation;
+  d["generation"] = sim.generation.load();
   return d;
 }
 
 py::dict state_copy(Simulation& sim) {
+  check_idle(sim);
   const Snapshot s = take_snapshot(sim.sys, sim.scene.measure.rattler_min_contacts);
   py::dict d;
   d["id"] = copy_of(s.id);
@@ -267,6 +283,7 @@ py::dict series_dict(const TimeSeries& ts) {
 }
 
 py::dict observe_dict(Simulation& sim) {
+  check_idle(sim);
   const Observables o = sim.backend->observe(sim.sys);
   py::dict d;
   d["kinetic_energy"] = o.kinetic_energy;
@@ -329,10 +346,11 @@ std::string run_whole(Simulation& sim, const std::string& out, bool progress) {
 // Checkpoints of a simulation: the run's state (system, time series) and the phases' state,
 // in the checkpoint format of docs/checkpoint.md (kind "run"; resumed from Python).
 void save_checkpoint(Simulation& sim, const std::string& path) {
+  check_idle(sim);
   Checkpointer cp(CheckpointOptions{path, 0, 0}, sim.scene.resolved_toml(), sim.backend->name());
   cp.save(sim.stages->steps_run(), [&](Archive& a) {
     io_run_state(a, sim.sys, sim.ts);
-    a.push("python_stages");
+    a.push(kPythonStagesGroup);
     sim.stages->io(a);
     a.pop();
   });
@@ -348,7 +366,7 @@ std::unique_ptr<Simulation> load_checkpoint(const std::string& path, const std::
   io_run_state(a, sim->sys, sim->ts);
   sim->stages = std::make_unique<Stages>(sim->scene, *sim->backend, &sim->ts, h.counter);
   if (bag.entries.count("python_stages/stage")) {
-    a.push("python_stages");
+    a.push(kPythonStagesGroup);
     sim->stages->io(a);
     a.pop();
   }
@@ -357,6 +375,7 @@ std::unique_ptr<Simulation> load_checkpoint(const std::string& path, const std::
 
 std::unique_ptr<Simulation> copy_sim(const Simulation& o, const std::string& backend, int threads,
                                      std::size_t parallel_min) {
+  check_idle(o);
   auto sim = std::make_unique<Simulation>(o.scene, backend.empty() ? o.backend_name : backend,
                                           threads > 0 ? threads : o.threads, parallel_min, false);
   sim->sys = o.sys;
@@ -448,33 +467,43 @@ PYBIND11_MODULE(_jamdem, m) {
       .def(
           "step",
           [](Simulation& s, std::uint64_t n) {
-            s.before_steps();
-            long_call([&] { s.stages->steps(s.sys, n); });
+            long_call(s.busy, [&] {
+              s.before_steps();
+              s.stages->steps(s.sys, n);
+            });
           },
           py::arg("n") = 1)
       .def("jump",
            [](Simulation& s) {
-             s.before_steps();
-             return sample_dict(long_call([&] { return s.stages->jump(s.sys); }));
+             return sample_dict(long_call(s.busy, [&] {
+               s.before_steps();
+               return s.stages->jump(s.sys);
+             }));
            })
       .def("relax",
            [](Simulation& s) {
-             s.before_steps();
-             return record(long_call([&] { return s.stages->relax(s.sys); }));
+             return record(long_call(s.busy, [&] {
+               s.before_steps();
+               return s.stages->relax(s.sys);
+             }));
            })
       .def("biaxial_increment",
            [](Simulation& s) {
-             s.before_steps();
-             return biaxial_dict(long_call([&] { return s.stages->biaxial_increment(s.sys); }));
+             return biaxial_dict(long_call(s.busy, [&] {
+               s.before_steps();
+               return s.stages->biaxial_increment(s.sys);
+             }));
            })
       .def("deform",
            [](Simulation& s, double sx, double sy) {
+             check_idle(s);
              if (!(sx > 0) || !(sy > 0)) throw py::value_error("deform: the factors must be positive");
              ++s.generation;
              affine_jump(s.sys, sx, sy);
            })
       .def("measure",
            [](Simulation& s) {
+             check_idle(s);
              Relaxed r;
              r.m = measure(s.sys, s.scene.measure);
              r.hash = state_hash(s.sys);
@@ -484,11 +513,15 @@ PYBIND11_MODULE(_jamdem, m) {
       .def(
           "run",
           [](Simulation& s, const std::string& out, bool progress) {
-            const std::string json = long_call([&] { return run_whole(s, out, progress); });
+            const std::string json = long_call(s.busy, [&] { return run_whole(s, out, progress); });
             return json;
           },
           py::arg("out") = "", py::arg("progress") = false)
-      .def("restart_integrator", [](Simulation& s) { s.sys.integ.restart(); })
+      .def("restart_integrator",
+           [](Simulation& s) {
+             check_idle(s);
+             s.sys.integ.restart();
+           })
       .def(
           "copy",
           [](const Simulation& s, const std::string& backend, int threads, std::size_t parallel_min) {
@@ -500,16 +533,24 @@ PYBIND11_MODULE(_jamdem, m) {
                   py::arg("parallel_min") = BackendOptions{}.parallel_min)
       .def("views", &views)
       .def("state", &state_copy)
-      .def("contacts", [](Simulation& s) { return network_dict(contact_network(s.sys)); })
+      .def("contacts",
+           [](Simulation& s) {
+             check_idle(s);
+             return network_dict(contact_network(s.sys));
+           })
       .def("results", &results_dict)
       .def("time_series", [](const Simulation& s) { return series_dict(s.ts); })
-      .def_property_readonly("state_hash", [](const Simulation& s) { return hash_hex(state_hash(s.sys)); })
+      .def_property_readonly("state_hash",
+                             [](const Simulation& s) {
+                               check_idle(s);
+                               return hash_hex(state_hash(s.sys));
+                             })
       .def_property_readonly("scene", [](const Simulation& s) { return s.scene; })
       .def_property_readonly("n", [](const Simulation& s) { return s.sys.p.n; })
       .def_property_readonly("step_count", [](const Simulation& s) { return s.sys.step; })
       .def_property_readonly("time", [](const Simulation& s) { return s.sys.time(); })
       .def_property_readonly("steps_run", [](const Simulation& s) { return s.stages->steps_run(); })
-      .def_property_readonly("generation", [](const Simulation& s) { return s.generation; })
+      .def_property_readonly("generation", [](const Simulation& s) { return s.generation.load(); })
       .def_property_readonly("backend", [](const Simulation& s) { return s.backend->name(); })
       .def_property_readonly("threads", [](const Simulation& s) { return s.backend->threads(); })
       .def_property_readonly("box", [](const Simulation& s) {

@@ -210,6 +210,24 @@ def test_checkpoint_and_resume_continue_with_the_same_bits(tmp_path):
     assert back.results()["compaction"] == sim.results()["compaction"]
     with pytest.raises(jamdem.CheckpointError):
         jamdem.Simulation.resume(tmp_path / "missing.ckpt")
+    out = subprocess.run([JAMDEM, "run", "--resume", str(path)], capture_output=True, text=True)
+    assert out.returncode == 2 and "jamdem.Simulation.resume" in out.stderr
+
+
+def test_one_simulation_runs_one_call_at_a_time():
+    sim = jamdem.Simulation(SMALL)
+    errors = []
+    worker = threading.Thread(target=lambda: sim.step(600000))  # seconds of work
+    worker.start()
+    time.sleep(0.3)
+    for call in (lambda: sim.step(1), sim.state, sim.views, lambda: sim.state_hash):
+        try:
+            call()
+        except RuntimeError as e:
+            errors.append(str(e))
+    worker.join()
+    assert len(errors) == 4 and all("another thread" in e for e in errors)
+    assert sim.step_count == 600000
 
 
 def test_ctrl_c_stops_a_long_call_with_keyboard_interrupt():
