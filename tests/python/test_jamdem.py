@@ -217,7 +217,7 @@ def test_checkpoint_and_resume_continue_with_the_same_bits(tmp_path):
 def test_one_simulation_runs_one_call_at_a_time():
     sim = jamdem.Simulation(SMALL)
     errors = []
-    worker = threading.Thread(target=lambda: sim.step(600000))  # seconds of work
+    worker = threading.Thread(target=lambda: sim.step(3000000))  # seconds of work
     worker.start()
     time.sleep(0.3)
     for call in (lambda: sim.step(1), sim.state, sim.views, lambda: sim.state_hash):
@@ -227,7 +227,7 @@ def test_one_simulation_runs_one_call_at_a_time():
             errors.append(str(e))
     worker.join()
     assert len(errors) == 4 and all("another thread" in e for e in errors)
-    assert sim.step_count == 600000
+    assert sim.step_count == 3000000
 
 
 def test_ctrl_c_stops_a_long_call_with_keyboard_interrupt():
