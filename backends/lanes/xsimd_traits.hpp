@@ -172,6 +172,77 @@ struct Traits<xsimd::batch<double, A>> {
       return gather(base, i);
     }
   }
+  // Force records (fx, fy, tq, pad), one __m256d each (lane_kernels_impl.hpp, Traits<double>
+  // for the meaning): W pairs' terms for their first members, (fx, fy, ti, 0), to ri and
+  // for their second, (-fx, -fy, tj, 0), to rj, record after record (a transposition);
+  // the negation flips the sign bit only.
+  [[gnu::always_inline]] static void store_records(const B& fx, const B& fy, const B& ti, const B& tj, double* ri,
+                                                   double* rj) {
+    if constexpr (W == 8) {
+      const __m512d a = static_cast<__m512d>(fx), b = static_cast<__m512d>(fy);
+      const __m512d sign = _mm512_set1_pd(-0.0);
+      records8(a, b, static_cast<__m512d>(ti), ri);
+      records8(_mm512_xor_pd(a, sign), _mm512_xor_pd(b, sign), static_cast<__m512d>(tj), rj);
+    } else {
+      static_assert(W == 4);
+      const __m256d a = static_cast<__m256d>(fx), b = static_cast<__m256d>(fy);
+      const __m256d sign = _mm256_set1_pd(-0.0);
+      records4(a, b, static_cast<__m256d>(ti), ri);
+      records4(_mm256_xor_pd(a, sign), _mm256_xor_pd(b, sign), static_cast<__m256d>(tj), rj);
+    }
+  }
+  // (a_l, b_l, c_l, 0) for l = 0..7 to dst[0..32).
+  [[gnu::always_inline]] static void records8(__m512d a, __m512d b, __m512d c, double* dst) {
+    const __m512d z = _mm512_setzero_pd();
+    const __m512i lo = _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0), hi = _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4);
+    const __m512d ab0 = _mm512_permutex2var_pd(a, lo, b), ab1 = _mm512_permutex2var_pd(a, hi, b);  // a0 b0 a1 b1 ...
+    const __m512d c0 = _mm512_permutex2var_pd(c, lo, z), c1 = _mm512_permutex2var_pd(c, hi, z);    // c0 0 c1 0 ...
+    const __m512i r0 = _mm512_set_epi64(11, 10, 3, 2, 9, 8, 1, 0), r1 = _mm512_set_epi64(15, 14, 7, 6, 13, 12, 5, 4);
+    _mm512_storeu_pd(dst, _mm512_permutex2var_pd(ab0, r0, c0));
+    _mm512_storeu_pd(dst + 8, _mm512_permutex2var_pd(ab0, r1, c0));
+    _mm512_storeu_pd(dst + 16, _mm512_permutex2var_pd(ab1, r0, c1));
+    _mm512_storeu_pd(dst + 24, _mm512_permutex2var_pd(ab1, r1, c1));
+  }
+  // (a_l, b_l, c_l, 0) for l = 0..3 to dst[0..16).
+  [[gnu::always_inline]] static void records4(__m256d a, __m256d b, __m256d c, double* dst) {
+    const __m256d z = _mm256_setzero_pd();
+    const __m256d t0 = _mm256_unpacklo_pd(a, b), t1 = _mm256_unpackhi_pd(a, b);  // a0 b0 a2 b2, a1 b1 a3 b3
+    const __m256d t2 = _mm256_unpacklo_pd(c, z), t3 = _mm256_unpackhi_pd(c, z);  // c0 0 c2 0, c1 0 c3 0
+    _mm256_storeu_pd(dst, _mm256_permute2f128_pd(t0, t2, 0x20));
+    _mm256_storeu_pd(dst + 4, _mm256_permute2f128_pd(t1, t3, 0x20));
+    _mm256_storeu_pd(dst + 8, _mm256_permute2f128_pd(t0, t2, 0x31));
+    _mm256_storeu_pd(dst + 12, _mm256_permute2f128_pd(t1, t3, 0x31));
+  }
+  using Rec = __m256d;
+  [[gnu::always_inline]] static Rec rload(const double* p) { return _mm256_loadu_pd(p); }
+  [[gnu::always_inline]] static Rec radd(const Rec& a, const Rec& b) { return _mm256_add_pd(a, b); }
+  [[gnu::always_inline]] static void rstore(double* p, const Rec& r) { _mm256_storeu_pd(p, r); }
+  // W slots from record i on: the records' fields to fx, fy, tq; the records zeroed.
+  [[gnu::always_inline]] static void unpack_records(double* f4, std::size_t i, double* fx, double* fy, double* tq) {
+    double* r = f4 + 4 * i;
+    if constexpr (W == 8) {
+      const __m512d l0 = _mm512_loadu_pd(r), l1 = _mm512_loadu_pd(r + 8);
+      const __m512d l2 = _mm512_loadu_pd(r + 16), l3 = _mm512_loadu_pd(r + 24);
+      const __m512i xy = _mm512_set_epi64(13, 9, 5, 1, 12, 8, 4, 0), tp = _mm512_set_epi64(15, 11, 7, 3, 14, 10, 6, 2);
+      const __m512d xy01 = _mm512_permutex2var_pd(l0, xy, l1), xy23 = _mm512_permutex2var_pd(l2, xy, l3);
+      const __m512d t01 = _mm512_permutex2var_pd(l0, tp, l1), t23 = _mm512_permutex2var_pd(l2, tp, l3);
+      _mm512_storeu_pd(fx + i, _mm512_shuffle_f64x2(xy01, xy23, _MM_SHUFFLE(1, 0, 1, 0)));
+      _mm512_storeu_pd(fy + i, _mm512_shuffle_f64x2(xy01, xy23, _MM_SHUFFLE(3, 2, 3, 2)));
+      _mm512_storeu_pd(tq + i, _mm512_shuffle_f64x2(t01, t23, _MM_SHUFFLE(1, 0, 1, 0)));
+      const __m512d z = _mm512_setzero_pd();
+      _mm512_storeu_pd(r, z), _mm512_storeu_pd(r + 8, z), _mm512_storeu_pd(r + 16, z), _mm512_storeu_pd(r + 24, z);
+    } else {
+      const __m256d l0 = _mm256_loadu_pd(r), l1 = _mm256_loadu_pd(r + 4);
+      const __m256d l2 = _mm256_loadu_pd(r + 8), l3 = _mm256_loadu_pd(r + 12);
+      const __m256d t0 = _mm256_unpacklo_pd(l0, l1), t1 = _mm256_unpackhi_pd(l0, l1);  // x0 x1 t0 t1, y0 y1 p p
+      const __m256d t2 = _mm256_unpacklo_pd(l2, l3), t3 = _mm256_unpackhi_pd(l2, l3);
+      _mm256_storeu_pd(fx + i, _mm256_permute2f128_pd(t0, t2, 0x20));
+      _mm256_storeu_pd(fy + i, _mm256_permute2f128_pd(t1, t3, 0x20));
+      _mm256_storeu_pd(tq + i, _mm256_permute2f128_pd(t0, t2, 0x31));
+      const __m256d z = _mm256_setzero_pd();
+      _mm256_storeu_pd(r, z), _mm256_storeu_pd(r + 4, z), _mm256_storeu_pd(r + 8, z), _mm256_storeu_pd(r + 12, z);
+    }
+  }
   // Lane l of the mask as bit l.
   [[gnu::always_inline]] static unsigned bits(const Mask& m) {
     if constexpr (W == 8)
