@@ -236,24 +236,21 @@ class ParallelBackend final : public Backend {
     return cap;
   }
 
-  // The pair kernel adds into per-slot records (fx, fy, tq, 0) (StepView::f4), which
-  // start at zero and are zero again after unpack_forces has moved them to fx, fy, tq.
-  double* force_records(const System& s) {
-    const std::size_t need = 4 * padded_size(s.p.n);
-    if (f4_.size() != need) f4_.assign(need, 0.0);
-    return f4_.data();
-  }
-
   void forces(System& s, bool advance) override {
-    StepView v = make_view(s);
-    v.f4 = force_records(s);
+    const StepView v = make_view(s);
     Particles& p = s.p;
-    const std::size_t slots = padded_size(p.n);
     if (!parallel(v.npairs)) {  // one thread (or a short list): the whole list in order
+      std::fill(p.fx.begin(), p.fx.begin() + p.n, 0.0);
+      std::fill(p.fy.begin(), p.fy.begin() + p.n, 0.0);
+      std::fill(p.tq.begin(), p.tq.begin() + p.n, 0.0);
       k_.pair_forces(v, advance, 0, v.npairs, nullptr, nullptr);
-      k_.unpack_forces(v, 0, slots);
     } else {
       prepare_shares(s);
+      for_blocks(p.n, [&](std::size_t b, std::size_t e) {
+        std::fill(p.fx.begin() + b, p.fx.begin() + e, 0.0);
+        std::fill(p.fy.begin() + b, p.fy.begin() + e, 0.0);
+        std::fill(p.tq.begin() + b, p.tq.begin() + e, 0.0);
+      });
       const int T = nt_;
 #pragma omp parallel for schedule(static, 1) num_threads(nt_)
       for (int t = 0; t < T; ++t) {
@@ -267,13 +264,12 @@ class ParallelBackend final : public Backend {
       for (const Side& sd : side_) {  // replay in share order: list order per slot
         const std::size_t cap = sd.slot.size();
         for (std::size_t e = 0; e < sd.used; ++e) {
-          double* r = v.f4 + 4 * std::size_t{sd.slot[e]};
-          r[0] += sd.f[e];
-          r[1] += sd.f[cap + e];
-          r[2] += sd.f[2 * cap + e];
+          const std::uint32_t a = sd.slot[e];
+          p.fx[a] += sd.f[e];
+          p.fy[a] += sd.f[cap + e];
+          p.tq[a] += sd.f[2 * cap + e];
         }
       }
-      for_blocks(slots, [&](std::size_t b, std::size_t e) { k_.unpack_forces(v, b, e); });
     }
     for_blocks(p.n, [&](std::size_t b, std::size_t e) { k_.walls(v, advance, b, e); });
   }
@@ -328,7 +324,6 @@ class ParallelBackend final : public Backend {
   std::vector<std::uint16_t> share_first_, share_last_;
   std::vector<std::uint8_t> boundary_;
   std::vector<Side> side_;
-  AlignedVector<double> f4_;  // force records, see force_records
   std::vector<AlignedVector<double>> scratch_;
   AlignedVector<std::uint32_t> id_scratch_;
   std::vector<std::uint8_t> flag_scratch_;

@@ -35,10 +35,6 @@ struct StepView {
   double* y0[6];
   double* pred[6];  // the next step's prediction (adams_correct_predict)
   double* hist[6][kMaxAdamsOrder];
-  // The pair kernel's accumulator (backends/lanes): per slot the record (fx, fy, tq, 0), 4
-  // doubles, 32-byte aligned, for the padded slots; all zero between force evaluations.
-  // Set by the vector backends, not by make_view.
-  double* f4 = nullptr;
 };
 
 // The arrays each integrated quantity (kernels/integrators.hpp) uses: its own (value) and

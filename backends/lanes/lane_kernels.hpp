@@ -13,15 +13,11 @@ namespace jamdem {
 struct LaneKernels {
   const char* isa;  // "scalar", "avx2", "avx512"
   int lanes;
-  // Pairs [k0, k1): adds the touching pairs to the force records v.f4 (fx, fy, tq, 0 per
-  // slot) in list order (+F to i, -F to j); with advance, u^t and contact flags. Slots
-  // with boundary[slot] != 0 are not written but recorded in side (boundary may be null:
-  // every slot written).
+  // Pairs [k0, k1): adds the touching pairs to fx, fy, tq in list order (+F to i, -F to
+  // j); with advance, u^t and contact flags. Slots with boundary[slot] != 0 are not written
+  // but recorded in side (boundary may be null: every slot written).
   void (*pair_forces)(const StepView&, bool advance, std::size_t k0, std::size_t k1, const std::uint8_t* boundary,
                       SideBuffer* side);
-  // Slots [i0, i1) (i0 a multiple of 8, i1 too or the padded size): the records to fx, fy,
-  // tq, overwriting them, and the records zeroed.
-  void (*unpack_forces)(const StepView&, std::size_t i0, std::size_t i1);
   // Slots [i0, i1): adds the four walls (in order) to fx, fy, tq; with advance, wall history.
   void (*walls)(const StepView&, bool advance, std::size_t i0, std::size_t i1);
   // Slots [i0, i1): max |r - r_ref|^2, NaN if any is NaN.

@@ -43,24 +43,6 @@ struct Traits<double> : Lanes<double> {
   };
   static Window2 window2(Index, std::size_t) { return Window2{false}; }
   static double load_window2(const double* base, const Window2&, Index i) { return base[i]; }
-  // Force records (fx, fy, tq, pad) of 4 doubles, as the pair kernel accumulates them
-  // (Impl::pair_forces_t): the contact's terms for its first member, (fx, fy, ti, 0), to
-  // ri and for its second, (-fx, -fy, tj, 0), to rj; one record added lane by lane.
-  static void store_records(double fx, double fy, double ti, double tj, double* ri, double* rj) {
-    ri[0] = fx, ri[1] = fy, ri[2] = ti, ri[3] = 0.0;
-    rj[0] = -fx, rj[1] = -fy, rj[2] = tj, rj[3] = 0.0;
-  }
-  struct Rec {
-    double x, y, t;
-  };
-  static Rec rload(const double* p) { return Rec{p[0], p[1], p[2]}; }
-  static Rec radd(const Rec& a, const Rec& b) { return Rec{a.x + b.x, a.y + b.y, a.t + b.t}; }
-  static void rstore(double* p, const Rec& r) { p[0] = r.x, p[1] = r.y, p[2] = r.t; }
-  // W slots from record i on: the records' fields to fx, fy, tq; the records zeroed.
-  static void unpack_records(double* f4, std::size_t i, double* fx, double* fy, double* tq) {
-    fx[i] = f4[4 * i], fy[i] = f4[4 * i + 1], tq[i] = f4[4 * i + 2];
-    f4[4 * i] = f4[4 * i + 1] = f4[4 * i + 2] = 0.0;
-  }
 };
 
 // Bit l of b as byte l (0 or 1), for b < 256.
@@ -143,10 +125,7 @@ struct Impl {
   struct Stage {
     alignas(64) std::int64_t k[kChunk + 8], i[kChunk + 8], j[kChunk + 8];
     alignas(64) double dx[kChunk + 8], dy[kChunk + 8], di[kChunk + 8], dj[kChunk + 8], r2[kChunk + 8];
-    alignas(64) double u[kChunk + 8];
-    // Pass 2's results as force records (Traits::store_records): per staged pair its terms
-    // for the first member (fx, fy, ti, 0) and for the second (-fx, -fy, tj, 0).
-    alignas(64) double ri[4 * (kChunk + 8)], rj[4 * (kChunk + 8)];
+    alignas(64) double fx[kChunk + 8], fy[kChunk + 8], ti[kChunk + 8], tj[kChunk + 8], u[kChunk + 8];
     // Per vector of pass 1 (W list pairs from list position k0 + b W): its touch bits and
     // where its touching pairs begin in the stage; u^t goes back to the list through these.
     unsigned touch[kChunk];
@@ -236,7 +215,10 @@ struct Impl {
         const auto r = contact_law<T, F>(v.law, advance ? v.dt : 0.0,
                                          {g.nx, g.ny, g.delta, fi(v.vx, ii) - fj(v.vx, jj), fi(v.vy, ii) - fj(v.vy, jj),
                                           spin, T(0.5) * di, T(0.5) * dj, fk(v.ut, kk)});
-        L::store_records(r.fx, r.fy, r.ti, r.tj, st.ri + 4 * q, st.rj + 4 * q);
+        L::store(st.fx + q, r.fx);
+        L::store(st.fy + q, r.fy);
+        L::store(st.ti + q, r.ti);
+        L::store(st.tj + q, r.tj);
         L::store(st.u + q, r.u);
       } else {
         const T zero(0.0);
@@ -246,7 +228,8 @@ struct Impl {
           dvy = fi(v.vy, ii) - fj(v.vy, jj);
         }
         const auto r = contact_law<T, F>(v.law, 0.0, {g.nx, g.ny, g.delta, dvx, dvy, zero, zero, zero, zero});
-        L::store_records(r.fx, r.fy, zero, zero, st.ri + 4 * q, st.rj + 4 * q);  // torques +0: tq stays +0
+        L::store(st.fx + q, r.fx);
+        L::store(st.fy + q, r.fy);
       }
     }
   }
@@ -261,27 +244,27 @@ struct Impl {
     }
   }
 
-  // Adds the force record r to slot i's record, or records it in side when i is a boundary
-  // slot (the threaded backends replay side into the records, backends/parallel_backend.cpp).
-  static void add_to(const StepView& v, const std::uint8_t* boundary, SideBuffer* side, std::size_t i,
-                     const double* r) {
+  // Adds (fx, fy, tq) to slot i, or records it in side when i is a boundary slot. Without
+  // Tq (no friction: torques are +-0) tq is not touched.
+  template <bool Tq = true>
+  static void add_to(const StepView& v, const std::uint8_t* boundary, SideBuffer* side, std::size_t i, double fx,
+                     double fy, double tq) {
     if (boundary && boundary[i]) {
       const std::size_t e = side->n++;
       side->slot[e] = static_cast<std::uint32_t>(i);
-      side->fx[e] = r[0];
-      side->fy[e] = r[1];
-      side->tq[e] = r[2];
+      side->fx[e] = fx;
+      side->fy[e] = fy;
+      side->tq[e] = Tq ? tq : 0.0;
       return;
     }
-    L::rstore(v.f4 + 4 * i, L::radd(L::rload(v.f4 + 4 * i), L::rload(r)));
+    v.fx[i] += fx;
+    v.fy[i] += fy;
+    if constexpr (Tq) v.tq[i] += tq;
   }
 
-  // Pairs [k0, k1): the touching pairs added to the slots' force records v.f4 in list
-  // order (the reference order), record by record: (fx, fy, tq) + (fx, fy, ti) for the
-  // first member and + (-fx, -fy, tj) for the second, the same IEEE operations lane by lane
-  // as adding to fx, fy, tq one by one (a - b and a + (-b) are the same operation), in one
-  // load, add and store of 4 doubles, with no branch on the first member's run.
-  // unpack_forces moves the records to fx, fy, tq.
+  // Pairs [k0, k1): the touching pairs added to fx, fy, tq in list order (the reference
+  // order); no per-pair buffers are written or read back. -F is added as the negated value:
+  // a - b and a + (-b) are the same IEEE operation.
   static void pair_forces(const StepView& v, bool advance, std::size_t k0, std::size_t k1, const std::uint8_t* boundary,
                           SideBuffer* side) {
     with_features(v.friction, v.damping, v.polydisperse,
@@ -298,29 +281,47 @@ struct Impl {
       if (ns > 0) law_staged<F>(v, advance, ns, st);
       if constexpr (F::friction)
         if (advance) store_ut(v, c, end, st);
-      if (ns == 0) continue;  // nothing staged: the stage holds no pair of this chunk
-      if (!boundary) {
-        double* const f4 = v.f4;
+      if (ns == 0) continue;         // nothing staged: the stage holds no pair of this chunk
+      if constexpr (!F::friction) {  // no torques (they are +-0), no u^t
         for (std::size_t q = 0; q < ns; ++q) {
-          double* const fi = f4 + 4 * static_cast<std::size_t>(st.i[q]);
-          double* const fj = f4 + 4 * static_cast<std::size_t>(st.j[q]);
-          L::rstore(fi, L::radd(L::rload(fi), L::rload(st.ri + 4 * q)));
-          L::rstore(fj, L::radd(L::rload(fj), L::rload(st.rj + 4 * q)));
+          add_to<false>(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.fx[q], st.fy[q], 0.0);
+          add_to<false>(v, boundary, side, static_cast<std::size_t>(st.j[q]), -st.fx[q], -st.fy[q], 0.0);
         }
+      } else if (!boundary) {
+        // Consecutive pairs with the same first member (the list is built per first member)
+        // sum into registers: the same additions in the same order as into memory, without a
+        // store and reload per pair. The second member is never the first (i != j).
+        std::size_t ci = static_cast<std::size_t>(st.i[0]);
+        double ax = v.fx[ci], ay = v.fy[ci], at = v.tq[ci];
+        for (std::size_t q = 0; q < ns; ++q) {
+          const std::size_t i = static_cast<std::size_t>(st.i[q]);
+          const std::size_t j = static_cast<std::size_t>(st.j[q]);
+          if (i != ci) {
+            v.fx[ci] = ax;
+            v.fy[ci] = ay;
+            v.tq[ci] = at;
+            ci = i;
+            ax = v.fx[i];
+            ay = v.fy[i];
+            at = v.tq[i];
+          }
+          ax += st.fx[q];
+          ay += st.fy[q];
+          at += st.ti[q];
+          v.fx[j] -= st.fx[q];
+          v.fy[j] -= st.fy[q];
+          v.tq[j] += st.tj[q];
+        }
+        v.fx[ci] = ax;
+        v.fy[ci] = ay;
+        v.tq[ci] = at;
       } else {
         for (std::size_t q = 0; q < ns; ++q) {
-          add_to(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.ri + 4 * q);
-          add_to(v, boundary, side, static_cast<std::size_t>(st.j[q]), st.rj + 4 * q);
+          add_to(v, boundary, side, static_cast<std::size_t>(st.i[q]), st.fx[q], st.fy[q], st.ti[q]);
+          add_to(v, boundary, side, static_cast<std::size_t>(st.j[q]), -st.fx[q], -st.fy[q], st.tj[q]);
         }
       }
     }
-  }
-
-  // Slots [i0, i1) (i0 a multiple of 8, i1 one or the padded size): the pair kernel's
-  // records to fx, fy, tq (which they overwrite), and the records zeroed for the next
-  // evaluation.
-  static void unpack_forces(const StepView& v, std::size_t i0, std::size_t i1) {
-    for (std::size_t i = i0; i < i1; i += W) L::unpack_records(v.f4, i, v.fx, v.fy, v.tq);
   }
 
   static void walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1) {
@@ -462,7 +463,6 @@ struct Impl {
     return LaneKernels{isa,
                        W,
                        &pair_forces,
-                       &unpack_forces,
                        &walls,
                        &max_disp2,
                        &Loops::verlet_kick_drift,
