@@ -148,62 +148,138 @@ std::string num(double x) {
   return b;
 }
 
-// The XDMF 3 sidecar of an H5MD trajectory of `frames` frames of n disks (h5: the H5MD
-// file's name as the sidecar, beside it, refers to it).
-std::string xdmf_text(const std::string& h5, std::size_t n, const std::vector<double>& times) {
-  const std::string N = std::to_string(n), F = std::to_string(times.size());
-  const std::string file = xml_escaped(h5) + ":/particles/all/";
+// What the XDMF sidecar describes: the frames' times, and of each frame its first row in
+// /contacts and its number of disk-disk contacts (the first rows of the frame's contacts:
+// contact_network lists the pairs before the walls).
+struct XdmfFrames {
+  std::size_t n = 0;                        // disks
+  std::uint64_t contact_rows = 0;           // rows of /contacts/* and /xdmf/pairs
+  std::vector<double> times;                // of each frame
+  std::vector<std::uint64_t> start, pairs;  // of each frame
+};
+
+// The XDMF 2 sidecar of an H5MD trajectory (h5: the H5MD file's name as the sidecar, beside
+// it, refers to it). Version 2.0, for ParaView's "XDMF Reader" (Xdmf2), which reads the
+// hyperslabs that select a frame of H5MD's value[F][N][...] datasets; ParaView 5.11's Xdmf3
+// readers skip hyperslabs and crash (docs/trajectories.md). Two temporal collections, which
+// ParaView shows as the two blocks of one multiblock at every time step, named as they are:
+// "particles", a grid a frame (N polyvertices, the points of /xdmf/vertices), and
+// "contacts", a grid for each frame with disk-disk contacts (one two-point polyline a
+// contact, the point rows of /xdmf/pairs) on the same points. (One spatial collection a
+// frame would give the blocks names that change with the time step: ParaView makes every
+// grid name unique, "particles[11]".)
+std::string xdmf_text(const std::string& h5, const XdmfFrames& fr) {
+  const std::string N = std::to_string(fr.n), F = std::to_string(fr.times.size()), M = std::to_string(fr.contact_rows);
+  const std::string file = xml_escaped(h5) + ":";
   std::ostringstream x;
-  auto fixed = [&](const char* name, const char* type, int precision) {
-    x << "        <Attribute Name=\"" << name << "\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-      << "          <DataItem Dimensions=\"" << N << "\" NumberType=\"" << type << "\" Precision=\"" << precision
-      << "\" Format=\"HDF\">" << file << name << "</DataItem>\n"
-      << "        </Attribute>\n";
+  const std::string in = "        ";  // the indent of a grid's children
+  auto hdf = [&](const std::string& ind, const std::string& dims, const char* type, int precision,
+                 const std::string& path) {
+    x << ind << "<DataItem Dimensions=\"" << dims << "\" NumberType=\"" << type << "\" Precision=\"" << precision
+      << "\" Format=\"HDF\">" << file << path << "</DataItem>\n";
   };
-  // Frame k of the element's value [F][N] (comps 0) or [F][N][comps]: component comp, or all
-  // components with comp < 0.
-  auto slab = [&](std::size_t k, const char* element, int comps, int comp, const char* type, int precision) {
-    const bool all = comps > 0 && comp < 0;
-    std::ostringstream s;
-    s << "          <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << N << (all ? " 2" : "") << "\">\n";
-    if (comps == 0)
-      s << "            <DataItem Dimensions=\"3 2\" Format=\"XML\">" << k << " 0 1 1 1 " << N << "</DataItem>\n";
+  // rows [at, at + count) of a dataset of M rows (cols 0) or M rows x cols, all columns
+  auto rows = [&](const std::string& ind, std::uint64_t at, std::uint64_t count, int cols, const char* type,
+                  int precision, const std::string& path) {
+    const std::string c = std::to_string(count), w = cols > 0 ? " " + std::to_string(cols) : "";
+    x << ind << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" << c << w << "\">\n";
+    if (cols == 0)
+      x << ind << "  <DataItem Dimensions=\"3 1\" Format=\"XML\">" << at << " 1 " << c << "</DataItem>\n";
     else
-      s << "            <DataItem Dimensions=\"3 3\" Format=\"XML\">" << k << " 0 " << (all ? 0 : comp) << " 1 1 1 1 "
-        << N << " " << (all ? comps : 1) << "</DataItem>\n";
-    s << "            <DataItem Dimensions=\"" << F << " " << N << (comps > 0 ? " " + std::to_string(comps) : "")
-      << "\" NumberType=\"" << type << "\" Precision=\"" << precision << "\" Format=\"HDF\">" << file << element
-      << "/value</DataItem>\n"
-      << "          </DataItem>\n";
-    return s.str();
+      x << ind << "  <DataItem Dimensions=\"3 2\" Format=\"XML\">" << at << " 0 1 1 " << c << w << "</DataItem>\n";
+    hdf(ind + "  ", M + w, type, precision, path);
+    x << ind << "</DataItem>\n";
   };
-  auto scalar = [&](std::size_t k, const char* name, const char* element, int comps, int comp, const char* type,
-                    int precision) {
-    x << "        <Attribute Name=\"" << name << "\" AttributeType=\"Scalar\" Center=\"Node\">\n"
-      << slab(k, element, comps, comp, type, precision) << "        </Attribute>\n";
+  // frame k of /particles/all/<element>/value, [F][N] (comps 0) or [F][N][comps]: component
+  // comp, or all components with comp < 0
+  auto frame = [&](const std::string& ind, std::size_t k, const char* element, int comps, int comp, const char* type,
+                   int precision) {
+    const bool all = comps > 0 && comp < 0;
+    x << ind << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" << N << (all ? " " + std::to_string(comps) : "")
+      << "\">\n";
+    if (comps == 0)
+      x << ind << "  <DataItem Dimensions=\"3 2\" Format=\"XML\">" << k << " 0 1 1 1 " << N << "</DataItem>\n";
+    else
+      x << ind << "  <DataItem Dimensions=\"3 3\" Format=\"XML\">" << k << " 0 " << (all ? 0 : comp) << " 1 1 1 1 " << N
+        << " " << (all ? comps : 1) << "</DataItem>\n";
+    hdf(ind + "  ", F + " " + N + (comps > 0 ? " " + std::to_string(comps) : ""), type, precision,
+        std::string("/particles/all/") + element + "/value");
+    x << ind << "</DataItem>\n";
   };
-  x << text_marker("xdmf", "trajectory") << "<Xdmf Version=\"3.0\">\n  <Domain>\n"
-    << "    <Grid Name=\"trajectory\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  for (std::size_t k = 0; k < times.size(); ++k) {
-    x << "      <Grid Name=\"frame_" << k << "\" GridType=\"Uniform\">\n"
-      << "        <Time Value=\"" << num(times[k]) << "\"/>\n"
-      << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << N << "\" NodesPerElement=\"1\"/>\n"
-      << "        <Geometry GeometryType=\"XY\">\n"
-      << slab(k, "position", 2, -1, "Float", 8) << "        </Geometry>\n";
+  auto attribute = [&](const char* name, const char* center) {
+    x << in << "<Attribute Name=\"" << name << "\" AttributeType=\"Scalar\" Center=\"" << center << "\">\n";
+  };
+  auto fixed = [&](const char* name, const char* type, int precision) {
+    attribute(name, "Node");
+    hdf(in + "  ", N, type, precision, std::string("/particles/all/") + name);
+    x << in << "</Attribute>\n";
+  };
+  auto point = [&](std::size_t k, const char* name, const char* element, int comps, int comp, const char* type,
+                   int precision) {
+    attribute(name, "Node");
+    frame(in + "  ", k, element, comps, comp, type, precision);
+    x << in << "</Attribute>\n";
+  };
+  auto cell = [&](std::size_t k, const char* name, const char* type, int precision) {
+    attribute(name, "Cell");
+    rows(in + "  ", fr.start[k], fr.pairs[k], 0, type, precision, std::string("/contacts/") + name);
+    x << in << "</Attribute>\n";
+  };
+  auto geometry = [&](std::size_t k) {
+    x << in << "<Geometry GeometryType=\"XY\">\n";
+    frame(in + "  ", k, "position", 2, -1, "Float", 8);
+    x << in << "</Geometry>\n";
+  };
+  const std::size_t frames = fr.times.size();
+  const bool any_pairs = std::any_of(fr.pairs.begin(), fr.pairs.end(), [](std::uint64_t p) { return p > 0; });
+  x << text_marker("xdmf", "trajectory") << "<Xdmf Version=\"2.0\">\n  <Domain>\n";
+  auto series = [&](const char* name) {
+    x << "    <Grid Name=\"" << name << "\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  };
+  auto grid = [&](const char* name, std::size_t k) {
+    x << "      <Grid Name=\"" << name << "_" << k << "\" GridType=\"Uniform\">\n"
+      << "        <Time Value=\"" << num(fr.times[k]) << "\"/>\n";
+  };
+  if (frames > 0) series("particles");
+  for (std::size_t k = 0; k < frames; ++k) {
+    grid("particles", k);
+    x << in << "<Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << N << "\" NodesPerElement=\"1\">\n";
+    hdf(in + "  ", N, "Int", 8, "/xdmf/vertices");
+    x << in << "</Topology>\n";
+    geometry(k);
     fixed("id", "Int", 8);
     fixed("species", "Int", 4);
     fixed("diameter", "Float", 8);
-    scalar(k, "vx", "velocity", 2, 0, "Float", 8);
-    scalar(k, "vy", "velocity", 2, 1, "Float", 8);
-    scalar(k, "fx", "force", 2, 0, "Float", 8);
-    scalar(k, "fy", "force", 2, 1, "Float", 8);
-    scalar(k, "theta", "angle", 0, 0, "Float", 8);
-    scalar(k, "omega", "angular_velocity", 0, 0, "Float", 8);
-    scalar(k, "torque", "torque", 0, 0, "Float", 8);
-    scalar(k, "rattler", "rattler", 0, 0, "UInt", 4);
+    point(k, "vx", "velocity", 2, 0, "Float", 8);
+    point(k, "vy", "velocity", 2, 1, "Float", 8);
+    point(k, "fx", "force", 2, 0, "Float", 8);
+    point(k, "fy", "force", 2, 1, "Float", 8);
+    point(k, "theta", "angle", 0, 0, "Float", 8);
+    point(k, "omega", "angular_velocity", 0, 0, "Float", 8);
+    point(k, "torque", "torque", 0, 0, "Float", 8);
+    point(k, "rattler", "rattler", 0, 0, "UInt", 4);
     x << "      </Grid>\n";
   }
-  x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
+  if (frames > 0) x << "    </Grid>\n";
+  if (any_pairs) series("contacts");
+  for (std::size_t k = 0; k < frames; ++k) {
+    if (fr.pairs[k] == 0) continue;  // no grid: ParaView's contacts block is empty at that time
+    const std::string P = std::to_string(fr.pairs[k]);
+    grid("contacts", k);
+    x << in << "<Topology TopologyType=\"Polyline\" NumberOfElements=\"" << P << "\" NodesPerElement=\"2\">\n";
+    rows(in + "  ", fr.start[k], fr.pairs[k], 2, "Int", 8, "/xdmf/pairs");
+    x << in << "</Topology>\n";
+    geometry(k);
+    cell(k, "i", "Int", 8);
+    cell(k, "j", "Int", 8);
+    cell(k, "fn", "Float", 8);
+    cell(k, "ft", "Float", 8);
+    cell(k, "ut", "Float", 8);
+    cell(k, "sliding", "UInt", 4);
+    x << "      </Grid>\n";
+  }
+  if (any_pairs) x << "    </Grid>\n";
+  x << "  </Domain>\n</Xdmf>\n";
   return x.str();
 }
 
@@ -260,7 +336,6 @@ class Trajectory::H5md {
       const std::int64_t step = static_cast<std::int64_t>(clock);
       at("step").append(&step, 1);
       at("time").append(&time, 1);
-      times_.push_back(time);
       at("position").append(pairs(snap.x, snap.y).data(), 1);
       at("velocity").append(pairs(snap.vx, snap.vy).data(), 1);
       at("force").append(pairs(snap.fx, snap.fy).data(), 1);
@@ -291,6 +366,10 @@ class Trajectory::H5md {
       at("ut").append(c.ut.data(), count);
       const std::vector<std::uint32_t> sl(c.sliding.begin(), c.sliding.end());
       at("sliding").append(sl.data(), count);
+      at("pairs").append(point_rows(snap).data(), count);
+      xdmf_.times.push_back(time);
+      xdmf_.start.push_back(start);
+      xdmf_.pairs.push_back(leading_pairs(c));
     } catch (const Error& e) {
       throw TrajectoryError(path_ + ": " + e.what());
     }
@@ -312,10 +391,12 @@ class Trajectory::H5md {
     try {
       h5::Handle par(H5Gopen2(f_, "parameters", H5P_DEFAULT), H5Gclose, "open group parameters");
       h5::put_attr(par, "status", status);
-      h5::put_attr<std::uint64_t>(par, "frames", times_.size());
+      h5::put_attr<std::uint64_t>(par, "frames", xdmf_.times.size());
     } catch (const Error& e) {
       throw TrajectoryError(path_ + ": " + e.what());
     }
+    xdmf_.n = n_;
+    xdmf_.contact_rows = series_.empty() ? 0 : at("i").rows();
     series_.clear();
     const herr_t closed = H5Fclose(f_);
     f_ = -1;
@@ -324,7 +405,7 @@ class Trajectory::H5md {
       seal_file(file_.temp(), "trajectory", kTrajectorySchema);
       file_.commit();
       const std::string name = std::filesystem::path(path_).filename().string();
-      write_file_atomic(path_ + ".xdmf", xdmf_text(name, n_, times_));
+      write_file_atomic(path_ + ".xdmf", xdmf_text(name, xdmf_));
     } catch (const std::exception& e) {
       throw TrajectoryError(path_ + ": " + e.what());
     }
@@ -437,6 +518,49 @@ class Trajectory::H5md {
       unit_attr(at("ft").id(), "k_n d");
       unit_attr(at("ut").id(), "d");
     }
+    {
+      // the connectivity of the XDMF sidecar (ParaView's grids name their cells by point rows)
+      h5::Handle xd = group(f, "xdmf");
+      std::vector<std::int64_t> rows(n_);
+      for (std::size_t k = 0; k < n_; ++k) rows[k] = static_cast<std::int64_t>(k);
+      h5::put(xd, "vertices", rows);
+      h5::Handle v(H5Dopen2(xd, "vertices", H5P_DEFAULT), H5Dclose, "open vertices");
+      unit_attr(v, "1");
+      h5::put_attr(v, "description",
+                   "0 .. N-1: the point rows of the N disks, the connectivity of FILE.xdmf's particles grid");
+      add("pairs", xd, "pairs", H5T_NATIVE_INT64, {2}, 4096);
+      unit_attr(at("pairs").id(), "1");
+      h5::put_attr(at("pairs").id(), "description",
+                   "for each row of /contacts: the point rows of i and j in the frame's id-ordered particle arrays "
+                   "(a wall's j: i's row), the connectivity of FILE.xdmf's contacts grid (columns: row_i, row_j)");
+    }
+  }
+
+  // The number of disk-disk contacts of c, which come first (contact_network: the pairs,
+  // then the walls), so that the sidecar's contacts grid selects them as one range of rows.
+  static std::uint64_t leading_pairs(const ContactNetwork& c) {
+    std::size_t p = 0;
+    while (p < c.size() && c.j[p] >= 0) ++p;
+    for (std::size_t k = p; k < c.size(); ++k)
+      if (c.j[k] >= 0) throw h5::Error("a disk-disk contact after a wall contact (the XDMF grid needs them first)");
+    return p;
+  }
+
+  // The point rows of each contact's i and j in snap's id-ordered arrays (a wall: i's row).
+  static std::vector<std::int64_t> point_rows(const Snapshot& snap) {
+    const ContactNetwork& c = snap.contacts;
+    auto row = [&](std::int64_t id) {
+      const auto at = std::lower_bound(snap.id.begin(), snap.id.end(), static_cast<std::uint32_t>(id));
+      if (at == snap.id.end() || static_cast<std::int64_t>(*at) != id)
+        throw h5::Error("a contact names disk " + std::to_string(id) + ", not in the state");
+      return static_cast<std::int64_t>(at - snap.id.begin());
+    };
+    std::vector<std::int64_t> v(2 * c.size());
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      v[2 * k] = row(c.i[k]);
+      v[2 * k + 1] = c.j[k] >= 0 ? row(c.j[k]) : v[2 * k];
+    }
+    return v;
   }
 
   std::string path_;
@@ -445,7 +569,7 @@ class Trajectory::H5md {
   std::unique_ptr<h5::Handle> str_;  // the string type of reason and state_hash
   std::map<std::string, std::unique_ptr<Series>> series_;
   std::size_t n_ = 0;
-  std::vector<double> times_;
+  XdmfFrames xdmf_;     // what the sidecar describes, frame by frame
   std::string reason_;  // of the last frame
 };
 

@@ -8,7 +8,9 @@
 // System, so writing trajectories never changes a run's bits.
 //   trajectory     H5MD 1.1 (particles/all: box, position, velocity, force, ...; the
 //                  contact network per frame in /contacts; why each frame was taken in
-//                  /frames), and FILE.xdmf, XDMF 3 pointing into it (ParaView)
+//                  /frames; the sidecar's connectivity in /xdmf), and FILE.xdmf, XDMF 2
+//                  pointing into it: per frame the disks and the contacts as lines
+//                  (ParaView's "XDMF Reader")
 //   dump           LAMMPS `dump custom` text (OVITO, LAMMPS's read_dump)
 //   dump_contacts  LAMMPS `dump local` text of the disk-disk contacts (OVITO: bonds)
 // The step of a frame is the run's step clock (every step the run has taken, main path and
