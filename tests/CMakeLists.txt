@@ -59,6 +59,14 @@ foreach(case every_dataset_is_described every_measured_packing_is_stored final_k
            $<TARGET_FILE:jamdem> ${case})
 endforeach()
 
+# ParaView itself (pvbatch, Debian's paraview) opens a run's trajectory through its XDMF
+# sidecar and finds the file's particles and contacts at the last time step
+# (docs/trajectories.md); skipped without pvbatch.
+add_test(NAME Viewer.ParaViewOpensTheTrajectory COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/paraview_open.py
+         $<TARGET_FILE:jamdem>)
+set_tests_properties(Viewer.ParaViewOpensTheTrajectory PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 600
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+
 # Every C++ file as clang-format-14 writes it (.clang-format); skipped without clang-format-14.
 add_test(NAME FormatCheck COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(FormatCheck PROPERTIES SKIP_RETURN_CODE 77)
