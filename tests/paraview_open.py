@@ -119,7 +119,7 @@ def render(xdmf, png):
     dl.RGBPoints = [lo, 0.80, 0.85, 0.92, hi, 0.58, 0.64, 0.75]  # two pale shades under the lines
     c = pv.Show(lines, view)
     c.SetRepresentationType("Surface")
-    c.LineWidth = 2.5
+    c.LineWidth = 2
     c.RenderLinesAsTubes = 1
     pv.ColorBy(c, ("CELLS", "fn"))
     fl = pv.GetColorTransferFunction("fn")
@@ -241,7 +241,10 @@ def main():
             # aborts, so then in xvfb-run's virtual one
             if not os.environ.get("DISPLAY") and shutil.which("xvfb-run"):
                 cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24"] + cmd
-            r = subprocess.run(cmd, cwd=d, capture_output=True, text=True, timeout=300)
+            for attempt in range(3):  # xvfb-run's display is at times not up yet (no window: SIGABRT)
+                r = subprocess.run(cmd, cwd=d, capture_output=True, text=True, timeout=300)
+                if r.returncode == 0:
+                    break
             if r.returncode != 0 or not os.path.exists(png):
                 print(f"FAIL: pvbatch --render: exit {r.returncode}\n{r.stdout}\n{r.stderr[-3000:]}")
                 return 1
