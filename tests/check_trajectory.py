@@ -53,6 +53,10 @@ def check_h5md(t, run):
     check("name" in h["author"].attrs and text(h["author"].attrs["name"]) != "", "h5md/author has no name")
     check(text(h["creator"].attrs["name"]) == "jamdem", "h5md/creator name is not jamdem")
     check(text(h["creator"].attrs["version"]) != "", "h5md/creator has no version")
+    undescribed = []
+    t.visititems(lambda name, o: undescribed.append(name)
+                 if isinstance(o, h5py.Dataset) and not {"unit", "description"} <= set(o.attrs) else None)
+    check(not undescribed, f"datasets without a unit or a description: {undescribed}")
     allp = t["particles/all"]
     box = allp["box"]
     check(int(box.attrs["dimension"]) == 2, "box dimension is not 2")

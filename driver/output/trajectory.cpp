@@ -534,6 +534,37 @@ class Trajectory::H5md {
                    "for each row of /contacts: the point rows of i and j in the frame's id-ordered particle arrays "
                    "(a wall's j: i's row), the connectivity of FILE.xdmf's contacts grid (columns: row_i, row_j)");
     }
+    // Every other dataset's unit and description (those the calls above leave without one), so
+    // that each dataset of the file says what it is, as in the run file (docs/hdf5.md).
+    struct Said {
+      const char* path;
+      const char* unit;  // null: the call above set it
+      const char* description;
+    };
+    static constexpr Said said[] = {
+        {"parameters/scene", "1", "the resolved scene of the run, as TOML"},
+        {"particles/all/id", "1", nullptr},
+        {"particles/all/species", "1", nullptr},
+        {"particles/all/diameter", nullptr, "disk diameter d_i"},
+        {"frames/reason", "1", nullptr},
+        {"frames/state_hash", "1", "state_hash of the frame's state, 16 hex digits (jamdem run prints it)"},
+        {"frames/state_step", "1", nullptr},
+        {"frames/state_time", "sqrt(rho d^2 / k_n)", "the state's own time (state_step times run.dt)"},
+        {"contacts/step", "1", "the frame's step clock (the same dataset as /frames/step)"},
+        {"contacts/start", "1", nullptr},
+        {"contacts/count", "1", "number of contacts of the frame (disk pairs first, then walls)"},
+        {"contacts/i", "1", "id of the first disk"},
+        {"contacts/j", "1", nullptr},
+        {"contacts/fn", nullptr, "F^n of equation (1), negative: repulsive (force on i is -F^n n - F^t t)"},
+        {"contacts/ft", nullptr, "F^t of equation (2), the tangential force at the contact"},
+        {"contacts/ut", nullptr, "u^t, the stored tangential spring stretch"},
+        {"contacts/sliding", "1", "1: the contact slides (|F^t| at the Coulomb cap mu |F^n|)"},
+    };
+    for (const Said& x : said) {
+      h5::Handle d(H5Dopen2(f, x.path, H5P_DEFAULT), H5Dclose, "open a dataset to describe it");
+      if (x.unit) unit_attr(d, x.unit);
+      if (x.description) h5::put_attr(d, "description", x.description);
+    }
   }
 
   // The number of disk-disk contacts of c, which come first (contact_network: the pairs,
