@@ -67,6 +67,13 @@ add_test(NAME Viewer.ParaViewOpensTheTrajectory COMMAND /usr/bin/python3 ${CMAKE
 set_tests_properties(Viewer.ParaViewOpensTheTrajectory PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 600
                      ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
+# MDAnalysis (Debian's python3-mdanalysis) reads a run's LAMMPS dump to the run's final state
+# (the reader analysis scripts use beside OVITO, which Debian does not package); skipped without it.
+add_test(NAME Viewer.MDAnalysisReadsTheDump COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/mdanalysis_open.py
+         $<TARGET_FILE:jamdem>)
+set_tests_properties(Viewer.MDAnalysisReadsTheDump PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 600
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+
 # Every C++ file as clang-format-14 writes it (.clang-format); skipped without clang-format-14.
 add_test(NAME FormatCheck COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(FormatCheck PROPERTIES SKIP_RETURN_CODE 77)
