@@ -24,6 +24,7 @@ void Backend::rebuild(System& s) {
     ++s.nl.builds;
     return;
   }
+  wrap_into_box(s);  // periodic axes: centres back into the box before the build
   build_list(s);
 }
 

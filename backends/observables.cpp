@@ -54,6 +54,7 @@ Observables compute_observables(const System& s, int threads) {
       return r.energy;
     });
     for (int w = 0; w < kNumWalls; ++w) {
+      if (!s.box.has_wall(w)) continue;  // a periodic axis: no wall, pressure 0
       pe_walls += chunked(p.n, threads, &o.n_wall_contacts, [&](std::size_t i, std::size_t& c) {
         LawResult<double> r;
         if (!kernels::observe_wall_energy<F>(s, i, w, r)) return 0.0;
@@ -69,7 +70,7 @@ Observables compute_observables(const System& s, int threads) {
     }
   });
   o.potential_energy = pe_pairs + pe_walls;
-  o.pressure_wall = 0.25 * mean;
+  o.pressure_wall = kernels::mean_wall_pressure(s.box, mean);
   return o;
 }
 

@@ -119,6 +119,11 @@ class ParallelBackend final : public Backend {
       block_i_.resize(nblocks);
       block_j_.resize(nblocks);
     }
+    const bool periodic = s.box.periodic_any();
+    if (periodic && block_sx_.size() < static_cast<std::size_t>(nblocks)) {
+      block_sx_.resize(nblocks);
+      block_sy_.resize(nblocks);
+    }
     auto& bi = block_i_;
     auto& bj = block_j_;
 #pragma omp parallel for schedule(dynamic) num_threads(nt_) if (parallel(s.p.n))
@@ -132,7 +137,18 @@ class ParallelBackend final : public Backend {
       lj.swap(bj[b]);
       li.clear();
       lj.clear();
-      enumerate_pairs(s.p, s.grid, s.nl.skin, r0, r1, li, lj);
+      if (periodic) {  // the pairs and their image shifts (kernels/neighbor_list.hpp)
+        std::vector<double> lsx, lsy;
+        lsx.swap(block_sx_[b]);
+        lsy.swap(block_sy_[b]);
+        lsx.clear();
+        lsy.clear();
+        enumerate_pairs(s.p, s.grid, s.box, s.nl.skin, r0, r1, li, lj, lsx, lsy);
+        block_sx_[b].swap(lsx);
+        block_sy_[b].swap(lsy);
+      } else {
+        enumerate_pairs(s.p, s.grid, s.nl.skin, r0, r1, li, lj);
+      }
       bi[b].swap(li);
       bj[b].swap(lj);
     }
@@ -141,6 +157,17 @@ class ParallelBackend final : public Backend {
     for (int b = 0; b < nblocks; ++b) {
       s.nl.i.insert(s.nl.i.end(), bi[b].begin(), bi[b].end());
       s.nl.j.insert(s.nl.j.end(), bj[b].begin(), bj[b].end());
+    }
+    if (periodic) {
+      std::vector<double> sx, sy;
+      for (int b = 0; b < nblocks; ++b) {
+        sx.insert(sx.end(), block_sx_[b].begin(), block_sx_[b].end());
+        sy.insert(sy.end(), block_sy_[b].begin(), block_sy_[b].end());
+      }
+      set_shifts(s.nl, sx, sy);
+    } else {
+      s.nl.sx.clear();
+      s.nl.sy.clear();
     }
 
     // 4. hash -> history beside the new list
@@ -271,7 +298,8 @@ class ParallelBackend final : public Backend {
         }
       }
     }
-    for_blocks(p.n, [&](std::size_t b, std::size_t e) { k_.walls(v, advance, b, e); });
+    // the nowalls variant (both axes periodic) leaves the wall kernel out
+    if (s.variant.walls) for_blocks(p.n, [&](std::size_t b, std::size_t e) { k_.walls(v, advance, b, e); });
   }
 
   // Integration runs over whole lanes up to the padded size: padding slots have zero
@@ -328,6 +356,7 @@ class ParallelBackend final : public Backend {
   AlignedVector<std::uint32_t> id_scratch_;
   std::vector<std::uint8_t> flag_scratch_;
   std::vector<std::vector<std::uint32_t>> block_i_, block_j_;
+  std::vector<std::vector<double>> block_sx_, block_sy_;
   const System* stamp_system_ = nullptr;
   std::uint64_t stamp_builds_ = ~std::uint64_t{0};
   std::size_t stamp_pairs_ = 0;

@@ -30,10 +30,10 @@ class ScalarBackend final : public Backend {
     with_variant(s.variant, [&]<class F>() {
       if (advance) {
         kernels::pair_forces_scatter<true, F>(s, 0, s.nl.size());
-        kernels::wall_forces<true, F>(s, 0, s.p.n);
+        if (s.variant.walls) kernels::wall_forces<true, F>(s, 0, s.p.n);
       } else {
         kernels::pair_forces_scatter<false, F>(s, 0, s.nl.size());
-        kernels::wall_forces<false, F>(s, 0, s.p.n);
+        if (s.variant.walls) kernels::wall_forces<false, F>(s, 0, s.p.n);
       }
     });
   }

@@ -21,13 +21,19 @@ void CellGrid::build(const Particles& p, const Box& box, double min_cell) {
   ncx_ = cells_along(box.width(), min_cell);
   ncy_ = cells_along(box.height(), min_cell);
   const std::size_t cap = kMaxCellsPerParticle * p.n + 64;
-  while (static_cast<std::size_t>(ncx_) * ncy_ > cap) {
-    ncx_ = std::max(1, ncx_ / 2);
-    ncy_ = std::max(1, ncy_ / 2);
+  px_ = box.periodic_x;
+  py_ = box.periodic_y;
+  const int min_x = px_ ? 3 : 1, min_y = py_ ? 3 : 1;  // a periodic axis: three cells at least
+  while (static_cast<std::size_t>(ncx_) * ncy_ > cap && (ncx_ > min_x || ncy_ > min_y)) {
+    ncx_ = std::max(min_x, ncx_ / 2);
+    ncy_ = std::max(min_y, ncy_ / 2);
   }
   // W / n can round one ulp below min_cell: then use one cell fewer.
   while (ncx_ > 1 && box.width() / ncx_ < min_cell) --ncx_;
   while (ncy_ > 1 && box.height() / ncy_ < min_cell) --ncy_;
+  if (ncx_ < min_x || ncy_ < min_y)
+    throw std::invalid_argument(
+        "cell grid: a periodic axis of the box is shorter than 3 list cutoffs (largest diameter + skin)");
   x0_ = box.xlo;
   y0_ = box.ylo;
   sx_ = box.width() > 0 ? box.width() / ncx_ : min_cell;

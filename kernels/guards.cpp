@@ -89,8 +89,8 @@ std::optional<GuardFailure> check_guards(const System& s, const GuardLimits& lim
       const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
       const double ri = 0.5 * p.diameter[i], rj = 0.5 * p.diameter[j];
       const double rmin = ri < rj ? ri : rj;
-      const double reach = ri + rj - fr * rmin;  // overlap > fr * rmin  <=>  r < reach
-      const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
+      const double reach = ri + rj - fr * rmin;             // overlap > fr * rmin  <=>  r < reach
+      const double dx = pair_dx(s, k), dy = pair_dy(s, k);  // minimum image in a periodic box
       const double r2 = dx * dx + dy * dy;
       if (!(reach > 0.0 && r2 < reach * reach)) continue;
       const std::uint32_t lo = p.id[i] < p.id[j] ? p.id[i] : p.id[j];
@@ -163,10 +163,9 @@ constexpr std::uint64_t kExponent = 0x7ff0000000000000ull;
 // besides the baseline, chosen when the program starts. No floating-point result is kept,
 // only comparisons of values computed by the same IEEE operations, so every version gives
 // the same answer as the detailed pass above.
-[[gnu::target_clones("avx512f", "avx2", "default")]] bool any_failure_impl(const Particles& p, const std::uint32_t* pi,
-                                                                           const std::uint32_t* pj, std::size_t npairs,
-                                                                           double fr, double lim_v, double xlo,
-                                                                           double xhi, double ylo, double yhi) {
+[[gnu::target_clones("avx512f", "avx2", "default")]] bool any_failure_impl(
+    const Particles& p, const std::uint32_t* pi, const std::uint32_t* pj, std::size_t npairs, double fr, double lim_v,
+    double xlo, double xhi, double ylo, double yhi, const double* sx, const double* sy, double lx, double ly) {
   const std::size_t n = p.n;
   // Non-finite: exponent bits all ones.
   std::uint64_t bad = 0;
@@ -181,13 +180,23 @@ constexpr std::uint64_t kExponent = 0x7ff0000000000000ull;
   const double* x = p.x.data();
   const double* y = p.y.data();
   const double* d = p.diameter.data();
-  for (std::size_t k = 0; k < npairs; ++k) {
-    const std::uint32_t i = pi[k], j = pj[k];
-    const double ri = 0.5 * d[i], rj = 0.5 * d[j];
-    const double reach = ri + rj - fr * (ri < rj ? ri : rj);
-    const double dx = x[i] - x[j], dy = y[i] - y[j];
-    // & rather than &&: both tests are computed, so the loop has no branch to vectorise around
-    bad |= static_cast<std::uint64_t>((reach > 0.0) & (dx * dx + dy * dy < reach * reach));
+  if (sx == nullptr) {
+    for (std::size_t k = 0; k < npairs; ++k) {
+      const std::uint32_t i = pi[k], j = pj[k];
+      const double ri = 0.5 * d[i], rj = 0.5 * d[j];
+      const double reach = ri + rj - fr * (ri < rj ? ri : rj);
+      const double dx = x[i] - x[j], dy = y[i] - y[j];
+      // & rather than &&: both tests are computed, so the loop has no branch to vectorise around
+      bad |= static_cast<std::uint64_t>((reach > 0.0) & (dx * dx + dy * dy < reach * reach));
+    }
+  } else {  // periodic box: the minimum image, as the kernels compute it
+    for (std::size_t k = 0; k < npairs; ++k) {
+      const std::uint32_t i = pi[k], j = pj[k];
+      const double ri = 0.5 * d[i], rj = 0.5 * d[j];
+      const double reach = ri + rj - fr * (ri < rj ? ri : rj);
+      const double dx = (x[i] - x[j]) + sx[k] * lx, dy = (y[i] - y[j]) + sy[k] * ly;
+      bad |= static_cast<std::uint64_t>((reach > 0.0) & (dx * dx + dy * dy < reach * reach));
+    }
   }
   const double* vx = p.vx.data();
   const double* vy = p.vy.data();
@@ -204,8 +213,13 @@ bool any_failure(const System& s, const GuardLimits& lim) {
   if (p.n > 0 && (s.box.width() < s.max_diameter || s.box.height() < s.max_diameter)) return true;
   if (history_bytes(s.history) > history_limit(lim)) return true;
   const double lim_v = lim.max_step_fraction * s.nl.skin / s.integ.dt;
-  return any_failure_impl(p, s.nl.i.data(), s.nl.j.data(), s.nl.size(), lim.max_overlap_fraction, lim_v, s.box.xlo,
-                          s.box.xhi, s.box.ylo, s.box.yhi);
+  // no walls on a periodic axis: its ends are never too close
+  const double inf = std::numeric_limits<double>::infinity();
+  const bool px = s.box.periodic_x, py = s.box.periodic_y, per = s.variant.periodic && s.nl.size() > 0;
+  return any_failure_impl(p, s.nl.i.data(), s.nl.j.data(), s.nl.size(), lim.max_overlap_fraction, lim_v,
+                          px ? -inf : s.box.xlo, px ? inf : s.box.xhi, py ? -inf : s.box.ylo, py ? inf : s.box.yhi,
+                          per ? s.nl.sx.data() : nullptr, per ? s.nl.sy.data() : nullptr, s.box.width(),
+                          s.box.height());
 }
 
 }  // namespace

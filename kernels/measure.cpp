@@ -52,12 +52,30 @@ double clipped_disk_area(double cx, double cy, double r, const Window& w) {
 }
 
 Window interior_window(const Box& b, double margin) {
-  return Window{b.xlo + margin, b.xhi - margin, b.ylo + margin, b.yhi - margin};
+  if (!b.periodic_any()) return Window{b.xlo + margin, b.xhi - margin, b.ylo + margin, b.yhi - margin};
+  const double mx = b.periodic_x ? 0.0 : margin, my = b.periodic_y ? 0.0 : margin;
+  return Window{b.xlo + mx, b.xhi - mx, b.ylo + my, b.yhi - my, b.periodic_x, b.periodic_y};
 }
 
 double interior_phi(const System& s, const Window& w) {
   if (!(w.xhi > w.xlo) || !(w.yhi > w.ylo)) return 0.0;
   const Particles& p = s.p;
+  if (w.all_x && w.all_y) {  // the whole periodic box: total disk area / box area
+    const double area = fixed_order_sum(p.n, [&](std::size_t i) {
+      const double r = 0.5 * p.diameter[i];
+      return std::numbers::pi * r * r;
+    });
+    return area / w.area();
+  }
+  if (w.all_x || w.all_y) {  // one periodic axis: the disk and its images along it, clipped
+    const double lx = w.all_x ? w.xhi - w.xlo : 0.0, ly = w.all_y ? w.yhi - w.ylo : 0.0;
+    const double area = fixed_order_sum(p.n, [&](std::size_t i) {
+      const double r = 0.5 * p.diameter[i];
+      return clipped_disk_area(p.x[i] - lx, p.y[i] - ly, r, w) + clipped_disk_area(p.x[i], p.y[i], r, w) +
+             clipped_disk_area(p.x[i] + lx, p.y[i] + ly, r, w);
+    });
+    return area / w.area();
+  }
   const double area =
       fixed_order_sum(p.n, [&](std::size_t i) { return clipped_disk_area(p.x[i], p.y[i], 0.5 * p.diameter[i], w); });
   return area / w.area();
@@ -97,8 +115,17 @@ double psi6_from_bonds(const System& s, const std::vector<std::uint32_t>& a, con
   std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
   for (std::size_t k = 0; k < a.size(); ++k) {
     const std::uint32_t i = a[k], j = b[k];
-    ang[fill[i]++] = std::atan2(p.y[j] - p.y[i], p.x[j] - p.x[i]);
-    ang[fill[j]++] = std::atan2(p.y[i] - p.y[j], p.x[i] - p.x[j]);
+    if (!s.box.periodic_any()) {
+      ang[fill[i]++] = std::atan2(p.y[j] - p.y[i], p.x[j] - p.x[i]);
+      ang[fill[j]++] = std::atan2(p.y[i] - p.y[j], p.x[i] - p.x[j]);
+      continue;
+    }
+    // minimum image of the bond along a periodic axis
+    double dx = p.x[j] - p.x[i], dy = p.y[j] - p.y[i];
+    if (s.box.periodic_x) dx -= s.box.width() * std::nearbyint(dx / s.box.width());
+    if (s.box.periodic_y) dy -= s.box.height() * std::nearbyint(dy / s.box.height());
+    ang[fill[i]++] = std::atan2(dy, dx);
+    ang[fill[j]++] = std::atan2(0.0 - dy, 0.0 - dx);
   }
   double re = 0.0, im = 0.0;
   std::size_t count = 0;
@@ -199,7 +226,7 @@ Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_ps
         tq[i] += r.ti;
         tq[j] += r.tj;
       }
-      const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
+      const double lx = pair_dx(s, k), ly = pair_dy(s, k);  // minimum image in a periodic box
       const double len = std::sqrt(lx * lx + ly * ly);
       const double delta = 0.5 * p.diameter[i] + 0.5 * p.diameter[j] - len;
       const double arm = len > 0 ? (0.5 * p.diameter[i] - 0.5 * delta) / len : 0.0;
@@ -233,25 +260,26 @@ Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_ps
   double mean = 0;
   for (int wl = 0; wl < kNumWalls; ++wl) {
     double force = 0;
-    with_variant(s.variant, [&]<class F>() {
-      for (std::size_t i = 0; i < p.n; ++i) {
-        if (!kernels::eval_wall<false, F>(s, i, wl, 0.0, r)) continue;
-        force += -r.fn;
-        ++contacts[i];
-        ++m.n_wall_contacts;
-        if (nb) {
-          wi.push_back(static_cast<std::uint32_t>(i));
-          wf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
-          fx[i] += r.fx;
-          fy[i] += r.fy;
-          tq[i] += r.ti;
+    if (s.box.has_wall(wl))  // a periodic axis has no walls: pressure 0
+      with_variant(s.variant, [&]<class F>() {
+        for (std::size_t i = 0; i < p.n; ++i) {
+          if (!kernels::eval_wall<false, F>(s, i, wl, 0.0, r)) continue;
+          force += -r.fn;
+          ++contacts[i];
+          ++m.n_wall_contacts;
+          if (nb) {
+            wi.push_back(static_cast<std::uint32_t>(i));
+            wf.push_back(std::sqrt(r.fx * r.fx + r.fy * r.fy));
+            fx[i] += r.fx;
+            fy[i] += r.fy;
+            tq[i] += r.ti;
+          }
         }
-      }
-    });
+      });
     m.wall_pressure[wl] = kernels::wall_pressure(s.box, wl, force);
     mean += m.wall_pressure[wl];
   }
-  m.pressure_wall = 0.25 * mean;
+  m.pressure_wall = kernels::mean_wall_pressure(s.box, mean);
 
   // Coordination and rattlers (iterative removal).
   for (std::size_t k = 0; k < ca.size(); ++k) {
@@ -338,7 +366,7 @@ NetworkKinetics network_kinetics(const System& s, const MeasureOptions& opt) {
   with_variant(s.variant, [&]<class F>() {
     for (int wl = 0; wl < kNumWalls; ++wl) {
       double force = 0;
-      for (std::size_t i = 0; i < p.n; ++i) {
+      for (std::size_t i = 0; i < p.n && s.box.has_wall(wl); ++i) {
         if (!kernels::eval_wall<false, F>(s, i, wl, 0.0, r)) continue;
         force += -r.fn;
         ++contacts[i];
@@ -348,12 +376,12 @@ NetworkKinetics network_kinetics(const System& s, const MeasureOptions& opt) {
     for (std::size_t k = 0; k < s.nl.size(); ++k) {
       const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
       const double di = kernels::diameter_of<F>(s, i), dj = kernels::diameter_of<F>(s, j);
-      if (!pair_reach(p.x[i] - p.x[j], p.y[i] - p.y[j], di, dj).touching) continue;
+      if (!pair_reach(pair_dx(s, k), pair_dy(s, k), di, dj).touching) continue;
       ca.push_back(i);
       cb.push_back(j);
     }
   });
-  nk.pressure_wall = 0.25 * mean;
+  nk.pressure_wall = kernels::mean_wall_pressure(s.box, mean);
   for (std::size_t k = 0; k < ca.size(); ++k) {
     ++contacts[ca[k]];
     ++contacts[cb[k]];

@@ -6,13 +6,19 @@
 // Definitions (docs/scenes.md, [measure]):
 // - Contact: a disk-disk pair of the neighbour list with overlap (|r_ij| < d_i/2 + d_j/2),
 //   a disk-wall contact with overlap; forces are those implied by the stored u^t (dt = 0).
-// - Interior window: the box shrunk by `window` * d_max on every side (paper: 2 d).
-// - phi: sum of the exact areas of the disks clipped to the window / window area.
+// - Interior window: the box shrunk by `window` * d_max on every side (paper: 2 d); along
+//   a periodic axis the whole box (no margin, no edge): in a box periodic in both axes
+//   the window is the box, phi the total disk area / box area and the virial stress sums
+//   every contact, with minimum-image branch vectors l.
+// - phi: sum of the exact areas of the disks clipped to the window / window area (with
+//   one periodic axis, a disk's images along it are clipped too).
 // - Virial stress of the window: sigma_ab = (1/A) [ sum_i m_i v_ia v_ib (centre in the
 //   window) + sum over disk-disk contacts whose contact point lies in the window of
 //   l_a f_b ], l = r_i - r_j, f = force on i. Compression is positive: a repulsive contact
 //   gives l.f > 0. pressure_virial = (sigma_xx + sigma_yy) / 2.
-// - Wall pressure: sum of -F^n on the wall / wall length (as Observables::wall_pressure).
+// - Wall pressure: sum of -F^n on the wall / wall length (as Observables::wall_pressure);
+//   0 for the walls of a periodic axis (there are none), and pressure_wall is the mean
+//   over the walls that exist (0 in a box periodic in both axes).
 // - Z = 2 C / N with C the disk-disk contacts. Rattlers: a disk with fewer than
 //   `rattler_min_contacts` contacts (disk-disk with non-rattlers, plus walls) is a rattler;
 //   removal is repeated until no disk changes. Z_no_rattlers = 2 C' / N', C' the contacts
@@ -35,17 +41,22 @@ struct MeasureOptions {
   int rattler_min_contacts = 3;  // fewer contacts than this: rattler
 };
 
+// Along a periodic axis of the box the window is the whole box length (all_x, all_y):
+// every point is in it along that axis, and disks are counted with their periodic images.
 struct Window {
   double xlo, xhi, ylo, yhi;
+  bool all_x = false, all_y = false;
   double area() const { return (xhi - xlo) * (yhi - ylo); }
-  bool contains(double x, double y) const { return x >= xlo && x <= xhi && y >= ylo && y <= yhi; }
+  bool contains(double x, double y) const {
+    return (all_x || (x >= xlo && x <= xhi)) && (all_y || (y >= ylo && y <= yhi));
+  }
 };
 
 struct Measurement {
   double phi = 0;  // interior packing fraction
   Window window{};
   std::array<double, kNumWalls> wall_pressure{};
-  double pressure_wall = 0;                                       // mean of the four
+  double pressure_wall = 0;                                       // mean of the walls that exist
   double sigma_xx = 0, sigma_xy = 0, sigma_yx = 0, sigma_yy = 0;  // virial stress of the window
   double pressure_virial = 0;                                     // (sigma_xx + sigma_yy) / 2
   double z = 0;                                                   // 2 C / N

@@ -38,4 +38,13 @@ inline double wall_pressure(const Box& b, int w, double normal_force) {
   return len > 0 ? normal_force / len : 0.0;
 }
 
+// The mean pressure on the walls that exist, from the sum of their wall_pressure: a wall
+// of a periodic axis does not exist and reports 0, and the mean leaves it out (0 when
+// both axes are periodic; docs/scenes.md, [box] boundary).
+inline double mean_wall_pressure(const Box& b, double sum) {
+  if (!b.periodic_any()) return 0.25 * sum;
+  const int walls = (b.periodic_x ? 0 : 2) + (b.periodic_y ? 0 : 2);
+  return walls > 0 ? sum / walls : 0.0;
+}
+
 }  // namespace jamdem::kernels

@@ -39,7 +39,12 @@ inline bool eval_pair(SystemRef<Advance> s, std::size_t k, double dt, LawResult<
   const Particles& p = s.p;
   const std::uint32_t i = s.nl.i[k], j = s.nl.j[k];
   const double di = diameter_of<F>(s, i), dj = diameter_of<F>(s, j);
-  const auto g = pair_geometry(p.x[i] - p.x[j], p.y[i] - p.y[j], di, dj);
+  double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
+  if constexpr (F::periodic) {  // minimum image (kernels/neighbor_list.hpp)
+    dx = dx + s.nl.sx[k] * s.box.width();
+    dy = dy + s.nl.sy[k] * s.box.height();
+  }
+  const auto g = pair_geometry(dx, dy, di, dj);
   if (!g.touching) {
     if constexpr (Advance) {
       if constexpr (F::friction) s.nl.ut[k] = 0.0;  // the contact ended (or never began): its history is removed

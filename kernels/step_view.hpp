@@ -21,6 +21,7 @@ struct StepView {
   const std::uint32_t *pi, *pj;
   double* ut;
   std::uint8_t* active;
+  const double *sx, *sy;  // image shifts of the pairs (periodic box; null otherwise)
   double* wall_ut[kNumWalls];
   std::uint8_t* wall_active[kNumWalls];
   Box box;
@@ -29,6 +30,7 @@ struct StepView {
   // without rotation omega and theta are not integrated; without damping the contact kernels
   // read no velocity; without polydispersity every disk has the diameter d0.
   bool friction = true, rotation = true, damping = true, polydisperse = true;
+  bool periodic = false;  // the pair kernels add the image shifts
   double d0 = 0.0;
   double dt;
   int order, head;

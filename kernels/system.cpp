@@ -40,6 +40,8 @@ void System::prepare() {
   nl.j.clear();
   nl.ut.clear();
   nl.active.clear();
+  nl.sx.clear();
+  nl.sy.clear();
   nl.x_ref.assign(padded_size(p.n), 0.0);
   nl.y_ref.assign(padded_size(p.n), 0.0);
   nl.builds = 0;
@@ -47,7 +49,9 @@ void System::prepare() {
 
 KernelVariant choose_variant(const System& s, bool force_general) {
   KernelVariant v;
+  v.periodic = s.box.periodic_any();  // the geometry, whatever the variant
   if (force_general) return v;
+  v.walls = !s.box.periodic_both();
   v.friction = !(s.law.mu == 0.0);
   if (!v.friction) {
     bool spin_free = true;
@@ -143,7 +147,53 @@ void build_pairs(System& s) {
   s.grid.build(s.p, s.box, s.list_cutoff());
   s.nl.i.clear();
   s.nl.j.clear();
-  enumerate_pairs(s.p, s.grid, s.nl.skin, 0, s.grid.ncy(), s.nl.i, s.nl.j);
+  if (!s.box.periodic_any()) {
+    s.nl.sx.clear();
+    s.nl.sy.clear();
+    enumerate_pairs(s.p, s.grid, s.nl.skin, 0, s.grid.ncy(), s.nl.i, s.nl.j);
+    return;
+  }
+  std::vector<double> sx, sy;
+  enumerate_pairs(s.p, s.grid, s.box, s.nl.skin, 0, s.grid.ncy(), s.nl.i, s.nl.j, sx, sy);
+  set_shifts(s.nl, sx, sy);
+}
+
+namespace {
+// x moved by one length into [lo, hi) when outside (list builds come before a disk has
+// moved skin/2, so one length is enough; a NaN stays, for the guards). Returns the
+// length added.
+double wrap_one(double& x, double lo, double hi) {
+  const double len = hi - lo;
+  double add = 0.0;
+  if (x < lo)
+    add = len;
+  else if (x >= hi)
+    add = -len;
+  else
+    return 0.0;
+  x = x + add;
+  if (!(x >= lo)) x = lo;  // rounding: x + L can land on an end
+  if (!(x < hi)) x = lo;
+  return add;
+}
+}  // namespace
+
+void wrap_into_box(System& s) {
+  if (!s.box.periodic_any()) return;
+  const bool adams = s.integ.kind == IntegratorKind::Adams;
+  const bool axis[2] = {s.box.periodic_x, s.box.periodic_y};
+  AlignedVector<double>* pos[2] = {&s.p.x, &s.p.y};
+  const double lo[2] = {s.box.xlo, s.box.ylo}, hi[2] = {s.box.xhi, s.box.yhi};
+  for (int a = 0; a < 2; ++a) {
+    if (!axis[a]) continue;
+    AlignedVector<double>& x = *pos[a];
+    AlignedVector<double>& y0 = s.integ.y0[a == 0 ? kX : kY];
+    const bool shift_y0 = adams && y0.size() >= s.p.n;
+    for (std::size_t i = 0; i < s.p.n; ++i) {
+      const double add = wrap_one(x[i], lo[a], hi[a]);
+      if (add != 0.0 && shift_y0) y0[i] = y0[i] + add;
+    }
+  }
 }
 
 void restore_history(System& s) {
@@ -195,6 +245,8 @@ StepView make_view(System& s) {
   v.pj = s.nl.j.data();
   v.ut = s.nl.ut.data();
   v.active = s.nl.active.data();
+  v.sx = s.nl.sx.data();
+  v.sy = s.nl.sy.data();
   for (int w = 0; w < kNumWalls; ++w) {
     v.wall_ut[w] = s.wall.ut[w].data();
     v.wall_active[w] = s.wall.active[w].data();
@@ -205,6 +257,7 @@ StepView make_view(System& s) {
   v.rotation = s.variant.rotation;
   v.damping = s.variant.damping;
   v.polydisperse = s.variant.polydisperse;
+  v.periodic = s.variant.periodic;
   v.d0 = s.variant.diameter;
   v.dt = s.integ.dt;
   v.order = s.integ.order;

@@ -80,6 +80,17 @@ struct System {
   double list_cutoff() const { return max_diameter + nl.skin; }
 };
 
+// r_i - r_j of list pair k at its minimum image, by the operations of the pair kernels
+// (kernels/neighbor_list.hpp): the shifts only in a periodic box.
+inline double pair_dx(const System& s, std::size_t k) {
+  const double d = s.p.x[s.nl.i[k]] - s.p.x[s.nl.j[k]];
+  return s.variant.periodic ? d + s.nl.sx[k] * s.box.width() : d;
+}
+inline double pair_dy(const System& s, std::size_t k) {
+  const double d = s.p.y[s.nl.i[k]] - s.p.y[s.nl.j[k]];
+  return s.variant.periodic ? d + s.nl.sy[k] * s.box.height() : d;
+}
+
 // to becomes a copy of from except for the contact-history hash, which keeps what it held.
 // The hash is the list build's scratch: every build clears it and refills it from the list
 // before it reads it, so nothing read between builds (the forces, the state hash, an output
@@ -103,7 +114,12 @@ void collect_history(System& s);  // active pair u^t -> hash
 void reorder_by_cell(System& s);  // permute storage (and wall history) into cell order
 void permute_wall_history(WallHistory& w, const std::vector<std::uint32_t>& perm, AlignedVector<double>& scratch,
                           std::vector<std::uint8_t>& bscratch);
-void build_pairs(System& s);                // enumerate the list (reference order)
+void build_pairs(System& s);  // enumerate the list (reference order)
+// Periodic box: every centre outside [lo, hi) of a periodic axis moved by one box length
+// into it, and the Adams start-of-step position y0 by the same length (the corrector adds
+// to it), before each list build (Backend::rebuild). Nothing else moves; a wall box is left
+// as it is.
+void wrap_into_box(System& s);
 void restore_history(System& s);            // hash -> u^t beside the new list
 double max_displacement2(const System& s);  // max |r - r_ref|^2 since the build
 

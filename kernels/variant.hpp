@@ -19,6 +19,12 @@
 //   polydisperse  a diameter per particle in the contact test and the law. Off when every
 //                 disk has the same diameter (bit for bit): the kernels then use that one
 //                 value, the same operand as each load would give.
+//   walls         the wall kernel (disk-wall contacts and their history). Off when both
+//                 axes are periodic: the general kernel then finds every wall distance
+//                 +inf (Box::wall_distance), so no wall ever touches, and leaving the wall
+//                 kernel out of the step gives the same bits.
+// `periodic` is not a part: it is the box (image shifts in the pair kernels), set whenever
+// an axis is periodic, for the general kernel too.
 // A variant holds for the whole run: nothing a run does turns friction, spin or damping
 // back on or changes a diameter.
 #include <string>
@@ -32,11 +38,13 @@ struct KernelVariant {
   bool rotation = true;
   bool damping = true;
   bool polydisperse = true;
+  bool walls = true;
+  bool periodic = false;  // the box is periodic along an axis (not a part left out)
   double diameter = 0.0;  // every disk's diameter when !polydisperse
 
-  bool general() const { return friction && rotation && damping && polydisperse; }
+  bool general() const { return friction && rotation && damping && polydisperse && walls; }
   // "general", or the parts left out joined by '-': frictionless, norotation, undamped,
-  // monodisperse (in that order).
+  // monodisperse, nowalls (in that order).
   std::string name() const {
     if (general()) return "general";
     std::string n;
@@ -48,6 +56,7 @@ struct KernelVariant {
     if (!rotation) add("norotation");
     if (!damping) add("undamped");
     if (!polydisperse) add("monodisperse");
+    if (!walls) add("nowalls");
     return n;
   }
 };
@@ -55,7 +64,7 @@ struct KernelVariant {
 // Runs fn.template operator()<F>() with the Features of variant v.
 template <class Fn>
 decltype(auto) with_variant(const KernelVariant& v, Fn&& fn) {
-  return with_features(v.friction, v.damping, v.polydisperse, static_cast<Fn&&>(fn));
+  return with_features(v.friction, v.damping, v.polydisperse, v.periodic, static_cast<Fn&&>(fn));
 }
 
 }  // namespace jamdem

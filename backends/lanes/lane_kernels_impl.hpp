@@ -164,8 +164,12 @@ struct Impl {
       const Fetch fi = Fetch::make(ii, pi[0], slots_padded(v));
       const Fetch2 fj = Fetch2::make(jj, slots_padded(v));
       const T di = diameters<F>(v, fi, ii), dj = diameters<F>(v, fj, jj);
-      const T dx = fi(v.x, ii) - fj(v.x, jj);
-      const T dy = fi(v.y, ii) - fj(v.y, jj);
+      T dx = fi(v.x, ii) - fj(v.x, jj);
+      T dy = fi(v.y, ii) - fj(v.y, jj);
+      if constexpr (F::periodic) {  // minimum image (kernels/neighbor_list.hpp), as the reference
+        dx = dx + L::load(v.sx + k) * T(v.box.width());
+        dy = dy + L::load(v.sy + k) * T(v.box.height());
+      }
       const auto c = pair_reach(dx, dy, di, dj);
       const Mask touch = tail ? L::both(c.touching, L::first_lanes(cnt)) : c.touching;
       const unsigned tb = L::bits(touch);
@@ -267,7 +271,7 @@ struct Impl {
   // a - b and a + (-b) are the same IEEE operation.
   static void pair_forces(const StepView& v, bool advance, std::size_t k0, std::size_t k1, const std::uint8_t* boundary,
                           SideBuffer* side) {
-    with_features(v.friction, v.damping, v.polydisperse,
+    with_features(v.friction, v.damping, v.polydisperse, v.periodic,
                   [&]<class F>() { pair_forces_t<F>(v, advance, k0, k1, boundary, side); });
   }
 

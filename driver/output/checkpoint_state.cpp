@@ -18,12 +18,12 @@ namespace jamdem {
   static_assert(sizeof(T) == (n), #T                                    \
                 " changed: add the new state to io(Archive&, System&) " \
                 "in driver/output/checkpoint_state.cpp, then update this size")
-JAMDEM_STATE_SIZE(System, 2016);
+JAMDEM_STATE_SIZE(System, 2080);
 JAMDEM_STATE_SIZE(Particles, 320);
-JAMDEM_STATE_SIZE(Box, 32);
+JAMDEM_STATE_SIZE(Box, 40);
 JAMDEM_STATE_SIZE(ContactParams, 48);
 JAMDEM_STATE_SIZE(IntegratorState, 1072);
-JAMDEM_STATE_SIZE(NeighborList, 160);
+JAMDEM_STATE_SIZE(NeighborList, 208);
 JAMDEM_STATE_SIZE(WallHistory, 192);
 JAMDEM_STATE_SIZE(KernelVariant, 16);
 #undef JAMDEM_STATE_SIZE
@@ -55,6 +55,8 @@ void io(Archive& a, Box& b) {
   a.f64("xhi", b.xhi);
   a.f64("ylo", b.ylo);
   a.f64("yhi", b.yhi);
+  a.val("periodic_x", b.periodic_x);
+  a.val("periodic_y", b.periodic_y);
   a.pop();
 }
 
@@ -99,6 +101,8 @@ void io(Archive& a, NeighborList& nl) {
   a.arr("j", nl.j);
   a.arr("ut", nl.ut);
   a.arr("active", nl.active);
+  a.arr("sx", nl.sx);  // image shifts (periodic box; empty otherwise)
+  a.arr("sy", nl.sy);
   a.arr("x_ref", nl.x_ref);
   a.arr("y_ref", nl.y_ref);
   a.u64("builds", nl.builds);
@@ -155,6 +159,8 @@ void io(Archive& a, KernelVariant& v) {
   a.val("rotation", v.rotation);
   a.val("damping", v.damping);
   a.val("polydisperse", v.polydisperse);
+  a.val("walls", v.walls);
+  a.val("periodic", v.periodic);
   a.f64("diameter", v.diameter);
   a.pop();
 }
@@ -170,6 +176,10 @@ void check_loaded(System& s) {
   if (p.id.size() != cap8 || s.nl.j.size() != s.nl.i.size() || s.nl.active.size() != s.nl.i.size() ||
       s.nl.x_ref.size() != cap8)
     throw CheckpointError("checkpoint: the neighbour list does not fit the particles");
+  if (s.box.periodic_any() != s.variant.periodic ||
+      (s.box.periodic_any() && s.nl.builds > 0 &&
+       (s.nl.sx.size() != padded_size(s.nl.i.size()) || s.nl.sy.size() != s.nl.sx.size())))
+    throw CheckpointError("checkpoint: the image shifts of the neighbour list do not fit its periodic box");
   for (std::size_t k = 0; k < s.nl.i.size(); ++k)
     if (s.nl.i[k] >= p.n || s.nl.j[k] >= p.n)
       throw CheckpointError("checkpoint: a neighbour-list slot is out of range");

@@ -37,7 +37,7 @@ namespace scene_toml {
 // resolved_toml.
 const std::map<std::string, std::set<std::string>>& schema() {
   static const std::map<std::string, std::set<std::string>> s = {
-      {"box", {"width", "height"}},
+      {"box", {"width", "height", "boundary"}},
       {"particles",
        {"count", "phi", "diameters", "fractions", "seed", "speed", "density", "file", "packing", "placement",
         "allow_overlap"}},
@@ -146,6 +146,10 @@ Scene parse_scene(const std::string& text, const std::string& name, const std::v
   parse_contact(r, s);
   parse_run(r, s);
   parse_protocol(r, s);
+  if ((s.periodic_x || s.periodic_y) && s.protocol.kind != Scene::Kind::Run)
+    throw InputError(s.origin + ": key 'protocol.kind': \"" + kind_name(s.protocol.kind) +
+                     "\" on a periodic box (box.boundary); periodic boxes: protocol.kind = \"run\" only until the "
+                     "periodic compaction lands");
   if (s.protocol.kind != Scene::Kind::Run && s.file.empty() && s.count == 0)
     throw InputError(s.origin + ": key 'particles.count': the " + kind_name(s.protocol.kind) +
                      " protocol needs at least one particle (use protocol.kind = \"run\" for an empty box)");
@@ -199,7 +203,13 @@ std::string Scene::resolved_toml() const {
     for (std::size_t k = 0; k < v.size(); ++k) os << (k ? ", " : "") << v[k];
     os << "]";
   };
-  os << "# resolved from " << origin << "\n[box]\nwidth = " << width << "\nheight = " << height << "\n\n[particles]\n";
+  auto side = [](bool periodic) { return periodic ? "\"periodic\"" : "\"walls\""; };
+  os << "# resolved from " << origin << "\n[box]\nwidth = " << width << "\nheight = " << height << "\nboundary = ";
+  if (periodic_x == periodic_y)
+    os << side(periodic_x);
+  else
+    os << "[" << side(periodic_x) << ", " << side(periodic_y) << "]";
+  os << "\n\n[particles]\n";
   if (!file.empty()) {
     os << "file = \"" << file << "\"\n";
     if (!packing.empty()) os << "packing = \"" << packing << "\"\n";

@@ -25,6 +25,8 @@ struct Scene {
   // [box]
   double width = 0.0;   // resolved: walls at x = 0 and width
   double height = 0.0;  // resolved: walls at y = 0 and height (default: width)
+  // box.boundary: "walls" (default) or "periodic", for both axes or as [x, y]
+  bool periodic_x = false, periodic_y = false;
 
   // [particles]
   std::string file;       // CSV or a run's HDF5 file to read (empty: generate)

@@ -64,6 +64,27 @@ bool parse_particles(const Reader& r, Scene& s, const std::string& base_dir) {
 // required and the count is the file's.
 void parse_box(const Reader& r, Scene& s, bool from_file) {
   std::int64_t iv = 0;
+  // box.boundary: one word for both axes, or [x, y]
+  if (const auto* v = r.get("box", "boundary")) {
+    const std::set<std::string> allowed{"walls", "periodic"};
+    auto side = [&](const toml::value& e) {
+      if (!e.is_string())
+        fail(e, "box.boundary", "expected a string or an array of two strings (x, y), each one of: " + join(allowed));
+      const std::string w = e.as_string().str;
+      if (!allowed.count(w)) fail(e, "box.boundary", "'" + w + "' is not allowed; one of: " + join(allowed));
+      return w == "periodic";
+    };
+    if (v->is_array()) {
+      const auto& a = v->as_array();
+      if (a.size() != 2)
+        fail(*v, "box.boundary",
+             "an array gives the boundary along x and y: two entries, not " + std::to_string(a.size()));
+      s.periodic_x = side(a[0]);
+      s.periodic_y = side(a[1]);
+    } else {
+      s.periodic_x = s.periodic_y = side(*v);
+    }
+  }
   const bool has_width = r.real("box", "width", kPositive, s.width);
   const bool has_height = r.real("box", "height", kPositive, s.height);
   if (has_height && !has_width)

@@ -75,6 +75,22 @@ void place_random(const Scene& sc, const std::vector<double>& d, std::vector<dou
   const std::uint64_t max_attempts = 200000;
   auto cell_x = [&](double v) { return std::clamp(static_cast<int>(v / csx), 0, ncx - 1); };
   auto cell_y = [&](double v) { return std::clamp(static_cast<int>(v / csy), 0, ncy - 1); };
+  // A periodic axis: centres anywhere in [0, L), the neighbour cells wrap around and the
+  // overlap test takes the minimum image.
+  const bool pxa = sc.periodic_x, pya = sc.periodic_y;
+  auto neighbours = [](int c, int nc, bool periodic, int& lo, int& hi) {
+    if (!periodic) {
+      lo = std::max(0, c - 1);
+      hi = std::min(nc - 1, c + 1);
+    } else if (nc < 3) {
+      lo = 0;
+      hi = nc - 1;
+    } else {
+      lo = c - 1;
+      hi = c + 1;
+    }
+  };
+  auto image = [](double dx, bool periodic, double len) { return periodic ? dx - len * std::nearbyint(dx / len) : dx; };
   for (std::size_t placed = 0; placed < n; ++placed) {
     const std::uint32_t i = order[placed];
     const double r = 0.5 * d[i];
@@ -83,13 +99,17 @@ void place_random(const Scene& sc, const std::vector<double>& d, std::vector<dou
                        num(H) + " box");
     bool ok = false;
     for (std::uint64_t a = 0; a < max_attempts && !ok; ++a) {
-      const double px = rng.uniform(r, W - r), py = rng.uniform(r, H - r);
+      const double px = pxa ? rng.uniform(0.0, W) : rng.uniform(r, W - r);
+      const double py = pya ? rng.uniform(0.0, H) : rng.uniform(r, H - r);
       const int cx = cell_x(px), cy = cell_y(py);
       ok = true;
-      for (int gy = std::max(0, cy - 1); gy <= std::min(ncy - 1, cy + 1) && ok; ++gy)
-        for (int gx = std::max(0, cx - 1); gx <= std::min(ncx - 1, cx + 1) && ok; ++gx)
-          for (auto j : cells[static_cast<std::size_t>(gy) * ncx + gx]) {
-            const double dx = px - x[j], dy = py - y[j], rs = r + 0.5 * d[j];
+      int gy0, gy1, gx0, gx1;
+      neighbours(cy, ncy, pya, gy0, gy1);
+      neighbours(cx, ncx, pxa, gx0, gx1);
+      for (int gy = gy0; gy <= gy1 && ok; ++gy)
+        for (int gx = gx0; gx <= gx1 && ok; ++gx)
+          for (auto j : cells[static_cast<std::size_t>((gy + ncy) % ncy) * ncx + (gx + ncx) % ncx]) {
+            const double dx = image(px - x[j], pxa, W), dy = image(py - y[j], pya, H), rs = r + 0.5 * d[j];
             if (dx * dx + dy * dy < rs * rs) {
               ok = false;
               break;
@@ -333,6 +353,28 @@ std::vector<CsvParticle> read_particle_csv(const std::string& path) {
   return out;
 }
 
+namespace {
+
+// A periodic axis at least kPeriodicMinCutoffs list cutoffs long (kernels/box.hpp): the
+// cell grid wraps around with three cells or more, and a pair has one image within reach.
+void check_periodic_box(const Scene& sc, const System& s) {
+  const double cutoff = s.list_cutoff();
+  const struct {
+    bool periodic;
+    double length;
+    const char* key;
+  } axes[2] = {{s.box.periodic_x, s.box.width(), "box.width"}, {s.box.periodic_y, s.box.height(), "box.height"}};
+  for (const auto& a : axes)
+    if (a.periodic && !(a.length / kPeriodicMinCutoffs >= cutoff))
+      throw InputError(sc.origin + ": key '" + a.key + "': " + num(a.length) +
+                       " is too short for a periodic axis (box.boundary): it must be at least " +
+                       num(kPeriodicMinCutoffs) + " list cutoffs (largest diameter " + num(s.max_diameter) +
+                       " + run.skin " + num(s.nl.skin) + "), that is " + num(kPeriodicMinCutoffs * cutoff) +
+                       ", so that a pair has one periodic image within reach");
+}
+
+}  // namespace
+
 void build_system(const Scene& sc, System& s) {
   check_memory(sc, false);  // before the first array of sc.count disks is allocated
   std::optional<StoredPacking> pk;
@@ -345,6 +387,8 @@ void build_system(const Scene& sc, System& s) {
     load_file(sc, s);
   }
   s.box = pk ? Box{pk->box[0], pk->box[1], pk->box[2], pk->box[3]} : Box{0.0, sc.width, 0.0, sc.height};
+  s.box.periodic_x = sc.periodic_x;
+  s.box.periodic_y = sc.periodic_y;
   s.law = sc.law;
   s.integ.kind = sc.integrator;
   s.integ.order = sc.adams_order;
@@ -353,6 +397,7 @@ void build_system(const Scene& sc, System& s) {
   s.reorder_every = sc.reorder_every;
   s.step = 0;
   s.prepare();
+  check_periodic_box(sc, s);
   apply_variant(s, choose_variant(s, sc.kernel == "general"));
   if (pk) load_packing_history(*pk, sc.file + ":" + (sc.packing.empty() ? "/" : sc.packing), s);
 }
