@@ -24,6 +24,8 @@ void Backend::rebuild(System& s) {
     ++s.nl.builds;
     return;
   }
+  if (s.variant.periodic != s.box.periodic_any())
+    throw std::logic_error("the kernel variant's periodic flag does not match the box (choose_variant sets it)");
   wrap_into_box(s);  // periodic axes: centres back into the box before the build
   build_list(s);
 }

@@ -31,6 +31,9 @@ void CellGrid::build(const Particles& p, const Box& box, double min_cell) {
   // W / n can round one ulp below min_cell: then use one cell fewer.
   while (ncx_ > 1 && box.width() / ncx_ < min_cell) --ncx_;
   while (ncy_ > 1 && box.height() / ncy_ < min_cell) --ncy_;
+  // the scene check's criterion (driver/scene/setup.cpp): L / 3 >= min_cell gives 3 cells
+  if (px_ && ncx_ < 3 && box.width() / 3.0 >= min_cell) ncx_ = 3;
+  if (py_ && ncy_ < 3 && box.height() / 3.0 >= min_cell) ncy_ = 3;
   if (ncx_ < min_x || ncy_ < min_y)
     throw std::invalid_argument(
         "cell grid: a periodic axis of the box is shorter than 3 list cutoffs (largest diameter + skin)");

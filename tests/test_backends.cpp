@@ -82,6 +82,27 @@ TEST_P(BackendBitIdentity, DenseLatticeWithWallsAndClamp) {
       "[run]\nsteps = 3000\nadams_order = 4\nskin = 0.1\n");
 }
 
+// Periodic boxes (docs/ARCHITECTURE.md, "Periodic boxes"): both axes (the nowalls
+// variant) and one axis (walls along the other); disks cross the boundary, and the dense
+// frictional starts have many contacts across it whose u^t is carried through rebuilds.
+std::string periodic(const char* boundary, const std::string& scene) {
+  return std::string("[box]\nboundary = ") + boundary + "\n" + scene;
+}
+const char* const kDenseFrictional =
+    "[particles]\ncount = 997\nphi = 0.84\nplacement = \"lattice\"\nseed = 5\nspeed = 0.3\n"
+    "[contact]\nmu = 0.5\n[run]\nsteps = 3000\nadams_order = 3\nskin = 0.1\n";
+
+TEST_P(BackendBitIdentity, PeriodicFrictionalGasAdams) {
+  expect_same(periodic("\"periodic\"", gas_scene(1000, 0.4, "adams", 10000)));
+}
+TEST_P(BackendBitIdentity, PeriodicXFrictionalGasVerlet) {
+  expect_same(periodic("[\"periodic\", \"walls\"]", gas_scene(1000, 0.4, "verlet", 10000)));
+}
+TEST_P(BackendBitIdentity, PeriodicDenseFrictional) { expect_same(periodic("\"periodic\"", kDenseFrictional)); }
+TEST_P(BackendBitIdentity, PeriodicYDenseFrictional) {
+  expect_same(periodic("[\"walls\", \"periodic\"]", kDenseFrictional));
+}
+
 TEST_P(BackendBitIdentity, LargeSystem100kDisks200Steps) { expect_same(gas_scene(100000, 0.4, "adams", 200)); }
 
 // Adams at its full order predicts the next step inside the corrector (Backend::step). A

@@ -44,6 +44,7 @@ struct Setup {
   double skin = 0.3;
   int reorder_every = 1;
   double density = 1.0;
+  bool periodic_x = false, periodic_y = false;  // box.boundary (a periodic axis has no walls)
 };
 
 inline void make_system(System& s, const std::vector<Disk>& disks, const Setup& st) {
@@ -59,6 +60,9 @@ inline void make_system(System& s, const std::vector<Disk>& disks, const Setup& 
     s.p.set_disk(i, d.d, st.density);
   }
   s.box = Box{0.0, st.width, 0.0, st.width};
+  s.box.periodic_x = st.periodic_x;
+  s.box.periodic_y = st.periodic_y;
+  s.variant.periodic = s.box.periodic_any();  // the geometry (choose_variant sets it so)
   s.law = st.law;
   s.integ.kind = st.integrator;
   s.integ.order = st.order;

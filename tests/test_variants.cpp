@@ -209,6 +209,32 @@ TEST_P(VariantBitIdentity, MonodisperseEqualsGeneral) {
   EXPECT_GT(lean.s.nl.builds, 1u);
 }
 
+// Both axes periodic: the wall kernel is left out (nowalls); the general kernel runs it and
+// finds no wall. Frictional gas (Adams, Verlet) and the dense frictionless start.
+TEST_P(VariantBitIdentity, PeriodicNowallsEqualsGeneral) {
+  const std::string box = "[box]\nboundary = \"periodic\"\n";
+  for (const char* integ : {"adams", "verlet"}) {
+    VariantRun lean, full;
+    run(box + gas(0.4, integ, 3000, "auto"), GetParam(), false, lean);
+    run(box + gas(0.4, integ, 3000, "general"), GetParam(), false, full);
+    EXPECT_EQ(lean.s.variant.name(), "nowalls");
+    EXPECT_EQ(full.s.variant.name(), "general");
+    EXPECT_EQ(lean.hash, full.hash) << integ;
+  }
+  VariantRun lean, full;
+  run("[box]\nboundary = \"periodic\"\n" + dense("auto").substr(std::string("[box]\n").size()), GetParam(), false,
+      lean);
+  run("[box]\nboundary = \"periodic\"\n" + dense("general").substr(std::string("[box]\n").size()), GetParam(), false,
+      full);
+  EXPECT_EQ(lean.s.variant.name(), "frictionless-norotation-nowalls");
+  EXPECT_EQ(lean.hash, full.hash);
+  EXPECT_GT(lean.s.nl.builds, 1u);
+  // one periodic axis keeps the walls of the other
+  VariantRun one;
+  run("[box]\nboundary = [\"periodic\", \"walls\"]\n" + gas(0.4, "adams", 100, "auto"), GetParam(), false, one);
+  EXPECT_EQ(one.s.variant.name(), "general");
+}
+
 // The lean hash is also the scalar reference's: variants and backends agree together.
 TEST_P(VariantBitIdentity, FrictionlessMatchesTheScalarGeneralReference) {
   static const std::uint64_t ref = [] {
