@@ -16,21 +16,37 @@ struct Box {
   bool periodic_both() const { return periodic_x && periodic_y; }
   // Whether wall w exists (the walls of a periodic axis do not).
   bool has_wall(int w) const { return w < 2 ? !periodic_x : !periodic_y; }
-  // Signed distance of (x, y) from wall w, positive inside (walls ordered as kWallNormal*),
-  // over a value type: the reference wall kernel (double) and the lane kernels (a SIMD
-  // batch) take the same difference. +inf for a wall of a periodic axis (it never touches).
+  // Signed distance of (x, y) from the plane of wall w, positive inside (walls ordered as
+  // kWallNormal*), over a value type: the reference wall kernel (double) and the lane
+  // kernels (a SIMD batch) take the same difference. No periodic test: the kernels call it
+  // on wall_box(), whose walls of a periodic axis lie at -inf and +inf.
   template <class T>
-  T wall_distance(int w, T x, T y) const {
+  T plane_distance(int w, T x, T y) const {
     switch (w) {
       case 0:
-        return periodic_x ? T(__builtin_inf()) : x - T(xlo);
+        return x - T(xlo);
       case 1:
-        return periodic_x ? T(__builtin_inf()) : T(xhi) - x;
+        return T(xhi) - x;
       case 2:
-        return periodic_y ? T(__builtin_inf()) : y - T(ylo);
+        return y - T(ylo);
       default:
-        return periodic_y ? T(__builtin_inf()) : T(yhi) - y;
+        return T(yhi) - y;
     }
+  }
+  // The box as the wall kernels see it: the walls of a periodic axis moved to -inf and
+  // +inf, so that their distance is +inf and they never touch (x - (-inf) = +inf).
+  Box wall_box() const {
+    Box b = *this;
+    if (periodic_x) b.xlo = -__builtin_inf(), b.xhi = __builtin_inf();
+    if (periodic_y) b.ylo = -__builtin_inf(), b.yhi = __builtin_inf();
+    b.periodic_x = b.periodic_y = false;
+    return b;
+  }
+  // Signed distance from wall w; +inf for a wall of a periodic axis (there is none).
+  template <class T>
+  T wall_distance(int w, T x, T y) const {
+    if (w < 2 ? periodic_x : periodic_y) return T(__builtin_inf());
+    return plane_distance(w, x, y);
   }
   // Length of wall w (the side it spans).
   double wall_length(int w) const { return w < 2 ? height() : width(); }

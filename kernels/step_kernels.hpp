@@ -86,12 +86,14 @@ inline void pair_forces_scatter(System& s, std::size_t k0, std::size_t k1) {
   }
 }
 
-// Disk-wall contact of slot i with wall w.
+// Disk-wall contact of slot i with wall w; walls is s.box.wall_box() (a wall of a periodic
+// axis never touches).
 template <bool Advance, class F = GeneralFeatures, LawOutput Out = LawOutput::Forces>
-inline bool eval_wall(SystemRef<Advance> s, std::size_t i, int w, double dt, LawResult<double>& out) {
+inline bool eval_wall_in(SystemRef<Advance> s, const Box& walls, std::size_t i, int w, double dt,
+                         LawResult<double>& out) {
   const Particles& p = s.p;
   const double di = diameter_of<F>(s, static_cast<std::uint32_t>(i));
-  const double delta = 0.5 * di - s.box.wall_distance(w, p.x[i], p.y[i]);
+  const double delta = 0.5 * di - walls.plane_distance(w, p.x[i], p.y[i]);
   if (!(delta > 0.0)) {
     if constexpr (Advance) {
       if constexpr (F::friction) s.wall.ut[w][i] = 0.0;
@@ -115,13 +117,20 @@ inline bool eval_wall(SystemRef<Advance> s, std::size_t i, int w, double dt, Law
   return true;
 }
 
+// The same for one contact, the wall box made at the call.
+template <bool Advance, class F = GeneralFeatures, LawOutput Out = LawOutput::Forces>
+inline bool eval_wall(SystemRef<Advance> s, std::size_t i, int w, double dt, LawResult<double>& out) {
+  return eval_wall_in<Advance, F, Out>(s, s.box.wall_box(), i, w, dt, out);
+}
+
 template <bool Advance, class F = GeneralFeatures>
 inline void wall_forces(System& s, std::size_t i0, std::size_t i1) {
   Particles& p = s.p;
   LawResult<double> r;
+  const Box walls = s.box.wall_box();
   for (std::size_t i = i0; i < i1; ++i) {
     for (int w = 0; w < kNumWalls; ++w) {
-      if (!eval_wall<Advance, F>(s, i, w, Advance ? s.integ.dt : 0.0, r)) continue;
+      if (!eval_wall_in<Advance, F>(s, walls, i, w, Advance ? s.integ.dt : 0.0, r)) continue;
       p.fx[i] += r.fx;
       p.fy[i] += r.fy;
       if constexpr (F::friction) p.tq[i] += r.ti;

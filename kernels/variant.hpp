@@ -21,7 +21,7 @@
 //                 value, the same operand as each load would give.
 //   walls         the wall kernel (disk-wall contacts and their history). Off when both
 //                 axes are periodic: the general kernel then finds every wall distance
-//                 +inf (Box::wall_distance), so no wall ever touches, and leaving the wall
+//                 +inf (Box::wall_box), so no wall ever touches, and leaving the wall
 //                 kernel out of the step gives the same bits.
 // `periodic` is not a part: it is the box (image shifts in the pair kernels), set whenever
 // an axis is periodic, for the general kernel too.

@@ -166,8 +166,8 @@ TEST_P(PeriodicCellsVsBruteForce, BuildPairsEqualsAllPairsAtTheNearestImage) {
     build_pairs(s);
     const auto expected = brute_pairs(disks, c.width, c.px, c.py, skin);
     EXPECT_EQ(list_pairs(s), expected) << c.name << " skin " << skin;
-    if (c.px) EXPECT_GE(s.grid.ncx(), 3);
-    if (c.py) EXPECT_GE(s.grid.ncy(), 3);
+    EXPECT_TRUE(!c.px || s.grid.ncx() >= 3);
+    EXPECT_TRUE(!c.py || s.grid.ncy() >= 3);
     const auto got = list_pairs(s);
     for (const auto& pr : got)
       if (!expected.count(pr)) ADD_FAILURE() << "listed, not near: " << pr.first << " " << pr.second;
@@ -205,38 +205,41 @@ TEST_P(PeriodicCellsVsBruteForce, RebuildOnEveryBackendEqualsAllPairs) {
     const auto now = disks_of(s);
     EXPECT_EQ(list_pairs(s), brute_pairs(now, c.width, c.px, c.py, 0.3)) << c.name << " " << bc.backend;
     EXPECT_EQ(b->observe(s).n_pair_contacts, brute_pairs(now, c.width, c.px, c.py, 0.0).size()) << bc.backend;
-    if (c.px && c.py) EXPECT_EQ(b->observe(s).n_wall_contacts, 0u) << "a periodic box has no walls";
+    if (c.px && c.py) {
+      EXPECT_EQ(b->observe(s).n_wall_contacts, 0u) << "a periodic box has no walls";
+    }
     LawResult<double> r;
     for (std::size_t i = 0; i < s.p.n; ++i)
       for (int w = 0; w < kNumWalls; ++w)
-        if (!s.box.has_wall(w)) EXPECT_FALSE(kernels::eval_wall<false>(s, i, w, 0.0, r)) << "wall " << w;
+        EXPECT_TRUE(s.box.has_wall(w) || !kernels::eval_wall<false>(s, i, w, 0.0, r)) << "wall " << w;
   }
 }
 
-// After Verlet steps the contact flags beside the list are the brute-force contacts at the
-// nearest image, while disks cross the boundary.
-TEST_P(PeriodicCellsVsBruteForce, ContactFlagsAfterStepsMatchBruteForce) {
+// While disks cross the boundary (Verlet, velocities of a fixed pattern), the contact
+// flags beside the list after each step's evaluation are the brute-force contacts at the
+// nearest image.
+TEST_P(PeriodicCellsVsBruteForce, ContactFlagsWhileDisksCrossMatchBruteForce) {
   const Config& c = GetParam();
-  auto disks = make_disks(c);
-  std::mt19937_64 g(c.seed + 100);
-  std::uniform_real_distribution<double> v(-1.0, 1.0);
-  for (auto& k : disks) {
-    k.vx = v(g);
-    k.vy = v(g);
+  std::vector<test::Disk> disks = make_disks(c);
+  for (std::size_t k = 0; k < disks.size(); ++k) {
+    disks[k].vx = std::cos(0.7 * static_cast<double>(k));
+    disks[k].vy = std::sin(1.3 * static_cast<double>(k));
   }
-  test::Setup st = setup_for(c);
-  st.integrator = IntegratorKind::Verlet;
-  st.dt = 0.01;
+  test::Setup verlet = setup_for(c);
+  verlet.integrator = IntegratorKind::Verlet;
+  verlet.dt = 0.01;
   System s;
-  test::make_system(s, disks, st);
-  auto b = make_backend("scalar", 1);
-  for (int step = 0; step < 80; ++step) {
-    b->step(s);
-    if (step % 8 != 7) continue;
-    std::set<IdPair> active;
+  test::make_system(s, disks, verlet);
+  const auto scalar = make_backend("scalar", 1);
+  auto flagged = [&s] {
+    std::set<IdPair> out;
     for (std::size_t k = 0; k < s.nl.size(); ++k)
-      if (s.nl.active[k]) active.insert(ordered(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]));
-    EXPECT_EQ(active, brute_pairs(disks_of(s), c.width, c.px, c.py, 0.0)) << c.name << " step " << s.step;
+      if (s.nl.active[k] != 0) out.insert(ordered(s.p.id[s.nl.i[k]], s.p.id[s.nl.j[k]]));
+    return out;
+  };
+  for (int round = 0; round < 10; ++round) {
+    for (int k = 0; k < 8; ++k) scalar->step(s);
+    EXPECT_EQ(flagged(), brute_pairs(disks_of(s), c.width, c.px, c.py, 0.0)) << c.name << ", step " << s.step;
   }
   EXPECT_GE(s.nl.builds, 2u);
 }

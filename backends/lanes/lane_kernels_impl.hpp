@@ -353,14 +353,15 @@ struct Impl {
   static std::size_t stage_walls(const StepView& v, bool advance, std::size_t i0, std::size_t i1, WallStage& st) {
     using ops::select;
     std::size_t ns = 0;
+    const Box wb = v.box.wall_box();  // a wall of a periodic axis at -inf / +inf: never touches
     for (std::size_t i = i0; i < i1; i += W) {
       const std::size_t cnt = std::min<std::size_t>(W, i1 - i);
       const Mask ok = L::first_lanes(cnt);
       const T x = L::load(v.x + i), y = L::load(v.y + i);
       const T d = F::polydisperse ? L::load(v.diameter + i) : T(v.d0);
       const T half_d = T(0.5) * d;
-      const T dist[kNumWalls] = {v.box.wall_distance(0, x, y), v.box.wall_distance(1, x, y),
-                                 v.box.wall_distance(2, x, y), v.box.wall_distance(3, x, y)};
+      const T dist[kNumWalls] = {wb.plane_distance(0, x, y), wb.plane_distance(1, x, y), wb.plane_distance(2, x, y),
+                                 wb.plane_distance(3, x, y)};
       Mask touch[kNumWalls];
       unsigned tbs[kNumWalls], any = 0;
       for (int wall = 0; wall < kNumWalls; ++wall) {
