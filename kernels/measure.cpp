@@ -54,21 +54,22 @@ double clipped_disk_area(double cx, double cy, double r, const Window& w) {
 Window interior_window(const Box& b, double margin) {
   if (!b.periodic_any()) return Window{b.xlo + margin, b.xhi - margin, b.ylo + margin, b.yhi - margin};
   const double mx = b.periodic_x ? 0.0 : margin, my = b.periodic_y ? 0.0 : margin;
-  return Window{b.xlo + mx, b.xhi - mx, b.ylo + my, b.yhi - my, b.periodic_x, b.periodic_y};
+  return Window{b.xlo + mx, b.xhi - mx, b.ylo + my, b.yhi - my};
 }
 
 double interior_phi(const System& s, const Window& w) {
   if (!(w.xhi > w.xlo) || !(w.yhi > w.ylo)) return 0.0;
   const Particles& p = s.p;
-  if (w.all_x && w.all_y) {  // the whole periodic box: total disk area / box area
+  const bool all_x = s.box.periodic_x, all_y = s.box.periodic_y;  // the window spans the box there
+  if (all_x && all_y) {                                           // the whole periodic box: total disk area / box area
     const double area = fixed_order_sum(p.n, [&](std::size_t i) {
       const double r = 0.5 * p.diameter[i];
       return std::numbers::pi * r * r;
     });
     return area / w.area();
   }
-  if (w.all_x || w.all_y) {  // one periodic axis: the disk and its images along it, clipped
-    const double lx = w.all_x ? w.xhi - w.xlo : 0.0, ly = w.all_y ? w.yhi - w.ylo : 0.0;
+  if (all_x || all_y) {  // one periodic axis: the disk and its images along it, clipped
+    const double lx = all_x ? w.xhi - w.xlo : 0.0, ly = all_y ? w.yhi - w.ylo : 0.0;
     const double area = fixed_order_sum(p.n, [&](std::size_t i) {
       const double r = 0.5 * p.diameter[i];
       return clipped_disk_area(p.x[i] - lx, p.y[i] - ly, r, w) + clipped_disk_area(p.x[i], p.y[i], r, w) +
@@ -230,7 +231,7 @@ Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_ps
       const double len = std::sqrt(lx * lx + ly * ly);
       const double delta = 0.5 * p.diameter[i] + 0.5 * p.diameter[j] - len;
       const double arm = len > 0 ? (0.5 * p.diameter[i] - 0.5 * delta) / len : 0.0;
-      if (!w.contains(p.x[i] - arm * lx, p.y[i] - arm * ly)) continue;
+      if (!w.contains(s.box, p.x[i] - arm * lx, p.y[i] - arm * ly)) continue;
       sxx += lx * r.fx;
       sxy += lx * r.fy;
       syx += ly * r.fx;
@@ -238,7 +239,7 @@ Measurement measure_all(const System& s, const MeasureOptions& opt, bool with_ps
     }
   });
   for (std::size_t i = 0; i < p.n; ++i) {
-    if (!w.contains(p.x[i], p.y[i])) continue;
+    if (!w.contains(s.box, p.x[i], p.y[i])) continue;
     const double mass = 1.0 / p.inv_mass[i];
     sxx += mass * p.vx[i] * p.vx[i];
     sxy += mass * p.vx[i] * p.vy[i];

@@ -41,14 +41,16 @@ struct MeasureOptions {
   int rattler_min_contacts = 3;  // fewer contacts than this: rattler
 };
 
-// Along a periodic axis of the box the window is the whole box length (all_x, all_y):
-// every point is in it along that axis, and disks are counted with their periodic images.
+// Along a periodic axis of the box the window spans the whole box length, and measure()
+// counts every point as inside along that axis (centres may be up to skin/2 outside between
+// list builds) and disks with their periodic images (interior_phi).
 struct Window {
   double xlo, xhi, ylo, yhi;
-  bool all_x = false, all_y = false;
   double area() const { return (xhi - xlo) * (yhi - ylo); }
-  bool contains(double x, double y) const {
-    return (all_x || (x >= xlo && x <= xhi)) && (all_y || (y >= ylo && y <= yhi));
+  bool contains(double x, double y) const { return x >= xlo && x <= xhi && y >= ylo && y <= yhi; }
+  // contains() with a periodic axis of b taken as all inside
+  bool contains(const Box& b, double x, double y) const {
+    return (b.periodic_x || (x >= xlo && x <= xhi)) && (b.periodic_y || (y >= ylo && y <= yhi));
   }
 };
 

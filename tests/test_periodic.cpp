@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "backends/backend.hpp"
+#include "bin_util.hpp"
 #include "driver/base/errors.hpp"
 #include "driver/protocol/protocol.hpp"
 #include "driver/scene/scene.hpp"
@@ -340,9 +341,10 @@ TEST(Periodic, MeasurementsOverTheWholeBox) {
   st.periodic_y = false;
   test::make_system(w, d, st);
   const Window win = interior_window(w.box, 2.0);
-  EXPECT_TRUE(win.all_x);
-  EXPECT_FALSE(win.all_y);
   EXPECT_EQ(win.xlo, 0.0);
+  EXPECT_EQ(win.xhi, W);
+  EXPECT_TRUE(win.contains(w.box, -0.1, 5.0)) << "a periodic axis: all inside";
+  EXPECT_FALSE(win.contains(w.box, 5.0, 1.0));
   EXPECT_EQ(win.ylo, 2.0);
   // disk 1 straddles x = 0: its area is counted whole (both pieces)
   std::vector<test::Disk> one = {{1, 0.1, 5.0, 0, 0, 0, 1.0}};
@@ -455,6 +457,27 @@ TEST(PeriodicScene, BadValuesSmallBoxesAndOtherProtocolsAreRefused) {
   EXPECT_NE(m.find("periodic boxes: protocol.kind = \"run\" only until the periodic compaction lands"),
             std::string::npos)
       << m;
+}
+
+// Disks read from a CSV file into a periodic box: one straddling the boundary is no wall
+// overlap, two overlapping across the boundary are refused as an overlap.
+TEST(PeriodicScene, ParticleFileAcrossTheBoundary) {
+  test::TempDir dir("periodic_csv");
+  auto build = [&](const std::string& rows) {
+    dir.file("p.csv", "id,x,y,vx,vy,omega,diameter\n" + rows);
+    const Scene sc = parse_scene("[box]\nwidth = 10\nboundary = \"periodic\"\n[particles]\nfile = \"p.csv\"\n",
+                                 (dir.path() / "scene.toml").string(), {}, dir.path().string());
+    System s;
+    try {
+      build_system(sc, s);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(build("1,0.2,5,0,0,0,1\n2,5,9.9,0,0,0,1\n"), "") << "straddling the boundary is allowed";
+  const std::string m = build("1,0.2,5,0,0,0,1\n2,9.5,5.1,0,0,0,1\n");
+  EXPECT_NE(m.find("overlap"), std::string::npos) << m;
 }
 
 }  // namespace

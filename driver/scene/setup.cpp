@@ -264,7 +264,9 @@ void load_file(const Scene& sc, System& s) {
     if (!seen.insert(r.id).second) throw InputError(at + ": duplicate id");
     const double h = 0.5 * r.diameter;
     const bool centre_in = r.x >= 0 && r.x <= W && r.y >= 0 && r.y <= H;
-    const bool disk_in = r.x - h >= 0 && r.x + h <= W && r.y - h >= 0 && r.y + h <= H;
+    // a periodic axis has no walls to overlap
+    const bool disk_in =
+        (sc.periodic_x || (r.x - h >= 0 && r.x + h <= W)) && (sc.periodic_y || (r.y - h >= 0 && r.y + h <= H));
     if (!centre_in || (!disk_in && !sc.allow_overlap))
       throw InputError(at + " at (" + num(r.x) + ", " + num(r.y) + ") with diameter " + num(r.diameter) +
                        " lies outside the box [0, " + num(W) + "] x [0, " + num(H) + "]" +
@@ -287,9 +289,17 @@ void load_file(const Scene& sc, System& s) {
     CellGrid g;
     double dmax = 0;
     for (const auto& r : rows) dmax = std::max(dmax, r.diameter);
+    // across a periodic axis too, at the nearest image (a box too short for that is refused
+    // later, by check_periodic_box)
+    box.periodic_x = sc.periodic_x && W / kPeriodicMinCutoffs >= dmax;
+    box.periodic_y = sc.periodic_y && H / kPeriodicMinCutoffs >= dmax;
     g.build(s.p, box, dmax);
     std::vector<std::uint32_t> pi, pj;
-    enumerate_pairs(s.p, g, 0.0, 0, g.ncy(), pi, pj);
+    std::vector<double> psx, psy;
+    if (box.periodic_any())
+      enumerate_pairs(s.p, g, box, 0.0, 0, g.ncy(), pi, pj, psx, psy);
+    else
+      enumerate_pairs(s.p, g, 0.0, 0, g.ncy(), pi, pj);
     for (std::size_t k = 0; k < pi.size(); ++k) {
       const auto& a = rows[pi[k]];
       const auto& b = rows[pj[k]];
