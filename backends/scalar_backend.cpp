@@ -8,6 +8,19 @@ namespace jamdem {
 
 namespace {
 
+// One instantiation per kernel variant, each a function of its own: inlined into one body,
+// the twelve of them left GCC's inliner short of budget for the kernels inside.
+template <class F>
+[[gnu::noinline]] void forces_of(System& s, bool advance) {
+  if (advance) {
+    kernels::pair_forces_scatter<true, F>(s, 0, s.nl.size());
+    if (s.variant.walls) kernels::wall_forces<true, F>(s, 0, s.p.n);
+  } else {
+    kernels::pair_forces_scatter<false, F>(s, 0, s.nl.size());
+    if (s.variant.walls) kernels::wall_forces<false, F>(s, 0, s.p.n);
+  }
+}
+
 class ScalarBackend final : public Backend {
  public:
   std::string name() const override { return "scalar"; }
@@ -27,15 +40,7 @@ class ScalarBackend final : public Backend {
   void forces(System& s, bool advance) override {
     kernels::zero_forces(s, 0, s.p.n);
     // the kernel variant picks the instantiation (kernels/variant.hpp)
-    with_variant(s.variant, [&]<class F>() {
-      if (advance) {
-        kernels::pair_forces_scatter<true, F>(s, 0, s.nl.size());
-        if (s.variant.walls) kernels::wall_forces<true, F>(s, 0, s.p.n);
-      } else {
-        kernels::pair_forces_scatter<false, F>(s, 0, s.nl.size());
-        if (s.variant.walls) kernels::wall_forces<false, F>(s, 0, s.p.n);
-      }
-    });
+    with_variant(s.variant, [&]<class F>() { forces_of<F>(s, advance); });
   }
 
   void verlet_first(System& s) override { kernels::verlet_kick_drift(s, 0, s.p.n); }
