@@ -451,12 +451,87 @@ TEST(PeriodicScene, BadValuesSmallBoxesAndOtherProtocolsAreRefused) {
                        true),
             "")
       << "a walled axis may be short";
-  // protocols other than run
-  m = message_of("[box]\nboundary = \"periodic\"\n" + base + "[protocol]\nkind = \"compact\"\nphi_target = 0.7\n");
-  EXPECT_NE(m.find("protocol.kind"), std::string::npos) << m;
-  EXPECT_NE(m.find("periodic boxes: protocol.kind = \"run\" only until the periodic compaction lands"),
-            std::string::npos)
-      << m;
+  // what a periodic box cannot do yet, refused by name
+  m = message_of("[box]\nboundary = \"periodic\"\n" + base +
+                 "[protocol]\nkind = \"compact\"\npressure_target = 0.01\n");
+  EXPECT_NE(m.find("protocol.pressure_target"), std::string::npos) << m;
+  EXPECT_NE(m.find("dynamic wall pressure"), std::string::npos) << m;
+  m = message_of("[box]\nboundary = \"periodic\"\n" + base +
+                 "[protocol]\nkind = \"compact\"\nphi_target = 0.7\npressure = \"wall\"\n");
+  EXPECT_NE(m.find("protocol.pressure"), std::string::npos) << m;
+  m = message_of("[box]\nboundary = \"periodic\"\n" + base +
+                 "[protocol]\nkind = \"compact\"\nphi_target = 0.7\n[biaxial]\nenabled = true\nstrain_measure = "
+                 "\"interior\"\n");
+  EXPECT_NE(m.find("biaxial.strain_measure"), std::string::npos) << m;
+  m = message_of("[box]\nboundary = \"periodic\"\n" + base +
+                 "[protocol]\nkind = \"compact\"\nphi_target = 0.7\n[biaxial]\nenabled = true\nstress = \"wall\"\n");
+  EXPECT_NE(m.find("biaxial.stress"), std::string::npos) << m;
+  // and what it can: a compaction to phi (judged by the virial pressure, the default there)
+  EXPECT_EQ(
+      message_of("[box]\nboundary = \"periodic\"\n" + base + "[protocol]\nkind = \"compact\"\nphi_target = 0.7\n"), "");
+  const Scene sc = parse_scene(
+      "[box]\nboundary = \"periodic\"\n" + base + "[protocol]\nkind = \"compact\"\nphi_target = 0.7\n", "p.toml", {});
+  EXPECT_TRUE(sc.protocol.pressure_virial);
+}
+
+// A frictionless compaction of a box periodic in both axes from phi 0.5 to 0.86 (jammed), relaxed by
+// FIRE (plain damped dynamics leaves a frictionless packing's network KE above 1e-14 at the
+// 200,000-step guard: its only damping is along the normals), then a biaxial test of strain 1e-4
+// (in its linear range: at 1e-2 rearrangements make E of this small frictionless packing negative): the same bits on
+// every backend and thread count; phi is the whole box's (the disks' area over the box's), the judged pressure the
+// virial one, positive and static; no wall contact anywhere.
+TEST(PeriodicProtocol, CompactionRelaxationAndBiaxialGiveTheSameBitsEverywhere) {
+  const std::string toml = R"(
+[box]
+boundary = "periodic"
+[particles]
+count = 300
+phi = 0.5
+seed = 7
+[contact]
+mu = 0.0
+[protocol]
+kind = "compact"
+strain_rate = 1e-2
+phi_target = 0.86
+relaxation = "fire"
+[biaxial]
+enabled = true
+increments = 2
+strain = 1e-4
+)";
+  const Scene sc = parse_scene(toml, "periodic.toml", {});
+  std::set<std::uint64_t> hashes;
+  ProtocolResult first;
+  System last;
+  for (const auto& [name, threads] : std::vector<std::pair<std::string, int>>{
+           {"scalar", 1}, {"simd", 1}, {"omp", 2}, {"omp-simd", 2}, {"omp-simd", 3}}) {
+    System s;
+    build_system(sc, s);
+    auto b = make_backend(name, threads, BackendOptions{0});
+    TimeSeries ts;
+    ProtocolResult r = run_protocol(sc, s, *b, ts, sc.sample_interval(), false);
+    hashes.insert(state_hash(s));
+    if (hashes.size() == 1 && name == "scalar") {
+      first = r;
+      last = s;
+    }
+  }
+  EXPECT_EQ(hashes.size(), 1u) << "every backend and thread count gives the same state";
+  ASSERT_TRUE(first.has_final);
+  const Measurement& m = first.final.m;
+  double area = 0;
+  for (std::size_t i = 0; i < last.p.n; ++i) area += std::numbers::pi * last.p.diameter[i] * last.p.diameter[i] / 4;
+  // the relaxed packing's own box (the biaxial test moved the box afterwards)
+  EXPECT_GE(m.phi, 0.86);
+  EXPECT_NEAR(m.window.area(), first.biaxial.front().r.m.window.area(), 1e-12);
+  EXPECT_TRUE(first.final.relax.reached) << "static";
+  EXPECT_GT(first.final.pressure, 0);
+  EXPECT_EQ(first.final.pressure, m.pressure_virial) << "judged by the virial pressure";
+  EXPECT_EQ(m.n_wall_contacts, 0u);
+  EXPECT_NEAR(area / m.window.area(), m.phi, 1e-12) << "phi over the whole box";
+  EXPECT_EQ(first.biaxial.size(), 3u);
+  EXPECT_TRUE(std::isfinite(first.E) && first.E > 0);
 }
 
 // Disks read from a CSV file into a periodic box: one straddling the boundary is no wall

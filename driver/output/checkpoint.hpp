@@ -28,7 +28,7 @@ namespace jamdem {
 struct TimeSeries;  // driver/output/hdf5_out.hpp
 struct Scene;       // driver/scene/scene.hpp
 
-inline constexpr int kCheckpointSchema = 5;  // layout version of checkpoint files
+inline constexpr int kCheckpointSchema = 6;  // layout version of checkpoint files (6: periodic boxes)
 inline constexpr const char* kCheckpointFormat = "jamdem checkpoint";
 // The group of a checkpoint written by the Python module (jamdem.Simulation.checkpoint,
 // docs/python.md) that holds the state of its phases; `jamdem run --resume` refuses such a

@@ -131,6 +131,27 @@ void apply_override(toml::value& root, const std::string& ov) {
 
 }  // namespace scene_toml
 
+namespace {
+
+// What a periodic box (box.boundary) cannot do yet: the static-pressure stop probes when the
+// dynamic wall pressure after a jump passes the target, and the biaxial test's interior
+// strain and wall stress need walls and unwrapped centres.
+void refuse_on_periodic(const Scene& s) {
+  const std::string at = s.origin + ": key '";
+  const std::string why = "' on a periodic box (box.boundary): ";
+  if (s.protocol.kind == Scene::Kind::Compact && s.protocol.pressure_target > 0)
+    throw InputError(at + "protocol.pressure_target" + why +
+                     "the static-pressure stop probes on the dynamic wall pressure, which a periodic box has not; "
+                     "compact to protocol.phi_target, or measure p(phi) with protocol.kind = \"pressure_curve\"");
+  if (s.biaxial.enabled && s.biaxial.interior_strain)
+    throw InputError(at + "biaxial.strain_measure" + why +
+                     "\"interior\" fits displacements of centres that wrap round the box; use \"box\"");
+  if (s.biaxial.enabled && !s.biaxial.virial_stress && s.periodic_x && s.periodic_y)
+    throw InputError(at + "biaxial.stress" + why + "\"wall\" with no walls; use \"virial\"");
+}
+
+}  // namespace
+
 Scene parse_scene(const std::string& text, const std::string& name, const std::vector<std::string>& overrides,
                   const std::string& base_dir) {
   using namespace scene_toml;
@@ -146,10 +167,7 @@ Scene parse_scene(const std::string& text, const std::string& name, const std::v
   parse_contact(r, s);
   parse_run(r, s);
   parse_protocol(r, s);
-  if ((s.periodic_x || s.periodic_y) && s.protocol.kind != Scene::Kind::Run)
-    throw InputError(s.origin + ": key 'protocol.kind': \"" + kind_name(s.protocol.kind) +
-                     "\" on a periodic box (box.boundary); periodic boxes: protocol.kind = \"run\" only until the "
-                     "periodic compaction lands");
+  if (s.periodic_x || s.periodic_y) refuse_on_periodic(s);
   if (s.protocol.kind != Scene::Kind::Run && s.file.empty() && s.count == 0)
     throw InputError(s.origin + ": key 'particles.count': the " + kind_name(s.protocol.kind) +
                      " protocol needs at least one particle (use protocol.kind = \"run\" for an empty box)");

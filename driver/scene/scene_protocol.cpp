@@ -114,7 +114,14 @@ void parse_goals(const Reader& r, Scene& s) {
       fail(*r.get("protocol", "phi_targets"), "protocol.phi_targets",
            "the last target must be below protocol.phi_max = " + fmt_num(pr.phi_max));
   }
-  if (r.choice("protocol", "pressure", {"wall", "virial"}, sv)) pr.pressure_virial = sv == "virial";
+  if (r.choice("protocol", "pressure", {"wall", "virial"}, sv)) {
+    pr.pressure_virial = sv == "virial";
+    if (!pr.pressure_virial && s.periodic_x && s.periodic_y)
+      fail(*r.get("protocol", "pressure"), "protocol.pressure",
+           "\"wall\" on a box periodic in both axes, which has no walls: use \"virial\" (the default there)");
+  } else if (s.periodic_x && s.periodic_y) {
+    pr.pressure_virial = true;  // no walls: the virial pressure of the whole box
+  }
   if (r.integer("protocol", "samples", 1, 100000, iv)) {
     pr.samples = static_cast<std::uint64_t>(iv);
     if (pr.samples > 1 && !s.file.empty())
