@@ -8,7 +8,8 @@ the large and the small size; rattlers (/state/rattler) white, hatched and outli
 blue; each disk-disk contact as a line between the two centres whose width is
 proportional to its normal force |F^n| (the mean force gives a line of 1.2 points), dark
 red, or orange where the contact slides (/contacts/sliding: |F^t| at the Coulomb cap);
-the walls as a black frame. The legend below gives the disk kinds and a scale of line
+the walls as a black frame (a periodic axis of box.boundary: its edges dashed, and a contact
+across it drawn from the first centre to the nearest image of the second). The legend below gives the disk kinds and a scale of line
 widths with their |F^n|. The text above names the state drawn and its measured numbers:
 the biaxial increment it is (for a compaction with the biaxial test, whose /state is its
 last increment, not the relaxed packing of /measurements), the measured packing, the
@@ -18,6 +19,7 @@ in k_n. `jamdem run` calls it for `--png` / `output.png`; it needs matplotlib an
 (Debian python3-matplotlib, python3-h5py: call /usr/bin/python3).
 """
 import sys
+import tomllib
 
 import h5py
 import matplotlib
@@ -97,6 +99,18 @@ def describe(f, n):
     return ["%s: the last state of the run (no measurement of it in the file)" % head, ""]
 
 
+def periodic_axes(f):
+    """(x, y): whether the run's box is periodic along each axis (box.boundary of /scene)."""
+    try:
+        text = f["scene"][()]
+        scene = tomllib.loads(text.decode() if isinstance(text, bytes) else str(text))
+    except (KeyError, tomllib.TOMLDecodeError):
+        return False, False
+    b = scene.get("box", {}).get("boundary", "walls")
+    b = [b, b] if isinstance(b, str) else list(b)
+    return b[0] == "periodic", b[1] == "periodic"
+
+
 def main(h5_path, png_path):
     with h5py.File(h5_path, "r") as f:
         if f.attrs.get("format") == "jamdem checkpoint":
@@ -114,6 +128,7 @@ def main(h5_path, png_path):
         ci, cj, fn = c["i"][:], c["j"][:], c["fn"][:]
         sliding = c["sliding"][:].astype(bool) if "sliding" in c else np.zeros(len(ci), bool)
         lines = describe(f, len(x))
+        px, py = periodic_axes(f)
     if rattler.all():  # no load-bearing network (a gas): every disk is drawn by its size
         rattler[:] = False
         lines[-1] = "; ".join(l for l in (lines[-1], "no load-bearing network: every disk is a rattler") if l)
@@ -149,7 +164,12 @@ def main(h5_path, png_path):
     if len(force):
         lw = (LINE_PER_MEAN_FORCE * np.minimum(force / mean, WIDEST) if mean > 0
               else np.full(len(force), LINE_PER_MEAN_FORCE))
-        seg = np.stack([np.column_stack([x[a], y[a]]), np.column_stack([x[b], y[b]])], axis=1)
+        dx, dy = x[b] - x[a], y[b] - y[a]  # across a periodic axis: to the nearest image
+        if px:
+            dx -= (xhi - xlo) * np.round(dx / (xhi - xlo))
+        if py:
+            dy -= (yhi - ylo) * np.round(dy / (yhi - ylo))
+        seg = np.stack([np.column_stack([x[a], y[a]]), np.column_stack([x[a] + dx, y[a] + dy])], axis=1)
         for sel, color in ((~slides, FORCE), (slides, SLIDING)):
             if sel.any():
                 ax.add_collection(LineCollection(seg[sel], linewidths=lw[sel], colors=color, capstyle="round"))
@@ -163,7 +183,10 @@ def main(h5_path, png_path):
     if slides.any():
         disks.append(Line2D([], [], color=SLIDING, lw=LINE_PER_MEAN_FORCE,
                             label=r"sliding, $|F^t| = \mu |F^n|$ (%d)" % slides.sum()))
-    ax.plot([xlo, xhi, xhi, xlo, xlo], [ylo, ylo, yhi, yhi, ylo], color="k", linewidth=1.2)
+    for (u0, v0, u1, v1), periodic in (((xlo, ylo, xhi, ylo), py), ((xhi, ylo, xhi, yhi), px),
+                                       ((xhi, yhi, xlo, yhi), py), ((xlo, yhi, xlo, ylo), px)):
+        ax.plot([u0, u1], [v0, v1], color="k", linewidth=0.8 if periodic else 1.2,
+                linestyle=(0, (4, 3)) if periodic else "-")
     ax.set_xlim(xlo - pad, xhi + pad)
     ax.set_ylim(ylo - pad, yhi + pad)
     ax.set_aspect("equal")
