@@ -2,45 +2,22 @@
 
 namespace jamdem {
 
-void enumerate_pairs(const Particles& p, const CellGrid& grid, double skin, int row_begin, int row_end,
-                     std::vector<std::uint32_t>& out_i, std::vector<std::uint32_t>& out_j) {
-  static constexpr int kStencil[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
-  const int ncx = grid.ncx(), ncy = grid.ncy();
-  const auto& sorted = grid.sorted();
-  for (int cy = row_begin; cy < row_end; ++cy) {
-    for (int cx = 0; cx < ncx; ++cx) {
-      const std::size_t c = static_cast<std::size_t>(cy) * ncx + cx;
-      const std::uint32_t c_begin = grid.start(c), c_end = grid.start(c + 1);
-      for (std::uint32_t a = c_begin; a < c_end; ++a) {
-        const std::uint32_t i = sorted[a];
-        const double xi = p.x[i], yi = p.y[i], ri = 0.5 * p.diameter[i];
-        auto consider = [&](std::uint32_t j) {
-          const double dx = xi - p.x[j], dy = yi - p.y[j];
-          const double rc = ri + 0.5 * p.diameter[j] + skin;
-          if (dx * dx + dy * dy < rc * rc) {
-            out_i.push_back(i);
-            out_j.push_back(j);
-          }
-        };
-        for (std::uint32_t b = a + 1; b < c_end; ++b) consider(sorted[b]);
-        for (const auto& off : kStencil) {
-          const int nx = cx + off[0], ny = cy + off[1];
-          if (nx < 0 || nx >= ncx || ny >= ncy) continue;
-          const std::size_t nc = static_cast<std::size_t>(ny) * ncx + nx;
-          for (std::uint32_t b = grid.start(nc); b < grid.start(nc + 1); ++b) consider(sorted[b]);
-        }
-      }
-    }
-  }
-}
+namespace {
 
-void enumerate_pairs(const Particles& p, const CellGrid& grid, const Box& box, double skin, int row_begin, int row_end,
-                     std::vector<std::uint32_t>& out_i, std::vector<std::uint32_t>& out_j, std::vector<double>& out_sx,
-                     std::vector<double>& out_sy) {
+// The pairs of cell rows [row_begin, row_end) within the list cutoff, in the reference order:
+// each cell's own later members, then its half stencil. Periodic: the stencil wraps round a
+// periodic axis of the grid and each pair keeps the image shift of its second member
+// (out_sx, out_sy); the branch vector is then taken as the kernels take it
+// (kernels/neighbor_list.hpp). A wall box runs the plain differences, as before there was a
+// periodic one.
+template <bool Periodic>
+void enumerate(const Particles& p, const CellGrid& grid, const Box* box, double skin, int row_begin, int row_end,
+               std::vector<std::uint32_t>& out_i, std::vector<std::uint32_t>& out_j, std::vector<double>* out_sx,
+               std::vector<double>* out_sy) {
   static constexpr int kStencil[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
   const int ncx = grid.ncx(), ncy = grid.ncy();
-  const bool px = grid.periodic_x(), py = grid.periodic_y();
-  const double lx = box.width(), ly = box.height();
+  const bool px = Periodic && grid.periodic_x(), py = Periodic && grid.periodic_y();
+  const double lx = Periodic ? box->width() : 0.0, ly = Periodic ? box->height() : 0.0;
   const auto& sorted = grid.sorted();
   for (int cy = row_begin; cy < row_end; ++cy) {
     for (int cx = 0; cx < ncx; ++cx) {
@@ -49,15 +26,20 @@ void enumerate_pairs(const Particles& p, const CellGrid& grid, const Box& box, d
       for (std::uint32_t a = c_begin; a < c_end; ++a) {
         const std::uint32_t i = sorted[a];
         const double xi = p.x[i], yi = p.y[i], ri = 0.5 * p.diameter[i];
-        // the branch vector as the kernels compute it (kernels/neighbor_list.hpp)
         auto consider = [&](std::uint32_t j, double sx, double sy) {
-          const double dx = (xi - p.x[j]) + sx * lx, dy = (yi - p.y[j]) + sy * ly;
+          double dx = xi - p.x[j], dy = yi - p.y[j];
+          if constexpr (Periodic) {
+            dx = dx + sx * lx;
+            dy = dy + sy * ly;
+          }
           const double rc = ri + 0.5 * p.diameter[j] + skin;
           if (dx * dx + dy * dy < rc * rc) {
             out_i.push_back(i);
             out_j.push_back(j);
-            out_sx.push_back(sx);
-            out_sy.push_back(sy);
+            if constexpr (Periodic) {
+              out_sx->push_back(sx);
+              out_sy->push_back(sy);
+            }
           }
         };
         for (std::uint32_t b = a + 1; b < c_end; ++b) consider(sorted[b], 0.0, 0.0);
@@ -84,6 +66,19 @@ void enumerate_pairs(const Particles& p, const CellGrid& grid, const Box& box, d
       }
     }
   }
+}
+
+}  // namespace
+
+void enumerate_pairs(const Particles& p, const CellGrid& grid, double skin, int row_begin, int row_end,
+                     std::vector<std::uint32_t>& out_i, std::vector<std::uint32_t>& out_j) {
+  enumerate<false>(p, grid, nullptr, skin, row_begin, row_end, out_i, out_j, nullptr, nullptr);
+}
+
+void enumerate_pairs(const Particles& p, const CellGrid& grid, const Box& box, double skin, int row_begin, int row_end,
+                     std::vector<std::uint32_t>& out_i, std::vector<std::uint32_t>& out_j, std::vector<double>& out_sx,
+                     std::vector<double>& out_sy) {
+  enumerate<true>(p, grid, &box, skin, row_begin, row_end, out_i, out_j, &out_sx, &out_sy);
 }
 
 void set_shifts(NeighborList& nl, const std::vector<double>& sx, const std::vector<double>& sy) {
