@@ -14,6 +14,11 @@ double Context::measure_phi(const System& s) const {
 
 // Steps to jump k (once the step count since the start reaches round(k delta_tau / dt)),
 // makes it, and records the packing fraction and the dynamic wall pressure after it.
+void begin_compaction(Context& ctx, const System& s) {
+  CompactState& cs = ctx.st.compact;
+  if (!cs.active) cs = CompactState{true, false, s.step, 1, ctx.measure_phi(s), 0, 0};
+}
+
 void compaction_jump(Context& ctx, System& s, double phi_goal) {
   CompactState& cs = ctx.st.compact;
   const Scene::Protocol& pr = ctx.pr;
@@ -47,7 +52,7 @@ void compaction_jump(Context& ctx, System& s, double phi_goal) {
 // state is active goes on from it: at its next jump, or (in_after) deciding after one.
 void compact(Context& ctx, System& s, double phi_goal, const AfterJump& after) {
   CompactState& cs = ctx.st.compact;
-  if (!cs.active) cs = CompactState{true, false, s.step, 1, ctx.measure_phi(s), 0, 0};
+  begin_compaction(ctx, s);
   for (;; ++cs.k) {
     if (!cs.in_after) {
       compaction_jump(ctx, s, phi_goal);

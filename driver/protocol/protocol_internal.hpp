@@ -56,6 +56,8 @@ Relaxed relax_measure(Context& ctx, System& s, const char* what, bool main);
 // to go on (it may relax forks, whose steps the checkpoint takes inside it).
 using AfterJump = std::function<bool(System&, std::uint64_t, double, double)>;
 void compact(Context& ctx, System& s, double phi_goal, const AfterJump& after);
+// A compaction begins at s (its first jump k = 1, phi now), unless one is active.
+void begin_compaction(Context& ctx, const System& s);
 // Jump ctx.st.compact.k of an active compaction: steps until the step count since its start
 // reaches round(k delta_tau / dt), shrinks both sides by (W - delta_w) / W, and records phi
 // and the dynamic wall pressure (ctx.st.compact, /compaction on the main path). phi_goal

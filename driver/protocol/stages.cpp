@@ -39,7 +39,7 @@ void Stages::steps(System& s, std::uint64_t n) {
 CompactionSample Stages::jump(System& s) {
   Context ctx = impl_->ctx();
   CompactState& cs = impl_->st.compact;
-  if (!cs.active) cs = CompactState{true, false, s.step, 1, ctx.measure_phi(s), 0, 0};
+  begin_compaction(ctx, s);
   compaction_jump(ctx, s, impl_->scene.protocol.phi_max);
   const CompactionSample out{cs.k, s.step, s.time(), s.box.width(), s.box.height(), cs.phi, cs.p_dyn};
   ++cs.k;
