@@ -29,12 +29,10 @@ using namespace jamdem;
 
 namespace {
 
-constexpr double kLarge = 1.0;
-constexpr double kSmall = 1.0 / 1.4;
-
-using IdPair = std::pair<std::uint32_t, std::uint32_t>;
-
-IdPair ordered(std::uint32_t a, std::uint32_t b) { return a < b ? IdPair{a, b} : IdPair{b, a}; }
+using test::IdPair;
+using test::kLarge;
+using test::kSmall;
+using test::ordered;
 
 struct Config {
   const char* name;

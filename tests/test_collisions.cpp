@@ -57,8 +57,8 @@ namespace {
 
 enum class Pair { LargeLarge, SmallSmall, LargeSmall, LargeWall, SmallWall };
 
-constexpr double kLarge = 1.0;
-constexpr double kSmall = 1.0 / 1.4;
+using test::kLarge;
+using test::kSmall;
 
 const char* pair_name(Pair p) {
   switch (p) {

@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "backends/backend.hpp"
@@ -29,6 +30,14 @@ inline void PrintTo(IntegratorKind k, std::ostream* os) { *os << (k == Integrato
 }  // namespace jamdem
 
 namespace jamdem::test {
+
+// The paper's two disk sizes (docs/model.md): the large diameter is the unit length.
+inline constexpr double kLarge = 1.0;
+inline constexpr double kSmall = 1.0 / 1.4;
+
+// A pair of particle ids, smaller first: the key of a contact whatever its slots' order.
+using IdPair = std::pair<std::uint32_t, std::uint32_t>;
+inline IdPair ordered(std::uint32_t a, std::uint32_t b) { return a < b ? IdPair{a, b} : IdPair{b, a}; }
 
 struct Disk {
   std::uint32_t id;
